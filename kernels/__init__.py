@@ -1,0 +1,1 @@
+"""Warp kernels of warpcat (installed as ``warpcat.kernels``)."""

@@ -1,0 +1,1 @@
+"""warpcat: batched pantograph-catenary interaction simulator."""
