@@ -1,0 +1,54 @@
+"""Banded LDL^T factorisation and solve of symmetric positive definite matrices, one
+matrix per thread. Storage: band[i, j] = A[i, i - j] for j = 0..p (lower band); after
+factoring, band[i, 0] = D[i] and band[i, j] = L[i, i - j]."""
+
+import warp as wp
+
+f64 = wp.float64
+
+
+@wp.kernel
+def ldlt_factor(band: wp.array3d(dtype=f64)):
+    """Factor band[tid] in place."""
+    b = wp.tid()
+    n = band.shape[1]
+    p = band.shape[2] - 1
+    for i in range(n):
+        jmin = wp.max(0, i - p)
+        for j in range(jmin, i):
+            acc = band[b, i, i - j]
+            for k in range(wp.max(jmin, j - p), j):
+                acc = acc - band[b, i, i - k] * band[b, j, j - k] * band[b, k, 0]
+            band[b, i, i - j] = acc / band[b, j, 0]
+        d = band[b, i, 0]
+        for k in range(jmin, i):
+            lik = band[b, i, i - k]
+            d = d - lik * lik * band[b, k, 0]
+        band[b, i, 0] = d
+
+
+@wp.func
+def ldlt_solve(band: wp.array3d(dtype=f64), b: int, x: wp.array2d(dtype=f64), v: int):
+    """Solve L D L^T z = x[v] in place with the factor band[b]."""
+    n = band.shape[1]
+    p = band.shape[2] - 1
+    for i in range(n):
+        acc = x[v, i]
+        for k in range(wp.max(0, i - p), i):
+            acc = acc - band[b, i, i - k] * x[v, k]
+        x[v, i] = acc
+    for i in range(n):
+        x[v, i] = x[v, i] / band[b, i, 0]
+    for ii in range(n):
+        i = n - 1 - ii
+        acc = x[v, i]
+        for k in range(i + 1, wp.min(n, i + p + 1)):
+            acc = acc - band[b, k, k - i] * x[v, k]
+        x[v, i] = acc
+
+
+@wp.kernel
+def ldlt_solve_kernel(band: wp.array3d(dtype=f64), x: wp.array2d(dtype=f64)):
+    """Solve for every row of x with factor band[tid % nfactor] (for tests)."""
+    v = wp.tid()
+    ldlt_solve(band, v % band.shape[0], x, v)

@@ -1,0 +1,120 @@
+"""Device-side data of a batch: the shared mesh, per-variant parameters, the state and
+the recorder. Per-variant parameters have a leading dimension of 1 or nvariant and are
+read as ``p[v % p.shape[0]]``."""
+
+import warp as wp
+
+f64 = wp.float64
+
+STATUS_DIVERGED = 1
+"""A displacement became NaN or exceeded DIVERGENCE_LIMIT."""
+STATUS_NOT_CONVERGED = 2
+"""Newmark: a step reached max_iterations without meeting the tolerance."""
+STATUS_INVALID = 4
+"""The variant's input was refused; it was not run."""
+DIVERGENCE_LIMIT = 10.0
+"""Largest believable displacement [m]."""
+
+
+@wp.struct
+class DeviceMesh:
+    x: wp.array(dtype=f64)
+    """Node positions [m], shape (nnode,)."""
+    dropper_node: wp.array(dtype=int)
+    """Node of each dropper, shape (ndropper,)."""
+    mast_node: wp.array(dtype=int)
+    """Node of each mast, shape (nmast,)."""
+    fixed: wp.array(dtype=int)
+    """1 for dofs held at their static value, shape (ndof,)."""
+
+
+@wp.struct
+class Params:
+    speed: wp.array(dtype=f64)
+    """Pantograph speed [m/s], shape (1 or nv,)."""
+    tension: wp.array2d(dtype=f64)
+    """Wire tensions (CW, MW) [N], shape (1 or nv, 2)."""
+    density: wp.array2d(dtype=f64)
+    """Wire linear densities (CW, MW) [kg/m], shape (1 or nv, 2)."""
+    bending: wp.array2d(dtype=f64)
+    """Wire bending stiffness (CW, MW) [N m^2], shape (1 or nv, 2)."""
+    k_d: wp.array(dtype=f64)
+    """Dropper stiffness [N/m], shape (1 or nv,)."""
+    k_sa: f64
+    """Steady-arm vertical stiffness [N/m]."""
+    e0: wp.array2d(dtype=f64)
+    """Step-1 dropper elongation [m] (< 0: slack), shape (1 or nv, ndropper)."""
+    y1: wp.array2d(dtype=f64)
+    """Step-1 geometry [m, rad], shape (1 or nv, ndof)."""
+    point_mass: wp.array2d(dtype=f64)
+    """Point masses on dofs (steady arms, clamps) [kg], shape (1 or nv, ndof)."""
+    lumped_mass: wp.array2d(dtype=f64)
+    """Explicit: HRZ-lumped diagonal mass incl. point masses [kg, kg m^2], shape (1 or nv, ndof)."""
+    stage_m: wp.array2d(dtype=f64)
+    """Pantograph stage masses [kg], head first, shape (1 or nv, nstage)."""
+    stage_k: wp.array2d(dtype=f64)
+    """Pantograph stage springs [N/m], shape (1 or nv, nstage)."""
+    stage_r: wp.array2d(dtype=f64)
+    """Pantograph stage dampers [N s/m], shape (1 or nv, nstage)."""
+    uplift: wp.array(dtype=f64)
+    """Static uplift on the lowest stage [N], shape (1 or nv,)."""
+    k_c: wp.array(dtype=f64)
+    """Contact stiffness [N/m], shape (1 or nv,)."""
+    alpha: f64
+    """Rayleigh mass coefficient [1/s]."""
+    beta: f64
+    """Rayleigh stiffness coefficient [s]."""
+    x0: f64
+    """Pantograph start position [m]."""
+    a_start: f64
+    """Analysis section start [m]."""
+    a_end: f64
+    """Analysis section end [m]."""
+
+
+@wp.struct
+class State:
+    u: wp.array2d(dtype=f64)
+    """Catenary displacement from step 1 [m, rad], shape (nv, ndof)."""
+    v: wp.array2d(dtype=f64)
+    """Catenary velocity [m/s, rad/s], shape (nv, ndof)."""
+    a: wp.array2d(dtype=f64)
+    """Catenary acceleration (Newmark) [m/s^2], shape (nv, ndof)."""
+    f: wp.array2d(dtype=f64)
+    """Work array: explicit force / Newmark right-hand side, shape (nv, ndof)."""
+    w: wp.array2d(dtype=f64)
+    """Work array: Newmark iterate, shape (nv, ndof)."""
+    yp: wp.array2d(dtype=f64)
+    """Pantograph stage positions (absolute) [m], shape (nv, nstage)."""
+    vp: wp.array2d(dtype=f64)
+    """Pantograph stage velocities [m/s], shape (nv, nstage)."""
+    ap: wp.array2d(dtype=f64)
+    """Pantograph stage accelerations [m/s^2], shape (nv, nstage)."""
+    pw: wp.array2d(dtype=f64)
+    """Work array for the pantograph solve, shape (nv, 4 nstage)."""
+    nsteps: wp.array(dtype=int)
+    """Steps of each variant's run, shape (nv,)."""
+    elem: wp.array(dtype=int)
+    """Element under the pantograph, shape (nv,)."""
+    status: wp.array(dtype=int)
+    """STATUS_* bit flags, shape (nv,)."""
+    fc_sum: wp.array(dtype=f64)
+    """Contact force summed over the current recording interval [N], shape (nv,)."""
+    n_analysis: wp.array(dtype=int)
+    """Steps with the pantograph in the analysis section, shape (nv,)."""
+    n_loss: wp.array(dtype=int)
+    """Of those, steps with zero contact force, shape (nv,)."""
+    max_iter: wp.array(dtype=int)
+    """Newmark: most iterations any step needed, shape (nv,)."""
+
+
+@wp.struct
+class Record:
+    every: int
+    """Steps per recorded sample."""
+    fc: wp.array2d(dtype=f64)
+    """Contact force averaged over each sample interval [N], shape (nv, nrec)."""
+    panto: wp.array3d(dtype=wp.float32)
+    """Pantograph stage positions at the end of each interval [m], shape (nv, nrec, nstage)."""
+    mast: wp.array3d(dtype=wp.float32)
+    """CW displacement from step 1 at every mast [m], shape (nv, nrec, nmast)."""

@@ -1,0 +1,21 @@
+"""Errors raised for bad input and failed solves."""
+
+from __future__ import annotations
+
+
+class DesignError(ValueError):
+    """A design, run or campaign input is out of its allowed range.
+
+    The message always names the field (dotted path), the value given and
+    what is allowed, e.g. ``catenary.contact_wire.tension = -5.0: must be > 0 N``.
+    """
+
+    def __init__(self, field: str, value, allowed: str):
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f"{field} = {value!r}: {allowed}")
+
+
+class SolveError(RuntimeError):
+    """A static solve did not converge (the message says where it stopped)."""

@@ -1,0 +1,261 @@
+"""Batched three-step simulation: statics on the host, step 3 in Warp kernels."""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import warp as wp
+
+from . import model as mdl
+from .errors import DesignError
+from .kernels import structs as ks
+from .mesh import Mesh
+from .params import make_variants
+from .spec import Design
+
+_WARP_READY = False
+
+
+def init_warp(quiet: bool = True) -> None:
+    """Initialise Warp once (quietly: no banner on stdout)."""
+    global _WARP_READY
+    if not _WARP_READY:
+        wp.config.quiet = quiet
+        wp.init()
+        _WARP_READY = True
+
+
+@dataclass
+class BatchResult:
+    """Recorded traces and flags of a batch run."""
+
+    design: Design
+    mesh: Mesh
+    integrator: str
+    dt: float
+    """Time step [s]."""
+    record_dt: float
+    """Interval of the recorded samples [s] (a whole number of steps)."""
+    speed_kmh: np.ndarray
+    """Speed of each variant [km/h], shape (nv,)."""
+    nsteps: np.ndarray
+    """Steps run by each variant, shape (nv,)."""
+    fc: np.ndarray
+    """Contact force averaged over each record interval [N], shape (nv, nrec)."""
+    panto: np.ndarray
+    """Pantograph stage positions [m], shape (nv, nrec, nstage)."""
+    mast: np.ndarray
+    """CW displacement at every mast from step 1 [m], shape (nv, nrec, nmast)."""
+    n_analysis: np.ndarray
+    """Steps inside the analysis section, shape (nv,)."""
+    n_loss: np.ndarray
+    """Steps inside the analysis section with zero contact force, shape (nv,)."""
+    max_iterations: np.ndarray
+    """Newmark: most iterations of any step (0 for explicit), shape (nv,)."""
+    status: np.ndarray
+    """STATUS_* flags of warpcat.kernels.structs, shape (nv,)."""
+    messages: dict[int, str] = field(default_factory=dict)
+    """Variant -> why it was flagged."""
+    static_contact_force: np.ndarray | None = None
+    """Step-2 contact force of each variant [N], shape (nv,)."""
+    wall_s: float = 0.0
+    """Wall time of the time loop [s]."""
+    prepare_s: float = 0.0
+    """Wall time of the statics and set-up [s]."""
+
+    @property
+    def nvariant(self) -> int:
+        return len(self.status)
+
+    def nrec(self, v: int) -> int:
+        """Recorded samples of variant v."""
+        return int(self.nsteps[v] // round(self.record_dt / self.dt))
+
+    def sample_x(self, v: int) -> np.ndarray:
+        """Pantograph position at the middle of each sample interval of variant v [m]."""
+        x0, _ = self.design.run.span_range(self.design.catenary)
+        t = (np.arange(self.nrec(v)) + 0.5) * self.record_dt
+        return x0 + self.speed_kmh[v] / 3.6 * t
+
+    def ok(self, v: int) -> bool:
+        return (self.status[v] & (ks.STATUS_DIVERGED | ks.STATUS_INVALID)) == 0
+
+
+def choose_dt(prep: mdl.Prepared, requested: float | None) -> float:
+    """Time step of the batch [s]. Explicit: stable step times the safety factor, refused when
+    a requested step is above the limit. Newmark: requested or DEFAULT_NEWMARK_DT."""
+    run = prep.design.run
+    if prep.integrator == "newmark":
+        return requested or mdl.DEFAULT_NEWMARK_DT
+    limits = [mdl.stable_dt(prep, g) for g, s in enumerate(prep.statics) if s is not None]
+    limit = min(limits) if limits else 1e-4
+    if requested is not None:
+        if requested > limit:
+            raise DesignError("run.dt", requested,
+                              f"above the explicit stability limit {limit:.3e} s of this mesh "
+                              f"(use <= {limit:.3e} s, or omit dt for {run.safety_factor} x the limit)")
+        return requested
+    dt = run.safety_factor * limit
+    return run.record_dt / math.ceil(run.record_dt / dt)
+
+
+def _progress_printer(enabled: bool):
+    state = {"last": -1.0}
+
+    def report(frac: float):
+        if not enabled:
+            return
+        pct = int(100 * frac)
+        if pct >= state["last"] + 5 or frac >= 1.0:
+            state["last"] = pct
+            print(f"\r  step 3 (transient): {pct:3d} %", end="" if frac < 1.0 else "\n",
+                  file=sys.stderr, flush=True)
+    return report
+
+
+def run_batch(design: Design, overrides: dict | None = None, *, integrator: str | None = None,
+              dt: float | None = None, elements: int | None = None, device: str = "cpu",
+              threads: int = 2, progress: bool = False, max_steps: int | None = None) -> BatchResult:
+    """Run all variants of a batch through steps 1-3 and return the recorded traces.
+
+    `overrides` maps parameter names of warpcat.params.PARAMETERS to one value per variant.
+    `max_steps` caps the steps of every variant (benchmarks).
+    """
+    init_warp()
+    t_prep = time.perf_counter()
+    design.validate()
+    run = design.run
+    integrator = integrator or run.integrator
+    mesh_n = elements or run.elements_between_droppers
+    nd_per_line = design.catenary.n_spans * len(design.catenary.droppers.positions)
+    variants = make_variants(design, nd_per_line, overrides)
+    prep = mdl.prepare(design, variants, integrator, mesh_n)
+    mesh = prep.mesh
+    dt = choose_dt(prep, dt or run.dt)
+    every = max(1, int(round(run.record_dt / dt)))
+    record_dt = every * dt
+    nv, ndof = variants.nvariant, mesh.ndof
+    ns = len(design.pantograph.stages)
+    nmast = len(mesh.mast_nodes)
+    x0, x1 = run.span_range(design.catenary)
+
+    status = np.zeros(nv, dtype=np.int32)
+    messages: dict[int, str] = {}
+    for v, why in variants.invalid.items():
+        status[v] |= ks.STATUS_INVALID
+        messages[v] = why
+    speeds = np.array([variants.get("speed_kmh", v) for v in range(nv)])
+    nsteps = np.zeros(nv, dtype=np.int32)
+    u0 = np.zeros((nv, ndof))
+    yp0 = np.zeros((nv, ns))
+    fc_static = np.full(nv, np.nan)
+    for v in range(nv):
+        g = prep.groups[v]
+        if g < 0:
+            continue
+        st = prep.statics[g]
+        if st is None:
+            status[v] |= ks.STATUS_INVALID
+            messages[v] = prep.group_error[g]
+            continue
+        u0[v], yp0[v], fc_static[v] = st.u2, st.y_panto, st.contact_force
+        nsteps[v] = int(math.ceil((x1 - x0) / (speeds[v] / 3.6 * dt)))
+    if max_steps is not None:
+        nsteps = np.minimum(nsteps, max_steps).astype(np.int32)
+    nrec = max(1, int(nsteps.max()) // every)
+
+    dev = wp.get_device(device)
+    dm = mdl.device_mesh(mesh, dev)
+    params = mdl.device_params(prep, dev)
+    st = ks.State()
+    st.u = wp.array(u0, dtype=wp.float64, device=dev)
+    st.v = wp.zeros((nv, ndof), dtype=wp.float64, device=dev)
+    st.a = wp.zeros((nv, ndof), dtype=wp.float64, device=dev)
+    st.f = wp.zeros((nv, ndof), dtype=wp.float64, device=dev)
+    st.w = wp.zeros((nv, ndof) if integrator == "newmark" else (1, 1), dtype=wp.float64, device=dev)
+    st.yp = wp.array(yp0, dtype=wp.float64, device=dev)
+    st.vp = wp.zeros((nv, ns), dtype=wp.float64, device=dev)
+    st.ap = wp.zeros((nv, ns), dtype=wp.float64, device=dev)
+    st.pw = wp.zeros((nv, 4 * ns), dtype=wp.float64, device=dev)
+    st.nsteps = wp.array(nsteps, dtype=int, device=dev)
+    st.elem = wp.array(np.full(nv, mesh.element_at(x0), dtype=np.int32), dtype=int, device=dev)
+    st.status = wp.array(status, dtype=int, device=dev)
+    st.fc_sum = wp.zeros(nv, dtype=wp.float64, device=dev)
+    st.n_analysis = wp.zeros(nv, dtype=int, device=dev)
+    st.n_loss = wp.zeros(nv, dtype=int, device=dev)
+    st.max_iter = wp.zeros(nv, dtype=int, device=dev)
+    rec = ks.Record()
+    rec.every = every
+    rec.fc = wp.zeros((nv, nrec), dtype=wp.float64, device=dev)
+    rec.panto = wp.zeros((nv, nrec, ns), dtype=wp.float32, device=dev)
+    rec.mast = wp.zeros((nv, nrec, nmast), dtype=wp.float32, device=dev)
+
+    if integrator == "newmark":
+        from .kernels.banded import ldlt_factor
+        from .kernels.newmark import newmark_steps
+        bands = [mdl.to_band(mdl.newmark_matrix(prep, g, dt)) for g in range(len(prep.statics))]
+        band = wp.array(mdl._rows(prep, bands), dtype=wp.float64, device=dev)
+        wp.launch(ldlt_factor, dim=band.shape[0], inputs=[band], device=dev)
+        work = wp.zeros((nv, ndof), dtype=wp.float64, device=dev)
+
+        def launch(v0, count, step0, n):
+            wp.launch(newmark_steps, dim=count, device=dev,
+                      inputs=[dm, params, st, rec, band, work, v0, step0, n, wp.float64(dt),
+                              wp.float64(run.tolerance), run.max_iterations])
+    else:
+        from .kernels.explicit import explicit_steps
+
+        def launch(v0, count, step0, n):
+            wp.launch(explicit_steps, dim=count, device=dev,
+                      inputs=[dm, params, st, rec, v0, step0, n, wp.float64(dt)])
+    prepare_s = time.perf_counter() - t_prep
+
+    total = int(nsteps.max())
+    chunk = max(1, min(total, max(200, total // 40)))
+    report = _progress_printer(progress)
+    t0 = time.perf_counter()
+    if dev.is_cpu and threads > 1 and nv > 1:
+        bounds = np.linspace(0, nv, min(threads, nv) + 1).astype(int)
+        errors: list[BaseException] = []
+
+        def worker(k):
+            try:
+                for s0 in range(0, total, chunk):
+                    launch(int(bounds[k]), int(bounds[k + 1] - bounds[k]), s0, chunk)
+                    if k == 0:
+                        report(min(1.0, (s0 + chunk) / total))
+            except BaseException as e:  # surfaced after join
+                errors.append(e)
+
+        pool = [threading.Thread(target=worker, args=(k,)) for k in range(len(bounds) - 1)]
+        for t in pool:
+            t.start()
+        for t in pool:
+            t.join()
+        if errors:
+            raise errors[0]
+    else:
+        for s0 in range(0, total, chunk):
+            launch(0, nv, s0, chunk)
+            wp.synchronize_device(dev)
+            report(min(1.0, (s0 + chunk) / total))
+    wp.synchronize_device(dev)
+    wall = time.perf_counter() - t0
+
+    status = st.status.numpy()
+    for v in np.flatnonzero(status & ks.STATUS_DIVERGED):
+        messages.setdefault(int(v), "diverged (NaN or displacement above "
+                                    f"{ks.DIVERGENCE_LIMIT} m)")
+    for v in np.flatnonzero(status & ks.STATUS_NOT_CONVERGED):
+        messages.setdefault(int(v), f"Newmark iteration reached {run.max_iterations} iterations "
+                                    f"without meeting the tolerance {run.tolerance} m")
+    return BatchResult(design=design, mesh=mesh, integrator=integrator, dt=dt, record_dt=record_dt,
+                       speed_kmh=speeds, nsteps=nsteps, fc=rec.fc.numpy(), panto=rec.panto.numpy(),
+                       mast=rec.mast.numpy(), n_analysis=st.n_analysis.numpy(), n_loss=st.n_loss.numpy(),
+                       max_iterations=st.max_iter.numpy(), status=status, messages=messages,
+                       static_contact_force=fc_static, wall_s=wall, prepare_s=prepare_s)
