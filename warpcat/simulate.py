@@ -25,7 +25,8 @@ def init_warp(quiet: bool = True) -> None:
     """Initialise Warp once (quietly: no banner on stdout)."""
     global _WARP_READY
     if not _WARP_READY:
-        wp.config.quiet = quiet
+        if quiet:
+            wp.config.log_level = wp.LOG_WARNING
         wp.init()
         _WARP_READY = True
 

@@ -1,0 +1,97 @@
+"""EN 50318 post-processing (SPEC §4) and the 2002 Validation-1 acceptance ranges (SPEC §3)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+QUANTITIES: list[tuple[str, str, str]] = [
+    ("mean_N", "Mean contact force Fm", "N"),
+    ("std_N", "Standard deviation", "N"),
+    ("stat_max_N", "Statistical maximum Fm+3s", "N"),
+    ("stat_min_N", "Statistical minimum Fm-3s", "N"),
+    ("max_N", "Actual maximum", "N"),
+    ("min_N", "Actual minimum", "N"),
+    ("uplift_mm", "Maximum uplift at support", "mm"),
+    ("contact_loss_pct", "Percentage of contact loss", "%"),
+]
+"""Result keys, labels and units in the order of the standard's table."""
+
+RANGES_2002: dict[int, dict[str, tuple[float, float]]] = {
+    250: {"mean_N": (110, 120), "std_N": (26, 31), "stat_max_N": (190, 210), "stat_min_N": (20, 40),
+          "max_N": (175, 210), "min_N": (50, 75), "uplift_mm": (48, 55), "contact_loss_pct": (0, 0)},
+    300: {"mean_N": (110, 120), "std_N": (32, 40), "stat_max_N": (210, 230), "stat_min_N": (-5, 20),
+          "max_N": (190, 225), "min_N": (30, 55), "uplift_mm": (55, 65), "contact_loss_pct": (0, 0)},
+}
+"""EN 50318:2002 Validation-1 acceptance ranges by speed [km/h] (SPEC §3)."""
+
+PAPER_250: dict[str, float] = {"mean_N": 113.18, "std_N": 26.54, "stat_max_N": 192.8, "stat_min_N": 33.57,
+                               "max_N": 175.9, "min_N": 55.24, "uplift_mm": 44.71, "contact_loss_pct": 0.0}
+"""The reference paper's Table III at 250 km/h."""
+
+
+def lowpass(force: np.ndarray, fs: float, cutoff_hz: float) -> np.ndarray:
+    """6th-order Butterworth low-pass, zero phase, over the whole record (SPEC §4)."""
+    sos = signal.butter(6, cutoff_hz, fs=fs, output="sos")
+    return signal.sosfiltfilt(sos, force)
+
+
+def force_statistics(filtered: np.ndarray) -> dict[str, float]:
+    """Mean, population standard deviation, Fm +- 3 sigma and the extremes [N]."""
+    fm, sd = float(np.mean(filtered)), float(np.std(filtered))
+    return {"mean_N": fm, "std_N": sd, "stat_max_N": fm + 3 * sd, "stat_min_N": fm - 3 * sd,
+            "max_N": float(np.max(filtered)), "min_N": float(np.min(filtered))}
+
+
+def run_statistics(result, v: int) -> dict[str, float]:
+    """All eight Validation-1 quantities of variant v of a BatchResult (SPEC §4)."""
+    d, run = result.design, result.design.run
+    n = result.nrec(v)
+    a0, a1 = run.analysis_range(d.catenary)
+    filtered = lowpass(result.fc[v, :n], 1.0 / result.record_dt, run.filter_hz)
+    x = result.sample_x(v)
+    window = (x >= a0) & (x <= a1)
+    out = force_statistics(filtered[window])
+    mast_x = result.mesh.x[result.mesh.mast_nodes]
+    inside = (mast_x >= a0 - 1e-9) & (mast_x <= a1 + 1e-9)
+    out["uplift_mm"] = 1000.0 * float(np.max(result.mast[v, :n][:, inside]))
+    out["contact_loss_pct"] = 100.0 * float(result.n_loss[v]) / max(1, int(result.n_analysis[v]))
+    return out
+
+
+@dataclass
+class Check:
+    key: str
+    value: float
+    low: float
+    high: float
+
+    @property
+    def passed(self) -> bool:
+        return self.low - 1e-9 <= self.value <= self.high + 1e-9
+
+
+def check_ranges(stats: dict[str, float], speed_kmh: float) -> list[Check]:
+    """Compare with the 2002 ranges of the nearest tabulated speed (250 or 300 km/h)."""
+    speed = min(RANGES_2002, key=lambda s: abs(s - speed_kmh))
+    return [Check(k, stats[k], *RANGES_2002[speed][k]) for k, _, _ in QUANTITIES]
+
+
+def format_table(speed_kmh: float, stats: dict[str, float], paper: dict[str, float] | None = None) -> str:
+    """Validation-1 table: quantity, range, warpcat value, pass/fail (and the paper's value)."""
+    checks = check_ranges(stats, speed_kmh)
+    head = f"{'quantity':34s} {'range':>14s} {'warpcat':>10s} {'':4s}"
+    if paper:
+        head += f" {'paper':>8s}"
+    lines = [f"EN 50318:2002 Validation 1, {speed_kmh:g} km/h", head, "-" * len(head)]
+    for (key, label, unit), c in zip(QUANTITIES, checks):
+        rng = f"{c.low:g} - {c.high:g}" if c.low != c.high else f"{c.low:g}"
+        line = f"{label + ' [' + unit + ']':34s} {rng:>14s} {c.value:10.2f} {'pass' if c.passed else 'FAIL':4s}"
+        if paper:
+            line += f" {paper[key]:8.2f}"
+        lines.append(line)
+    npass = sum(c.passed for c in checks)
+    lines.append(f"{npass} of {len(checks)} quantities inside the ranges")
+    return "\n".join(lines)
