@@ -1,0 +1,150 @@
+"""Float64 SciPy reference of the linearised model: Newmark average acceleration with the
+consistent mass, assembled sparse matrices and a sparse LU, one variant at a time.
+
+Slow and plain on purpose: it shares with the Warp drivers only the model (the element
+matrices of ``warpcat.assembly`` and the statics), not the kernels, the band solver or the
+element-by-element loops, so tests can compare the two. It is also the benchmark baseline.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from . import assembly as asm
+from .kernels import structs as ks
+from .mesh import CW, build_mesh, dof
+from .model import DEFAULT_ELEMENTS, DEFAULT_NEWMARK_DT
+from .params import make_variants
+from .simulate import BatchResult
+from .spec import Design
+from .statics import static_state
+
+
+def _chain(values: np.ndarray) -> np.ndarray:
+    """Matrix of springs (or dampers) in a chain, head first, the last one to the roof."""
+    n = len(values)
+    A = np.zeros((n, n))
+    for i, c in enumerate(values):
+        A[i, i] += c
+        if i + 1 < n:
+            A[i + 1, i + 1] += c
+            A[i, i + 1] -= c
+            A[i + 1, i] -= c
+    return A
+
+
+def reference_run(design: Design, *, speed_kmh: float | None = None, elements: int | None = None,
+                  dt: float | None = None, max_steps: int | None = None,
+                  overrides: dict | None = None, variant: int = 0) -> BatchResult:
+    """One run of variant `variant` of the batch described by `overrides` (default: the design)."""
+    t_start = time.perf_counter()
+    design.validate()
+    run, cat = design.run, design.catenary
+    n = elements or run.elements_between_droppers or DEFAULT_ELEMENTS["newmark"]
+    dt = dt or run.dt or DEFAULT_NEWMARK_DT
+    mesh = build_mesh(cat, n)
+    ov = dict(overrides or {})
+    if speed_kmh is not None:
+        ov["speed_kmh"] = [speed_kmh]
+    var = make_variants(design, len(mesh.dropper_nodes), ov)
+    vd = asm.variant_data(design, var, variant)
+    x0, x1 = run.span_range(cat)
+    a_start, a_end = run.analysis_range(cat)
+    st = static_state(mesh, design, vd, x0)
+
+    free = np.setdiff1d(np.arange(mesh.ndof), mesh.fixed_dofs)
+    K = asm.stiffness(mesh, vd)[free][:, free]
+    M = asm.mass(mesh, design, vd, lumped=False)[free][:, free]
+    B = asm.dropper_incidence(mesh)[:, free]
+    C = vd.alpha * M + vd.beta * K
+    a0, a1, a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
+    lu = spla.splu((K + vd.k_d * (B.T @ B) + a0 * M + a1 * C).tocsc())
+    Kp, Cp, Mp = _chain(vd.stage_k), _chain(vd.stage_r), np.diag(vd.stage_m)
+    ns = len(vd.stage_m)
+    head = np.zeros(ns)
+    head[0] = 1.0
+    Ap = Kp + a0 * Mp + a1 * Cp + vd.k_c * np.outer(head, head)
+    fup = np.zeros(ns)
+    fup[-1] = vd.uplift
+    y1_cw = st.y1  # full dof vector; the fixed dofs carry the step-1 heights
+
+    def contact_row(xp: float) -> tuple[np.ndarray, float]:
+        nvec = asm.contact_vector(mesh, xp)
+        return nvec[free], float(nvec @ y1_cw)
+
+    def dropper_force(u: np.ndarray) -> np.ndarray:
+        s = B @ u
+        dT = vd.k_d * np.maximum(st.e0 + s, 0.0) - vd.k_d * np.maximum(st.e0, 0.0)
+        return -B.T @ dT  # CW pulled up (+dT), MW down (-dT)
+
+    u, v, a = st.u2[free].copy(), np.zeros(len(free)), np.zeros(len(free))
+    y, yv, ya = st.y_panto.copy(), np.zeros(ns), np.zeros(ns)
+    speed = vd.speed
+    nsteps = int(math.ceil((x1 - x0) / (speed * dt)))
+    if max_steps is not None:
+        nsteps = min(nsteps, max_steps)
+    every = max(1, int(round(run.record_dt / dt)))
+    nrec = max(1, nsteps // every)
+    fc_rec = np.zeros((1, nrec))
+    pan_rec = np.zeros((1, nrec, ns), dtype=np.float32)
+    mast_rec = np.zeros((1, nrec, len(mesh.mast_nodes)), dtype=np.float32)
+    fsum, n_an, n_loss, worst_iter, status = 0.0, 0, 0, 0, 0
+    for step in range(nsteps):
+        xp = x0 + speed * (step + 1) * dt
+        nrow, ycw0 = contact_row(xp)
+        b = M @ (a0 * u + a2 * v + a) + C @ (a1 * u + v)
+        bp = Mp @ (a0 * y + a2 * yv + ya) + Cp @ (a1 * y + yv) + fup
+        w = u + dt * v + 0.25 * dt * dt * a
+        z = y + dt * yv + 0.25 * dt * dt * ya
+        for it in range(1, run.max_iterations + 1):
+            fc = vd.k_c * max(0.0, z[0] - (ycw0 + nrow @ w))
+            w_new = lu.solve(b + dropper_force(w) + vd.k_d * (B.T @ (B @ w)) + fc * nrow)
+            fc = vd.k_c * max(0.0, z[0] - (ycw0 + nrow @ w_new))
+            z_new = np.linalg.solve(Ap, bp + head * (vd.k_c * z[0] - fc))
+            change = max(np.max(np.abs(w_new - w)), np.max(np.abs(z_new - z)))
+            w, z = w_new, z_new
+            if change <= run.tolerance:
+                break
+        else:
+            status |= ks.STATUS_NOT_CONVERGED
+        worst_iter = max(worst_iter, it)
+        a_new = a0 * (w - u - dt * v) - a
+        v = a1 * (w - u) - v
+        u, a = w, a_new
+        ya_new = a0 * (z - y - dt * yv) - ya
+        yv = a1 * (z - y) - yv
+        y, ya = z, ya_new
+        fc = vd.k_c * max(0.0, y[0] - (ycw0 + nrow @ u))
+        fsum += fc
+        if a_start <= xp <= a_end:
+            n_an += 1
+            n_loss += fc <= 0.0
+        if (step + 1) % every == 0:
+            j = (step + 1) // every - 1
+            if j < nrec:
+                fc_rec[0, j] = fsum / every
+                pan_rec[0, j] = y
+                mast_rec[0, j] = _mast_values(u, mesh, free)
+            fsum = 0.0
+            if not np.isfinite(y[0]) or abs(y[0]) > ks.DIVERGENCE_LIMIT:
+                status |= ks.STATUS_DIVERGED
+                break
+    wall = time.perf_counter() - t_start
+    return BatchResult(design=design, mesh=mesh, integrator="reference", dt=dt, record_dt=every * dt,
+                       speed_kmh=np.array([speed * 3.6]), nsteps=np.array([nsteps]), fc=fc_rec, panto=pan_rec,
+                       mast=mast_rec, n_analysis=np.array([n_an]), n_loss=np.array([n_loss]),
+                       max_iterations=np.array([worst_iter]), status=np.array([status]),
+                       static_contact_force=np.array([st.contact_force]), wall_s=wall)
+
+
+def _mast_values(u: np.ndarray, mesh, free: np.ndarray) -> np.ndarray:
+    """CW displacement at every mast (0 at the held line ends)."""
+    out = np.zeros(len(mesh.mast_nodes))
+    cw = dof(mesh.mast_nodes, CW)
+    is_free = np.isin(cw, free)
+    out[is_free] = u[np.searchsorted(free, cw[is_free])]
+    return out
