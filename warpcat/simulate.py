@@ -106,16 +106,21 @@ def choose_dt(prep: mdl.Prepared, requested: float | None) -> float:
 
 
 def _progress_printer(enabled: bool):
-    state = {"last": -1.0}
+    """Progress on stderr: a live line on a terminal, a line per quarter otherwise."""
+    tty = sys.stderr.isatty()
+    state = {"last": -100}
 
     def report(frac: float):
         if not enabled:
             return
         pct = int(100 * frac)
-        if pct >= state["last"] + 5 or frac >= 1.0:
+        if pct >= state["last"] + (5 if tty else 25) or frac >= 1.0:
             state["last"] = pct
-            print(f"\r  step 3 (transient): {pct:3d} %", end="" if frac < 1.0 else "\n",
-                  file=sys.stderr, flush=True)
+            if tty:
+                print(f"\r  step 3 (transient): {pct:3d} %", end="" if frac < 1.0 else "\n",
+                      file=sys.stderr, flush=True)
+            else:
+                print(f"  step 3 (transient): {pct:3d} %", file=sys.stderr, flush=True)
     return report
 
 

@@ -1,0 +1,210 @@
+"""Command line: ``warpcat validate | run | design show | bench | convergence``."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+import time
+
+from . import en50318 as en
+from .errors import DesignError, SolveError
+from .presets import ASSUMED, PRESETS, preset
+
+
+def _load(args):
+    from .design_io import load_design
+    if getattr(args, "design", None):
+        return load_design(args.design), args.design
+    name = getattr(args, "preset", None) or "en50318-2002"
+    return preset(name), name
+
+
+def _common(p: argparse.ArgumentParser, speed: bool = False) -> None:
+    p.add_argument("--design", metavar="FILE.toml", help="a design file (default: the preset)")
+    p.add_argument("--integrator", choices=["newmark", "explicit"], help="time integrator")
+    p.add_argument("--dt", type=float, help="time step [s] (default: the integrator's)")
+    p.add_argument("--elements", type=int, help="elements between droppers (default: the integrator's)")
+    p.add_argument("--device", default="cpu", help="Warp device, e.g. cpu or cuda:0")
+    p.add_argument("--rrd", metavar="FILE.rrd", help="log the traces to a rerun recording")
+
+
+def _apply(design, args):
+    run = design.run
+    if args.integrator:
+        run.integrator = args.integrator
+    if args.dt:
+        run.dt = args.dt
+    if args.elements:
+        run.elements_between_droppers = args.elements
+    if getattr(args, "speed", None):
+        run.speed_kmh = args.speed
+    return design.validate()
+
+
+def _settings(result, v: int) -> dict:
+    return {"speed_kmh": float(result.speed_kmh[v]), "integrator": result.integrator, "dt_s": result.dt,
+            "elements_between_droppers": result.mesh.elements_between_droppers,
+            "record_dt_s": result.record_dt, "static_contact_force_N": float(result.static_contact_force[v]),
+            "newmark_max_iterations": int(result.max_iterations[v]), "status": int(result.status[v])}
+
+
+def cmd_validate(args) -> int:
+    from .simulate import run_batch
+    design, source = _load(args)
+    design = _apply(design, args)
+    t0 = time.perf_counter()
+    print(f"warpcat validate: {source}, integrator {design.run.integrator}, both speeds in one batch",
+          file=sys.stderr)
+    result = run_batch(design, {"speed_kmh": [250.0, 300.0]}, device=args.device, progress=True)
+    tables, all_pass, out = [], True, []
+    for v, speed in enumerate((250, 300)):
+        if not result.ok(v):
+            print(f"{speed} km/h: variant flagged: {result.messages.get(v)}")
+            all_pass = False
+            continue
+        stats = en.run_statistics(result, v)
+        checks = en.check_ranges(stats, speed)
+        all_pass &= all(c.passed for c in checks)
+        paper = en.PAPER_250 if speed == 250 and source == "en50318-2002" else None
+        tables.append(en.format_table(speed, stats, paper))
+        out.append({**stats, **_settings(result, v)})
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for t in tables:
+            print(t)
+            print()
+        print(f"integrator {result.integrator}, dt {result.dt:.3g} s, "
+              f"{result.mesh.elements_between_droppers} elements between droppers, "
+              f"{result.mesh.ndof} dofs; step 3 took {result.wall_s:.1f} s, "
+              f"total {time.perf_counter() - t0:.1f} s")
+        if source == "en50318-2002":
+            print("assumed inputs (SPEC §3): " + ", ".join(sorted(ASSUMED)))
+        for v, why in result.messages.items():
+            print(f"flag: variant {v}: {why}")
+    if args.rrd:
+        from .rerun_log import log_batch
+        log_batch(result, args.rrd, labels=["250_kmh", "300_kmh"], tables=tables)
+    return 1 if (args.strict and not all_pass) else 0
+
+
+def cmd_run(args) -> int:
+    from .simulate import run_batch
+    design, source = _load(args)
+    design = _apply(design, args)
+    result = run_batch(design, device=args.device, progress=not args.json)
+    if not result.ok(0):
+        print(f"run failed: {result.messages.get(0)}", file=sys.stderr)
+        return 2
+    stats = en.run_statistics(result, 0)
+    if args.json:
+        print(json.dumps({**stats, **_settings(result, 0), "design": source}, indent=2))
+    else:
+        print(en.format_table(design.run.speed_kmh, stats))
+        print(f"integrator {result.integrator}, dt {result.dt:.3g} s, "
+              f"{result.mesh.elements_between_droppers} elements between droppers; "
+              f"step 3 took {result.wall_s:.1f} s")
+    if args.trace:
+        write_trace(result, 0, args.trace)
+    if args.rrd:
+        from .rerun_log import log_batch
+        log_batch(result, args.rrd, labels=[f"{design.run.speed_kmh:g}_kmh"])
+    return 0
+
+
+def write_trace(result, v: int, path: str) -> None:
+    """CSV of one variant's record: time, position, contact force raw/filtered, stages."""
+    n = result.nrec(v)
+    filt = en.lowpass(result.fc[v, :n], 1.0 / result.record_dt, result.design.run.filter_hz)
+    x = result.sample_x(v)
+    ns = result.panto.shape[2]
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t_s", "x_m", "contact_force_N", "contact_force_filtered_N"]
+                   + [f"stage{k}_y_m" for k in range(ns)])
+        for j in range(n):
+            w.writerow([f"{(j + 0.5) * result.record_dt:.6f}", f"{x[j]:.4f}", f"{result.fc[v, j]:.4f}",
+                        f"{filt[j]:.4f}"] + [f"{result.panto[v, j, k]:.6f}" for k in range(ns)])
+
+
+def cmd_design(args) -> int:
+    from .design_io import design_to_toml, load_design
+    if args.design:
+        print(design_to_toml(load_design(args.design)), end="")
+    else:
+        name = args.name or "en50318-2002"
+        print(f"# warpcat design: preset {name}; values marked 'assumed' are documented in SPEC §3")
+        print(design_to_toml(preset(name), ASSUMED if name == "en50318-2002" else None), end="")
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from .bench import bench
+    bench(batches=args.batches, steps=args.steps, device=args.device, reference=not args.no_reference)
+    return 0
+
+
+def cmd_convergence(args) -> int:
+    from .convergence import mesh_study
+    design, _ = _load(args)
+    mesh_study(design, speeds=args.speeds, integrators=args.integrators, meshes=args.meshes)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="warpcat", description="Batched pantograph-catenary simulator")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("validate", help="EN 50318:2002 Validation 1 at 250 and 300 km/h")
+    _common(p)
+    p.add_argument("--strict", action="store_true", help="exit status 1 when a quantity is outside its range")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("run", help="one run")
+    p.add_argument("--preset", choices=sorted(PRESETS), default=None)
+    _common(p)
+    p.add_argument("--speed", type=float, help="pantograph speed [km/h]")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--trace", metavar="OUT.csv", help="write the recorded traces as CSV")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("design", help="design files")
+    dsub = p.add_subparsers(dest="action", required=True)
+    q = dsub.add_parser("show", help="print a preset or a design file as TOML")
+    q.add_argument("name", nargs="?", choices=sorted(PRESETS))
+    q.add_argument("--design", metavar="FILE.toml")
+    q.set_defaults(func=cmd_design)
+
+    p = sub.add_parser("bench", help="variant-steps per second for batch sizes and integrators")
+    p.add_argument("--batches", type=int, nargs="+", default=None, help="batch sizes (default 1 16 256, +1024 on a GPU)")
+    p.add_argument("--steps", type=int, default=200, help="time steps per measurement")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--no-reference", action="store_true", help="skip the SciPy reference")
+    p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("convergence", help="mesh-convergence study of the reference case")
+    p.add_argument("--design", metavar="FILE.toml")
+    p.add_argument("--speeds", type=float, nargs="+", default=[250.0, 300.0])
+    p.add_argument("--integrators", nargs="+", default=["newmark", "explicit"])
+    p.add_argument("--meshes", type=int, nargs="+", default=[4, 8, 15, 30])
+    p.set_defaults(func=cmd_convergence)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (DesignError, SolveError) as e:
+        print(f"warpcat: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("warpcat: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
