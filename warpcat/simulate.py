@@ -68,6 +68,8 @@ class BatchResult:
     """Wall time of the time loop [s]."""
     prepare_s: float = 0.0
     """Wall time of the statics and set-up [s]."""
+    device_bytes: int = 0
+    """Memory of the batch's device arrays [bytes]."""
 
     @property
     def nvariant(self) -> int:
@@ -171,9 +173,10 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
             continue
         u0[v], yp0[v], fc_static[v] = st.u2, st.y_panto, st.contact_force
         nsteps[v] = int(math.ceil((x1 - x0) / (speeds[v] / 3.6 * dt)))
+    # the recorder is sized for the whole run even when max_steps cuts it short (benchmarks)
+    nrec = max(1, int(nsteps.max()) // every)
     if max_steps is not None:
         nsteps = np.minimum(nsteps, max_steps).astype(np.int32)
-    nrec = max(1, int(nsteps.max()) // every)
 
     dev = wp.get_device(device)
     dm = mdl.device_mesh(mesh, dev)
@@ -220,6 +223,9 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
             wp.launch(explicit_steps, dim=count, device=dev,
                       inputs=[dm, params, st, rec, v0, step0, n, wp.float64(dt)])
     prepare_s = time.perf_counter() - t_prep
+    device_bytes = _bytes(dm) + _bytes(params) + _bytes(st) + _bytes(rec)
+    if integrator == "newmark":
+        device_bytes += band.capacity + work.capacity
 
     total = int(nsteps.max())
     chunk = max(1, min(total, max(200, total // 40)))
@@ -264,4 +270,10 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
                        speed_kmh=speeds, nsteps=nsteps, fc=rec.fc.numpy(), panto=rec.panto.numpy(),
                        mast=rec.mast.numpy(), n_analysis=st.n_analysis.numpy(), n_loss=st.n_loss.numpy(),
                        max_iterations=st.max_iter.numpy(), status=status, messages=messages,
-                       static_contact_force=fc_static, wall_s=wall, prepare_s=prepare_s)
+                       static_contact_force=fc_static, wall_s=wall, prepare_s=prepare_s,
+                       device_bytes=device_bytes)
+
+
+def _bytes(struct) -> int:
+    """Bytes held by the arrays of a Warp struct instance."""
+    return sum(a.capacity for a in vars(struct).values() if isinstance(a, wp.array))

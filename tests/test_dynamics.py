@@ -1,0 +1,117 @@
+"""Step 3: the Warp drivers against the SciPy reference, each other, and themselves."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from warpcat import en50318 as en
+from warpcat.errors import DesignError
+from warpcat.kernels.structs import STATUS_DIVERGED, STATUS_INVALID
+from warpcat.presets import preset
+from warpcat.reference import reference_run
+from warpcat.simulate import run_batch
+
+
+@pytest.fixture(scope="module")
+def design():
+    return preset("en50318-2002")
+
+
+def test_newmark_kernel_matches_scipy_reference_step_by_step(design):
+    """Same model, mesh, dt and iteration tolerance: the traces agree to round-off."""
+    steps = 2000
+    w = run_batch(design, integrator="newmark", max_steps=steps)
+    r = reference_run(design, max_steps=steps)
+    n = steps // round(w.record_dt / w.dt)
+    assert np.max(np.abs(w.fc[0, :n] - r.fc[0, :n])) < 1e-6 * np.max(np.abs(r.fc[0, :n]))
+    assert np.allclose(w.panto[0, :n], r.panto[0, :n], rtol=0, atol=1e-7)
+    assert np.allclose(w.mast[0, :n], r.mast[0, :n], rtol=0, atol=1e-7)
+
+
+@pytest.fixture(scope="module")
+def full_runs(design):
+    """The reference case at 250 km/h, each integrator on its default mesh."""
+    runs = {
+        "newmark": run_batch(design, integrator="newmark"),
+        "explicit": run_batch(design, integrator="explicit"),
+        "reference": reference_run(design),
+    }
+    return {k: en.run_statistics(r, 0) for k, r in runs.items()} | {"_runs": runs}
+
+
+@pytest.mark.parametrize("other", ["explicit", "reference"])
+def test_integrators_agree_on_the_reference_case(full_runs, other):
+    a, b = full_runs["newmark"], full_runs[other]
+    assert b["mean_N"] == pytest.approx(a["mean_N"], rel=0.005)
+    assert b["std_N"] == pytest.approx(a["std_N"], rel=0.01)
+    assert b["max_N"] == pytest.approx(a["max_N"], rel=0.05)
+    assert b["min_N"] == pytest.approx(a["min_N"], rel=0.05)
+    assert abs(b["uplift_mm"] - a["uplift_mm"]) < 1.0
+    assert b["contact_loss_pct"] == a["contact_loss_pct"]
+
+
+def test_default_meshes_and_steps(full_runs):
+    runs = full_runs["_runs"]
+    assert runs["newmark"].mesh.elements_between_droppers == 8
+    assert runs["explicit"].mesh.elements_between_droppers == 30
+    assert runs["explicit"].dt < runs["newmark"].dt
+    assert runs["newmark"].max_iterations[0] < 20
+
+
+def test_explicit_step_above_the_limit_is_refused(design):
+    with pytest.raises(DesignError) as e:
+        run_batch(design, integrator="explicit", dt=1e-2, max_steps=1)
+    assert "run.dt" in str(e.value) and "stability limit" in str(e.value)
+
+
+PERTURBED = {
+    "speed_kmh": [250, 300, 200, 250, 280, 250, 230, 260],
+    "cw_tension": [20000, 20000, 18000, 22000, 20000, 20000, 19000, 21000],
+    "mw_density": [1.07, 1.07, 1.07, 1.2, 1.07, 1.0, 1.07, 1.1],
+    "stage_mass": [[7.2, 15.0]] * 4 + [[6.0, 15.0], [7.2, 12.0], [8.0, 16.0], [7.2, 15.0]],
+    "uplift_force": [120, 120, 120, 120, 110, 130, 120, 125],
+}
+
+
+@pytest.mark.parametrize("integrator", ["newmark", "explicit"])
+def test_variant_in_a_batch_equals_the_variant_alone(design, integrator):
+    steps = 600
+    rng = np.random.default_rng(3)
+    over = dict(PERTURBED)
+    over["dropper_offset"] = rng.uniform(-0.01, 0.01, size=(8, 90))
+    batch = run_batch(design, over, integrator=integrator, max_steps=steps)
+    for k in (0, 3, 6):
+        alone = run_batch(design, {name: [np.asarray(v)[k]] for name, v in over.items()},
+                          integrator=integrator, dt=batch.dt, max_steps=steps)
+        n = batch.nrec(k)
+        assert n > 0
+        assert np.allclose(batch.fc[k, :n], alone.fc[0, :n], rtol=1e-9, atol=1e-9)
+        assert np.array_equal(batch.panto[k, :n], alone.panto[0, :n])
+
+
+def test_bad_variants_are_flagged_and_the_rest_finish(design):
+    over = {"uplift_force": [120.0, 1.0e7, 120.0], "cw_tension": [20000.0, 20000.0, -1.0]}
+    r = run_batch(design, over, integrator="newmark", max_steps=400)
+    assert r.status[0] == 0
+    assert r.status[1] & STATUS_DIVERGED and "diverged" in r.messages[1]
+    assert r.status[2] & STATUS_INVALID and "cw_tension[2] = -1.0" in r.messages[2]
+    alone = run_batch(design, integrator="newmark", max_steps=400)
+    n = r.nrec(0)
+    assert np.allclose(r.fc[0, :n], alone.fc[0, :n], rtol=1e-12)
+
+
+def test_low_uplift_loses_contact(design):
+    d = copy.deepcopy(design)
+    d.pantograph.uplift_force = 40.0
+    d.run.speed_kmh = 300.0
+    r = run_batch(d, integrator="newmark", elements=4)
+    s = en.run_statistics(r, 0)
+    assert s["contact_loss_pct"] > 0.0
+    assert r.n_loss[0] > 0
+
+
+def test_memory_of_1024_variants_stays_below_2_gib(design):
+    for integrator in ("newmark", "explicit"):
+        r = run_batch(design, {"speed_kmh": [250.0] * 1024}, integrator=integrator, max_steps=1)
+        assert r.device_bytes < 2 * 2**30, (integrator, r.device_bytes)
