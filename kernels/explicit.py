@@ -42,7 +42,9 @@ def explicit_steps(m: DeviceMesh, p: Params, s: State, r: Record, v0: int, step0
     EI_cw = p.bending[ib, 0]
     EI_mw = p.bending[ib, 1]
     im = row(p.lumped_mass, v)
-    ip = row(p.stage_m, v)
+    ipm = row(p.stage_m, v)
+    ipk = row(p.stage_k, v)
+    ipr = row(p.stage_r, v)
     speed = p.speed[v % p.speed.shape[0]]
     uplift = p.uplift[v % p.uplift.shape[0]]
     last = wp.min(step0 + nsteps, s.nsteps[v])
@@ -67,14 +69,14 @@ def explicit_steps(m: DeviceMesh, p: Params, s: State, r: Record, v0: int, step0
                 fk = -fc
             if k == ns - 1:
                 fk = fk + uplift
-                fk = fk - p.stage_k[ip, k] * s.yp[v, k] - p.stage_r[ip, k] * s.vp[v, k]
+                fk = fk - p.stage_k[ipk, k] * s.yp[v, k] - p.stage_r[ipr, k] * s.vp[v, k]
             else:
-                fk = fk - p.stage_k[ip, k] * (s.yp[v, k] - s.yp[v, k + 1]) \
-                    - p.stage_r[ip, k] * (s.vp[v, k] - s.vp[v, k + 1])
+                fk = fk - p.stage_k[ipk, k] * (s.yp[v, k] - s.yp[v, k + 1]) \
+                    - p.stage_r[ipr, k] * (s.vp[v, k] - s.vp[v, k + 1])
             if k > 0:
-                fk = fk + p.stage_k[ip, k - 1] * (s.yp[v, k - 1] - s.yp[v, k]) \
-                    + p.stage_r[ip, k - 1] * (s.vp[v, k - 1] - s.vp[v, k])
-            s.ap[v, k] = fk / p.stage_m[ip, k]
+                fk = fk + p.stage_k[ipk, k - 1] * (s.yp[v, k - 1] - s.yp[v, k]) \
+                    + p.stage_r[ipr, k - 1] * (s.vp[v, k - 1] - s.vp[v, k])
+            s.ap[v, k] = fk / p.stage_m[ipm, k]
         for k in range(ns):
             s.vp[v, k] = s.vp[v, k] + dt * s.ap[v, k]
             s.yp[v, k] = s.yp[v, k] + dt * s.vp[v, k]

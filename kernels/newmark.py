@@ -46,21 +46,23 @@ def pantograph_solve(p: Params, s: State, v: int, a0: f64, a1: f64, a2: f64, kc:
     tridiagonal Newmark system with kc on the head. Writes s.pw[v, 3 ns + k]; returns the
     largest change of position [m]."""
     ns = s.yp.shape[1]
-    ip = row(p.stage_m, v)
+    im = row(p.stage_m, v)
+    ik = row(p.stage_k, v)
+    ir = row(p.stage_r, v)
     # pw layout: [0, ns) diagonal, [ns, 2ns) super-diagonal, [2ns, 3ns) rhs, [3ns, 4ns) result
     for k in range(ns):
-        kk = p.stage_k[ip, k] + a1 * p.stage_r[ip, k]
-        d = a0 * p.stage_m[ip, k] + kk
+        kk = p.stage_k[ik, k] + a1 * p.stage_r[ir, k]
+        d = a0 * p.stage_m[im, k] + kk
         if k > 0:
-            d = d + p.stage_k[ip, k - 1] + a1 * p.stage_r[ip, k - 1]
-        rhs = p.stage_m[ip, k] * (a0 * s.yp[v, k] + a2 * s.vp[v, k] + s.ap[v, k])
+            d = d + p.stage_k[ik, k - 1] + a1 * p.stage_r[ir, k - 1]
+        rhs = p.stage_m[im, k] * (a0 * s.yp[v, k] + a2 * s.vp[v, k] + s.ap[v, k])
         # damper terms C (a1 y + v) with the chain's incidence
         dv = a1 * s.yp[v, k] + s.vp[v, k]
-        rhs = rhs + p.stage_r[ip, k] * dv
+        rhs = rhs + p.stage_r[ir, k] * dv
         if k + 1 < ns:
-            rhs = rhs - p.stage_r[ip, k] * (a1 * s.yp[v, k + 1] + s.vp[v, k + 1])
+            rhs = rhs - p.stage_r[ir, k] * (a1 * s.yp[v, k + 1] + s.vp[v, k + 1])
         if k > 0:
-            rhs = rhs + p.stage_r[ip, k - 1] * (dv - (a1 * s.yp[v, k - 1] + s.vp[v, k - 1]))
+            rhs = rhs + p.stage_r[ir, k - 1] * (dv - (a1 * s.yp[v, k - 1] + s.vp[v, k - 1]))
         if k == 0:
             d = d + kc
             rhs = rhs + kc * s.pw[v, 3 * ns] - fc

@@ -53,8 +53,8 @@ def test_integrators_agree_on_the_reference_case(full_runs, other):
 
 def test_default_meshes_and_steps(full_runs):
     runs = full_runs["_runs"]
-    assert runs["newmark"].mesh.elements_between_droppers == 8
-    assert runs["explicit"].mesh.elements_between_droppers == 30
+    assert runs["newmark"].mesh.elements_between_droppers == 30
+    assert runs["explicit"].mesh.elements_between_droppers == 60
     assert runs["explicit"].dt < runs["newmark"].dt
     assert runs["newmark"].max_iterations[0] < 20
 
@@ -71,6 +71,11 @@ PERTURBED = {
     "mw_density": [1.07, 1.07, 1.07, 1.2, 1.07, 1.0, 1.07, 1.1],
     "stage_mass": [[7.2, 15.0]] * 4 + [[6.0, 15.0], [7.2, 12.0], [8.0, 16.0], [7.2, 15.0]],
     "uplift_force": [120, 120, 120, 120, 110, 130, 120, 125],
+    "stage_damping": [[10.0, 90.0]] * 5 + [[12.0, 80.0], [10.0, 90.0], [10.0, 100.0]],
+    "stage_stiffness": [[4200.0, 50.0]] * 6 + [[4000.0, 60.0], [4200.0, 50.0]],
+    "steady_arm_mass": [1.0, 1.0, 1.2, 1.0, 1.0, 0.8, 1.0, 1.0],
+    "contact_stiffness": [5e4] * 7 + [6e4],
+    "dropper_stiffness": [1e5] * 6 + [1.2e5, 1e5],
 }
 
 
@@ -115,3 +120,21 @@ def test_memory_of_1024_variants_stays_below_2_gib(design):
     for integrator in ("newmark", "explicit"):
         r = run_batch(design, {"speed_kmh": [250.0] * 1024}, integrator=integrator, max_steps=1)
         assert r.device_bytes < 2 * 2**30, (integrator, r.device_bytes)
+
+
+def test_newmark_is_second_order_in_dt(design):
+    """Head and mast displacement at fixed sample times against a 4x finer step."""
+    d = copy.deepcopy(design)
+    d.run.record_dt = 2e-3
+    t_end = 0.5
+    traces = {}
+    for dt in (5e-4, 2.5e-4, 1.25e-4, 3.125e-5):
+        r = run_batch(d, integrator="newmark", elements=4, dt=dt, max_steps=int(round(t_end / dt)))
+        n = int(round(t_end / d.run.record_dt))
+        traces[dt] = np.concatenate([r.panto[0, :n, 0], r.mast[0, :n, 1]]).astype(np.float64)
+    ref = traces.pop(3.125e-5)
+    err = [np.max(np.abs(tr - ref)) for tr in traces.values()]
+    order = np.log2(np.array(err[:-1]) / np.array(err[1:]))
+    assert err[-1] < 1e-5  # metres
+    print("newmark dt errors", err, "orders", order)
+    assert order[-1] == pytest.approx(2.0, abs=0.35), (err, order)

@@ -189,7 +189,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--design", metavar="FILE.toml")
     p.add_argument("--speeds", type=float, nargs="+", default=[250.0, 300.0])
     p.add_argument("--integrators", nargs="+", default=["newmark", "explicit"])
-    p.add_argument("--meshes", type=int, nargs="+", default=[4, 8, 15, 30])
+    p.add_argument("--meshes", type=int, nargs="+", default=[4, 8, 15, 30, 60])
     p.set_defaults(func=cmd_convergence)
     return ap
 

@@ -22,9 +22,9 @@ from .params import Variants
 from .spec import Design
 from .statics import StaticState, static_state
 
-DEFAULT_ELEMENTS = {"newmark": 8, "explicit": 30}
+DEFAULT_ELEMENTS = {"newmark": 30, "explicit": 60}
 """Default elements between droppers per integrator, from the mesh-convergence study (README)."""
-DEFAULT_NEWMARK_DT = 5.0e-4
+DEFAULT_NEWMARK_DT = 2.5e-4
 """Default Newmark time step [s], from the dt-convergence study (README)."""
 
 
