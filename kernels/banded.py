@@ -52,3 +52,49 @@ def ldlt_solve_kernel(band: wp.array3d(dtype=f64), x: wp.array2d(dtype=f64)):
     """Solve for every row of x with factor band[tid % nfactor] (for tests)."""
     v = wp.tid()
     ldlt_solve(band, v % band.shape[0], x, v)
+
+
+@wp.func
+def ldlt_forward(band: wp.array3d(dtype=f64), b: int, f: wp.array2d(dtype=f64), q: wp.array2d(dtype=f64),
+                 y: wp.array2d(dtype=f64), v: int):
+    """y[v] = L^-1 (f[v] + q[v]) with the factor band[b]."""
+    n = band.shape[1]
+    p = band.shape[2] - 1
+    for i in range(wp.min(p, n)):
+        acc = f[v, i] + q[v, i]
+        for k in range(0, i):
+            acc = acc - band[b, i, i - k] * y[v, k]
+        y[v, i] = acc
+    if p == 5:  # the catenary's half-bandwidth: unrolled
+        for i in range(5, n):
+            y[v, i] = f[v, i] + q[v, i] - band[b, i, 1] * y[v, i - 1] - band[b, i, 2] * y[v, i - 2] \
+                - band[b, i, 3] * y[v, i - 3] - band[b, i, 4] * y[v, i - 4] - band[b, i, 5] * y[v, i - 5]
+    else:
+        for i in range(p, n):
+            acc = f[v, i] + q[v, i]
+            for k in range(i - p, i):
+                acc = acc - band[b, i, i - k] * y[v, k]
+            y[v, i] = acc
+
+
+@wp.func
+def ldlt_backward_update(band: wp.array3d(dtype=f64), b: int, y: wp.array2d(dtype=f64),
+                         x: wp.array2d(dtype=f64), v: int) -> f64:
+    """x[v] = L^-T D^-1 y[v], overwriting the previous iterate in x[v]; returns the largest
+    change of any entry."""
+    n = band.shape[1]
+    p = band.shape[2] - 1
+    change = f64(0.0)
+    for ii in range(n):
+        i = n - 1 - ii
+        acc = y[v, i] / band[b, i, 0]
+        if p == 5 and i + 5 < n:  # the catenary's half-bandwidth: unrolled
+            acc = acc - band[b, i + 1, 1] * x[v, i + 1] - band[b, i + 2, 2] * x[v, i + 2] \
+                - band[b, i + 3, 3] * x[v, i + 3] - band[b, i + 4, 4] * x[v, i + 4] \
+                - band[b, i + 5, 5] * x[v, i + 5]
+        else:
+            for k in range(i + 1, wp.min(n, i + p + 1)):
+                acc = acc - band[b, k, k - i] * x[v, k]
+        change = wp.max(change, wp.abs(acc - x[v, i]))
+        x[v, i] = acc
+    return change

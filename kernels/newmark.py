@@ -10,7 +10,7 @@ by more than `tol` [m] (or `max_iter` is reached: the variant is flagged).
 
 import warp as wp
 
-from .banded import ldlt_solve
+from .banded import ldlt_backward_update, ldlt_forward
 from .elements import beam_apply_mass, beam_apply_stiffness
 from .shared import add_contact_load, add_dropper_loads, contact_at, record_step, row
 from .structs import STATUS_DIVERGED, STATUS_NOT_CONVERGED, DeviceMesh, Params, Record, State
@@ -90,11 +90,28 @@ def pantograph_solve(p: Params, s: State, v: int, a0: f64, a1: f64, a2: f64, kc:
     return change
 
 
+@wp.func
+def clear_loads(m: DeviceMesh, s: State, v: int, q: wp.array2d(dtype=f64)):
+    """Zero the dofs that add_dropper_loads and add_contact_load wrote to."""
+    for d in range(m.dropper_node.shape[0]):
+        i = 4 * m.dropper_node[d]
+        q[v, i] = f64(0.0)
+        q[v, i + 2] = f64(0.0)
+    i0 = 4 * s.elem[v]
+    q[v, i0] = f64(0.0)
+    q[v, i0 + 1] = f64(0.0)
+    q[v, i0 + 4] = f64(0.0)
+    q[v, i0 + 5] = f64(0.0)
+
+
 @wp.kernel
 def newmark_steps(m: DeviceMesh, p: Params, s: State, r: Record, band: wp.array3d(dtype=f64),
-                  g: wp.array2d(dtype=f64), v0: int, step0: int, nsteps: int, dt: f64, tol: f64,
-                  max_iter: int):
-    """Advance variants v0 + tid by up to `nsteps` Newmark steps of size dt [s]."""
+                  g: wp.array2d(dtype=f64), q: wp.array2d(dtype=f64), v0: int, step0: int, nsteps: int,
+                  dt: f64, tol: f64, max_iter: int):
+    """Advance variants v0 + tid by up to `nsteps` Newmark steps of size dt [s].
+
+    Work arrays: g holds L^-1 of the right-hand side, q the iteration's dropper and contact
+    loads (zero elsewhere, cleared after use)."""
     v = v0 + wp.tid()
     if s.status[v] & STATUS_DIVERGED != 0:
         return
@@ -131,6 +148,8 @@ def newmark_steps(m: DeviceMesh, p: Params, s: State, r: Record, band: wp.array3
             for k in range(m.mast_node.shape[0]):
                 i = 4 * m.mast_node[k]
                 s.f[v, i] = s.f[v, i] + p.k_sa * (ck_u * s.u[v, i] + ck_v * s.v[v, i])
+        for k in range(m.fixed_dof.shape[0]):
+            s.f[v, m.fixed_dof[k]] = f64(0.0)
         for k in range(ns):
             s.pw[v, 3 * ns + k] = s.yp[v, k] + dt * s.vp[v, k] + f64(0.25) * dt * dt * s.ap[v, k]
         niter = int(0)
@@ -143,18 +162,11 @@ def newmark_steps(m: DeviceMesh, p: Params, s: State, r: Record, band: wp.array3
             s.yp[v, 0] = s.pw[v, 3 * ns]
             fc = contact_at(m, p, s, v, s.w, xp)
             s.yp[v, 0] = y_head
-            for i in range(ndof):
-                g[v, i] = s.f[v, i]
-            add_dropper_loads(m, p, v, s.w, g, kd)
-            add_contact_load(m, s, v, g, xp, fc)
-            for i in range(ndof):
-                if m.fixed[i] != 0:
-                    g[v, i] = f64(0.0)
-            ldlt_solve(band, fb, g, v)
-            change = f64(0.0)
-            for i in range(ndof):
-                change = wp.max(change, wp.abs(g[v, i] - s.w[v, i]))
-                s.w[v, i] = g[v, i]
+            add_dropper_loads(m, p, v, s.w, q, kd)
+            add_contact_load(m, s, v, q, xp, fc)
+            ldlt_forward(band, fb, s.f, q, g, v)
+            clear_loads(m, s, v, q)
+            change = ldlt_backward_update(band, fb, g, s.w, v)
             # pantograph with the contact force of the updated catenary
             s.yp[v, 0] = s.pw[v, 3 * ns]
             fc = contact_at(m, p, s, v, s.w, xp)

@@ -31,15 +31,16 @@ def contact_at(m: DeviceMesh, p: Params, s: State, v: int, x: wp.array2d(dtype=f
 
 @wp.func
 def add_contact_load(m: DeviceMesh, s: State, v: int, out: wp.array2d(dtype=f64), xp: f64, fc: f64):
-    """Add the contact force fc [N], pushing the CW up at xp, to out[v] (element s.elem[v])."""
+    """Add the contact force fc [N], pushing the CW up at xp, to out[v] (element s.elem[v]);
+    nothing lands on held dofs."""
     e = s.elem[v]
     h = m.x[e + 1] - m.x[e]
     n = hermite((xp - m.x[e]) / h, h)
     i0 = 4 * e
-    out[v, i0] = out[v, i0] + fc * n[0]
-    out[v, i0 + 1] = out[v, i0 + 1] + fc * n[1]
-    out[v, i0 + 4] = out[v, i0 + 4] + fc * n[2]
-    out[v, i0 + 5] = out[v, i0 + 5] + fc * n[3]
+    for j in range(4):
+        i = i0 + j + 2 * (j // 2)
+        if m.fixed[i] == 0:
+            out[v, i] = out[v, i] + fc * n[j]
 
 
 @wp.func

@@ -26,6 +26,8 @@ class DeviceMesh:
     """Node of each mast, shape (nmast,)."""
     fixed: wp.array(dtype=int)
     """1 for dofs held at their static value, shape (ndof,)."""
+    fixed_dof: wp.array(dtype=int)
+    """Indices of the held dofs, shape (nfixed,)."""
 
 
 @wp.struct

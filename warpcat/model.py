@@ -161,6 +161,7 @@ def device_mesh(mesh: Mesh, device) -> ks.DeviceMesh:
     dm.dropper_node = wp.array(mesh.dropper_nodes.astype(np.int32), dtype=int, device=device)
     dm.mast_node = wp.array(mesh.mast_nodes.astype(np.int32), dtype=int, device=device)
     dm.fixed = wp.array(fixed, dtype=int, device=device)
+    dm.fixed_dof = wp.array(mesh.fixed_dofs.astype(np.int32), dtype=int, device=device)
     return dm
 
 

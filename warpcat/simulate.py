@@ -211,10 +211,11 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         band = wp.array(mdl._rows(prep, bands), dtype=wp.float64, device=dev)
         wp.launch(ldlt_factor, dim=band.shape[0], inputs=[band], device=dev)
         work = wp.zeros((nv, ndof), dtype=wp.float64, device=dev)
+        loads = wp.zeros((nv, ndof), dtype=wp.float64, device=dev)
 
         def launch(v0, count, step0, n):
             wp.launch(newmark_steps, dim=count, device=dev,
-                      inputs=[dm, params, st, rec, band, work, v0, step0, n, wp.float64(dt),
+                      inputs=[dm, params, st, rec, band, work, loads, v0, step0, n, wp.float64(dt),
                               wp.float64(run.tolerance), run.max_iterations])
     else:
         from .kernels.explicit import explicit_steps
@@ -225,7 +226,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     prepare_s = time.perf_counter() - t_prep
     device_bytes = _bytes(dm) + _bytes(params) + _bytes(st) + _bytes(rec)
     if integrator == "newmark":
-        device_bytes += band.capacity + work.capacity
+        device_bytes += band.capacity + work.capacity + loads.capacity
 
     total = int(nsteps.max())
     chunk = max(1, min(total, max(200, total // 40)))
