@@ -1,5 +1,5 @@
 """Float64 SciPy reference of the linearised model: Newmark average acceleration with the
-consistent mass, assembled sparse matrices and a sparse LU, one variant at a time.
+consistent mass, assembled sparse matrices and LAPACK's banded Cholesky, one variant at a time.
 
 Slow and plain on purpose: it shares with the Warp drivers only the model (the element
 matrices of ``warpcat.assembly`` and the statics), not the kernels, the band solver or the
@@ -12,7 +12,7 @@ import math
 import time
 
 import numpy as np
-import scipy.sparse.linalg as spla
+import scipy.linalg as sla
 
 from . import assembly as asm
 from .kernels import structs as ks
@@ -62,7 +62,7 @@ def reference_run(design: Design, *, speed_kmh: float | None = None, elements: i
     B = asm.dropper_incidence(mesh)[:, free]
     C = vd.alpha * M + vd.beta * K
     a0, a1, a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
-    lu = spla.splu((K + vd.k_d * (B.T @ B) + a0 * M + a1 * C).tocsc())
+    chol = _cholesky_banded(K + vd.k_d * (B.T @ B) + a0 * M + a1 * C)
     Kp, Cp, Mp = _chain(vd.stage_k), _chain(vd.stage_r), np.diag(vd.stage_m)
     ns = len(vd.stage_m)
     head = np.zeros(ns)
@@ -102,7 +102,7 @@ def reference_run(design: Design, *, speed_kmh: float | None = None, elements: i
         z = y + dt * yv + 0.25 * dt * dt * ya
         for it in range(1, run.max_iterations + 1):
             fc = vd.k_c * max(0.0, z[0] - (ycw0 + nrow @ w))
-            w_new = lu.solve(b + dropper_force(w) + vd.k_d * (B.T @ (B @ w)) + fc * nrow)
+            w_new = sla.cho_solve_banded((chol, False), b + dropper_force(w) + vd.k_d * (B.T @ (B @ w)) + fc * nrow)
             fc = vd.k_c * max(0.0, z[0] - (ycw0 + nrow @ w_new))
             z_new = np.linalg.solve(Ap, bp + head * (vd.k_c * z[0] - fc))
             change = max(np.max(np.abs(w_new - w)), np.max(np.abs(z_new - z)))
@@ -139,6 +139,16 @@ def reference_run(design: Design, *, speed_kmh: float | None = None, elements: i
                        mast=mast_rec, n_analysis=np.array([n_an]), n_loss=np.array([n_loss]),
                        max_iterations=np.array([worst_iter]), status=np.array([status]),
                        static_contact_force=np.array([st.contact_force]), wall_s=wall)
+
+
+def _cholesky_banded(A) -> np.ndarray:
+    """LAPACK banded Cholesky factor (upper form) of the symmetric sparse matrix A."""
+    C = A.tocoo()
+    up = C.col >= C.row
+    u = int(np.max(C.col[up] - C.row[up]))
+    ab = np.zeros((u + 1, A.shape[0]))
+    np.add.at(ab, (u + C.row[up] - C.col[up], C.col[up]), C.data[up])
+    return sla.cholesky_banded(ab, lower=False)
 
 
 def _mast_values(u: np.ndarray, mesh, free: np.ndarray) -> np.ndarray:
