@@ -1,1 +1,32 @@
-"""warpcat: batched pantograph-catenary interaction simulator."""
+"""warpcat: batched pantograph-catenary interaction simulator (Warp kernels, EN 50318).
+
+Data flow: design spec -> mesh -> statics (steps 1, 2) -> batched Model/State on the
+device -> integrate (step 3) -> EN 50318 post-processing -> table and rerun log.
+"""
+
+from .design_io import design_to_toml, load_design
+from .en50318 import check_ranges, format_table, run_statistics
+from .errors import DesignError, SolveError
+from .mesh import Mesh, build_mesh
+from .params import PARAMETERS, make_variants
+from .presets import ASSUMED, preset
+from .spec import (Catenary, Damping, Design, Droppers, Pantograph, PantographStage, Run,
+                   SteadyArm, Wire)
+
+__all__ = [
+    "ASSUMED", "PARAMETERS", "Catenary", "Damping", "Design", "DesignError", "Droppers", "Mesh",
+    "Pantograph", "PantographStage", "Run", "SolveError", "SteadyArm", "Wire", "build_mesh",
+    "check_ranges", "design_to_toml", "format_table", "load_design", "make_variants", "preset",
+    "run_batch", "reference_run", "run_statistics",
+]
+
+
+def __getattr__(name):
+    # the simulator and the reference import Warp; load them on first use
+    if name == "run_batch":
+        from .simulate import run_batch
+        return run_batch
+    if name == "reference_run":
+        from .reference import reference_run
+        return reference_run
+    raise AttributeError(name)
