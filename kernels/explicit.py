@@ -8,13 +8,13 @@ import warp as wp
 
 from .elements import beam_apply_stiffness
 from .shared import add_contact_load, add_dropper_loads, contact_at, record_step, row
-from .structs import STATUS_DIVERGED, DeviceMesh, Params, Record, State
+from .structs import STATUS_DIVERGED, Model, Params, Record, State
 
 f64 = wp.float64
 
 
 @wp.func
-def beam_forces(m: DeviceMesh, s: State, v: int, e: int, wire: int, EI: f64, T: f64, beta: f64):
+def beam_forces(m: Model, s: State, v: int, e: int, wire: int, EI: f64, T: f64, beta: f64):
     """Subtract K_e (u + beta v) of element e of `wire` from s.f[v]."""
     i0 = 4 * e + 2 * wire
     ue = wp.vec4d(s.u[v, i0] + beta * s.v[v, i0], s.u[v, i0 + 1] + beta * s.v[v, i0 + 1],
@@ -27,7 +27,7 @@ def beam_forces(m: DeviceMesh, s: State, v: int, e: int, wire: int, EI: f64, T: 
 
 
 @wp.kernel
-def explicit_steps(m: DeviceMesh, p: Params, s: State, r: Record, v0: int, step0: int, nsteps: int, dt: f64):
+def explicit_steps(m: Model, p: Params, s: State, r: Record, v0: int, step0: int, nsteps: int, dt: f64):
     """Advance variants v0 + tid by up to `nsteps` steps of size dt [s] from step `step0`."""
     v = v0 + wp.tid()
     if s.status[v] & STATUS_DIVERGED != 0:

@@ -13,13 +13,13 @@ import warp as wp
 from .banded import ldlt_backward_update, ldlt_forward
 from .elements import beam_apply_mass, beam_apply_stiffness
 from .shared import add_contact_load, add_dropper_loads, contact_at, record_step, row
-from .structs import STATUS_DIVERGED, STATUS_NOT_CONVERGED, DeviceMesh, Params, Record, State
+from .structs import STATUS_DIVERGED, STATUS_NOT_CONVERGED, Model, Params, Record, State
 
 f64 = wp.float64
 
 
 @wp.func
-def element_rhs(m: DeviceMesh, s: State, v: int, e: int, wire: int, rho: f64, EI: f64, T: f64,
+def element_rhs(m: Model, s: State, v: int, e: int, wire: int, rho: f64, EI: f64, T: f64,
                 cm_u: f64, cm_v: f64, ck_u: f64, ck_v: f64):
     """Add M_e (cm_u u + cm_v v + a) + K_e (ck_u u + ck_v v) of element e of `wire` to s.f[v]."""
     i0 = 4 * e + 2 * wire
@@ -91,7 +91,7 @@ def pantograph_solve(p: Params, s: State, v: int, a0: f64, a1: f64, a2: f64, kc:
 
 
 @wp.func
-def clear_loads(m: DeviceMesh, s: State, v: int, q: wp.array2d(dtype=f64)):
+def clear_loads(m: Model, s: State, v: int, q: wp.array2d(dtype=f64)):
     """Zero the dofs that add_dropper_loads and add_contact_load wrote to."""
     for d in range(m.dropper_node.shape[0]):
         i = 4 * m.dropper_node[d]
@@ -105,7 +105,7 @@ def clear_loads(m: DeviceMesh, s: State, v: int, q: wp.array2d(dtype=f64)):
 
 
 @wp.kernel
-def newmark_steps(m: DeviceMesh, p: Params, s: State, r: Record, band: wp.array3d(dtype=f64),
+def newmark_steps(m: Model, p: Params, s: State, r: Record, band: wp.array3d(dtype=f64),
                   g: wp.array2d(dtype=f64), q: wp.array2d(dtype=f64), v0: int, step0: int, nsteps: int,
                   dt: f64, tol: f64, max_iter: int):
     """Advance variants v0 + tid by up to `nsteps` Newmark steps of size dt [s].

@@ -3,7 +3,7 @@
 import warp as wp
 
 from .elements import contact_force, dropper_tension_change, hermite, locate
-from .structs import DIVERGENCE_LIMIT, STATUS_DIVERGED, DeviceMesh, Params, Record, State
+from .structs import DIVERGENCE_LIMIT, STATUS_DIVERGED, Model, Params, Record, State
 
 f64 = wp.float64
 
@@ -15,7 +15,7 @@ def row(a: wp.array2d(dtype=f64), v: int) -> int:
 
 
 @wp.func
-def contact_at(m: DeviceMesh, p: Params, s: State, v: int, x: wp.array2d(dtype=f64), xp: f64) -> f64:
+def contact_at(m: Model, p: Params, s: State, v: int, x: wp.array2d(dtype=f64), xp: f64) -> f64:
     """Contact force [N] with the CW displacement `x` (nv, ndof) and head position s.yp[v, 0];
     also moves s.elem[v] to the element under xp."""
     e = locate(m.x, s.elem[v], xp)
@@ -30,7 +30,7 @@ def contact_at(m: DeviceMesh, p: Params, s: State, v: int, x: wp.array2d(dtype=f
 
 
 @wp.func
-def add_contact_load(m: DeviceMesh, s: State, v: int, out: wp.array2d(dtype=f64), xp: f64, fc: f64):
+def add_contact_load(m: Model, s: State, v: int, out: wp.array2d(dtype=f64), xp: f64, fc: f64):
     """Add the contact force fc [N], pushing the CW up at xp, to out[v] (element s.elem[v]);
     nothing lands on held dofs."""
     e = s.elem[v]
@@ -44,7 +44,7 @@ def add_contact_load(m: DeviceMesh, s: State, v: int, out: wp.array2d(dtype=f64)
 
 
 @wp.func
-def add_dropper_loads(m: DeviceMesh, p: Params, v: int, x: wp.array2d(dtype=f64),
+def add_dropper_loads(m: Model, p: Params, v: int, x: wp.array2d(dtype=f64),
                       out: wp.array2d(dtype=f64), k_lin: f64):
     """Add dropper forces for displacement x to out[v]: the tension change minus k_lin times
     the elongation (k_lin = 0: the full force; k_lin = k_d: the part not in the Newmark matrix)."""
@@ -59,7 +59,7 @@ def add_dropper_loads(m: DeviceMesh, p: Params, v: int, x: wp.array2d(dtype=f64)
 
 
 @wp.func
-def record_step(m: DeviceMesh, p: Params, s: State, r: Record, v: int, step: int, xp: f64, fc: f64):
+def record_step(m: Model, p: Params, s: State, r: Record, v: int, step: int, xp: f64, fc: f64):
     """Accumulate the contact force of a step; at the end of an interval write the sample.
     Sets STATUS_DIVERGED when the head or the CW under it is not finite or too far away."""
     s.fc_sum[v] = s.fc_sum[v] + fc

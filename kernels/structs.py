@@ -17,7 +17,9 @@ DIVERGENCE_LIMIT = 10.0
 
 
 @wp.struct
-class DeviceMesh:
+class Model:
+    """What all variants of a batch share: the mesh topology and node maps."""
+
     x: wp.array(dtype=f64)
     """Node positions [m], shape (nnode,)."""
     dropper_node: wp.array(dtype=int)

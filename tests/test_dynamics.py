@@ -138,3 +138,17 @@ def test_newmark_is_second_order_in_dt(design):
     assert err[-1] < 1e-5  # metres
     print("newmark dt errors", err, "orders", order)
     assert order[-1] == pytest.approx(2.0, abs=0.35), (err, order)
+
+
+def test_explicit_stable_step_estimate_is_sharp(design, monkeypatch):
+    """Just below the estimated limit the explicit run is stable, just above it diverges."""
+    from warpcat import model as mdl
+    from warpcat.params import make_variants
+    prep = mdl.prepare(design, make_variants(design, 90), "explicit", 30)
+    limit = mdl.stable_dt(prep, 0)
+    estimate = mdl.stable_dt
+    monkeypatch.setattr(mdl, "stable_dt", lambda p, g: 10 * estimate(p, g))  # let larger steps through
+    below = run_batch(design, integrator="explicit", elements=30, dt=0.99 * limit, max_steps=20000)
+    above = run_batch(design, integrator="explicit", elements=30, dt=1.03 * limit, max_steps=20000)
+    assert below.status[0] == 0
+    assert above.status[0] & STATUS_DIVERGED

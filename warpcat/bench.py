@@ -14,7 +14,7 @@ import numpy as np
 from .presets import preset
 
 
-def bench(batches: list[int] | None = None, steps: int = 200, device: str = "cpu",
+def bench(design=None, batches: list[int] | None = None, steps: int = 200, device: str = "cpu",
           reference: bool = True, out=sys.stdout) -> list[dict]:
     """Print and return one row per (integrator, batch size)."""
     import warp as wp
@@ -26,7 +26,7 @@ def bench(batches: list[int] | None = None, steps: int = 200, device: str = "cpu
     dev = wp.get_device(device)
     if batches is None:
         batches = [1, 16, 256] + ([1024] if dev.is_cuda else [])
-    design = preset("en50318-2002")
+    design = design or preset("en50318-2002")
     rows = []
     base = None
     if reference:
@@ -44,7 +44,7 @@ def bench(batches: list[int] | None = None, steps: int = 200, device: str = "cpu
             rows.append({"integrator": integ, "batch": nv, "dt_s": r.dt,
                          "elements": r.mesh.elements_between_droppers, "variant_steps_per_s": rate,
                          "sim_s_per_wall_s": rate * r.dt, "memory_MiB": r.device_bytes / 2**20})
-    print(f"warpcat bench on {dev.alias} ({dev.name}), {steps} steps per measurement, reference case", file=out)
+    print(f"warpcat bench on {dev.alias} ({dev.name}), {steps} steps per measurement", file=out)
     head = (f"{'integrator':27s} {'batch':>6s} {'elements':>8s} {'dt [s]':>9s} {'variant-steps/s':>16s} "
             f"{'sim s / wall s':>15s} {'vs scipy':>9s} {'memory MiB':>11s}")
     print(head, file=out)

@@ -142,7 +142,8 @@ def cmd_design(args) -> int:
 
 def cmd_bench(args) -> int:
     from .bench import bench
-    bench(batches=args.batches, steps=args.steps, device=args.device, reference=not args.no_reference)
+    design, _ = _load(args)
+    bench(design, batches=args.batches, steps=args.steps, device=args.device, reference=not args.no_reference)
     return 0
 
 
@@ -179,6 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.set_defaults(func=cmd_design)
 
     p = sub.add_parser("bench", help="variant-steps per second for batch sizes and integrators")
+    p.add_argument("--design", metavar="FILE.toml", help="a design file (default: the preset)")
     p.add_argument("--batches", type=int, nargs="+", default=None, help="batch sizes (default 1 16 256, +1024 on a GPU)")
     p.add_argument("--steps", type=int, default=200, help="time steps per measurement")
     p.add_argument("--device", default="cpu")

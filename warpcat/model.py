@@ -123,22 +123,20 @@ def stable_dt(prep: Prepared, g: int) -> float:
     free = np.setdiff1d(np.arange(mesh.ndof), mesh.fixed_dofs)
     s = 1.0 / np.sqrt(m[free])
     S = sp.diags(s) @ K.tocsr()[free][:, free] @ sp.diags(s)
-    lam = float(spla.eigsh(S.tocsc(), k=1, which="LA", return_eigenvectors=False, tol=1e-6)[0])
-    # contact: k_c (1/m_head + max over x of sum N_i^2 / m_i)
-    worst = 0.0
-    for e in range(mesh.nelem):
-        h = mesh.h[e]
-        idx = [dof(e, CW), dof(e, CW, True), dof(e + 1, CW), dof(e + 1, CW, True)]
-        for xi in np.linspace(0.0, 1.0, 11):
-            worst = max(worst, float(np.sum(asm.hermite(xi, h) ** 2 / m[idx])))
-        if e > 4 * mesh.elements_between_droppers:  # the mesh repeats; a few intervals suffice
-            break
-    lam += vd.k_c * (1.0 / vd.stage_m[0] + worst)
+    lam_cat = float(spla.eigsh(S.tocsc(), k=1, which="LA", return_eigenvectors=False, tol=1e-6)[0])
     # pantograph chain: Gershgorin bound of its M^-1 K
     ks_, ms = vd.stage_k, vd.stage_m
-    for i in range(len(ms)):
-        lam_i = (2 * ks_[i] + (2 * ks_[i - 1] if i > 0 else 0.0)) / ms[i]
-        lam = max(lam, lam_i + vd.k_c / ms[0])
+    lam_pan = max((2 * ks_[i] + (2 * ks_[i - 1] if i > 0 else 0.0)) / ms[i] for i in range(len(ms)))
+    # contact spring between head and CW: k_c (1/m_head + max over x of sum N_i^2 / m_i)
+    e = np.arange(mesh.nelem)
+    idx = np.stack([dof(e, CW), dof(e, CW, True), dof(e + 1, CW), dof(e + 1, CW, True)], axis=1)
+    worst = 0.0
+    for xi in np.linspace(0.0, 1.0, 11):
+        n = asm.hermite(xi, 1.0)  # the rotation shapes scale with h
+        n_all = np.stack([np.full(mesh.nelem, n[0]), mesh.h * n[1], np.full(mesh.nelem, n[2]), mesh.h * n[3]], 1)
+        worst = max(worst, float(np.max(np.sum(n_all**2 / m[idx], axis=1))))
+    # catenary and pantograph are separate blocks joined by the contact: Weyl's inequality
+    lam = max(lam_cat, lam_pan) + vd.k_c * (1.0 / ms[0] + worst)
     w = np.sqrt(lam)
     xi_d = 0.5 * (vd.beta * w + vd.alpha / w)
     return 2.0 / w * (np.sqrt(1.0 + xi_d**2) - xi_d)
@@ -153,8 +151,9 @@ def _rows(prep: Prepared, per_group, dtype=np.float64) -> np.ndarray:
     return np.stack(arrs)[g]
 
 
-def device_mesh(mesh: Mesh, device) -> ks.DeviceMesh:
-    dm = ks.DeviceMesh()
+def device_model(mesh: Mesh, device) -> ks.Model:
+    """The shared Model struct of a batch on `device`."""
+    dm = ks.Model()
     fixed = np.zeros(mesh.ndof, dtype=np.int32)
     fixed[mesh.fixed_dofs] = 1
     dm.x = wp.array(mesh.x, dtype=wp.float64, device=device)

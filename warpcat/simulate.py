@@ -179,7 +179,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         nsteps = np.minimum(nsteps, max_steps).astype(np.int32)
 
     dev = wp.get_device(device)
-    dm = mdl.device_mesh(mesh, dev)
+    dm = mdl.device_model(mesh, dev)
     params = mdl.device_params(prep, dev)
     st = ks.State()
     st.u = wp.array(u0, dtype=wp.float64, device=dev)
@@ -245,7 +245,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
             except BaseException as e:  # surfaced after join
                 errors.append(e)
 
-        pool = [threading.Thread(target=worker, args=(k,)) for k in range(len(bounds) - 1)]
+        pool = [threading.Thread(target=worker, args=(k,), daemon=True) for k in range(len(bounds) - 1)]
         for t in pool:
             t.start()
         for t in pool:
