@@ -140,6 +140,75 @@ def cmd_design(args) -> int:
     return 0
 
 
+def cmd_formfind(args) -> int:
+    import copy
+
+    import numpy as np
+
+    from .design_io import design_to_toml
+    from .formfind import formfind, linear_check
+    design, source = _load(args)
+    design = copy.deepcopy(design)
+    if args.presag is not None:
+        design.catenary.presag = args.presag
+    design.catenary.droppers.unstressed_lengths = None
+    design.validate()
+    n = args.elements
+    print(f"warpcat formfind: {source}, pre-sag {1000 * design.catenary.presag:g} mm, gradient {args.gradient}, "
+          f"{n} elements between droppers, targets: {args.targets}", file=sys.stderr)
+    r = formfind(design, gradient=args.gradient, elements=n, targets=args.targets)
+    c = design.catenary
+    nd = len(c.droppers.positions)
+    k = min(4, c.n_spans - 1)  # span 5 of the reference line: far from the ends
+    a = r.analytic
+    from . import nonlinear as nl
+    from .mesh import CW, MW
+    from .params import make_variants
+    q = r.state.q
+    mesh_model = nl.make_model(*_formfind_mesh(design, n))
+    forces = nl.dropper_forces(mesh_model, q, r.lengths)
+    dn = mesh_model.mesh.dropper_nodes
+    geo = q[nl.ndof(dn, MW, 1)] - q[nl.ndof(dn, CW, 1)]
+    print(f"dropper lengths of span {k + 1} (first {min(5, nd)} droppers; the span is symmetric), mm")
+    print(f"{'dropper':>7s} {'x [m]':>7s} {'analytic':>9s} {'FE':>9s} {'diff':>7s} {'analytic':>9s} {'FE':>9s} "
+          f"{'force [N]':>9s}")
+    print(f"{'':7s} {'':7s} {'length':>9s} {'length':>9s} {'':7s} {'unstr.':>9s} {'unstr.':>9s}")
+    for i in range(min(5, nd)):
+        j = k * nd + i
+        print(f"{i + 1:7d} {c.droppers.positions[i]:7.2f} {1000 * a.geometric[j]:9.2f} {1000 * geo[j]:9.2f} "
+              f"{1000 * (geo[j] - a.geometric[j]):7.2f} {1000 * a.unstressed(c.droppers.stiffness)[j]:9.2f} "
+              f"{1000 * r.lengths[j]:9.2f} {forces[j]:9.2f}")
+    print(f"BFGS ({r.gradient} gradient): {r.iterations} iterations, {r.nfev} function and {r.njev} gradient "
+          f"evaluations, {r.wall_s:.1f} s; {r.message}")
+    print(f"largest target error: {r.max_error_mm:.2e} mm")
+    for name, v in r.errors_mm.items():
+        print(f"  {name:30s} {v:10.2e} mm")
+    lc = linear_check(design, r, elements=n)
+    print(f"linear vertical model vs nonlinear statics with these lengths: CW heights within "
+          f"{lc['cw_height_mm']:.2f} mm, dropper forces within {lc['dropper_force_pct']:.2f} %")
+    print(f"FE minus analytic dropper lengths: largest {1000 * np.max(np.abs(geo - a.geometric)):.2f} mm "
+          f"(the analytic method treats the wires as strings)")
+    if args.out:
+        out = copy.deepcopy(design)
+        out.catenary.droppers.unstressed_lengths = [float(x) for x in r.lengths]
+        from .presets import ASSUMED
+        text = design_to_toml(out, ASSUMED if source == "en50318-2002" else None)
+        with open(args.out, "w") as fh:
+            fh.write(f"# form-found by warpcat formfind ({r.gradient}, {n} elements between droppers), "
+                     f"largest target error {r.max_error_mm:.2e} mm\n")
+            fh.write(text)
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _formfind_mesh(design, n):
+    from . import assembly as asm
+    from .mesh import build_mesh
+    from .params import make_variants
+    mesh = build_mesh(design.catenary, n)
+    return mesh, design, asm.variant_data(design, make_variants(design, len(mesh.dropper_nodes)), 0)
+
+
 def cmd_bench(args) -> int:
     from .bench import bench
     design, _ = _load(args)
@@ -178,6 +247,18 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("name", nargs="?", choices=sorted(PRESETS))
     q.add_argument("--design", metavar="FILE.toml")
     q.set_defaults(func=cmd_design)
+
+    p = sub.add_parser("formfind", help="nonlinear form-finding of the dropper lengths (BFGS)")
+    p.add_argument("--preset", choices=sorted(PRESETS), default=None)
+    p.add_argument("--design", metavar="FILE.toml")
+    p.add_argument("--presag", type=float, help="contact-wire pre-sag at mid-span [m]")
+    p.add_argument("--gradient", choices=["adjoint", "fd"], default="adjoint")
+    p.add_argument("--elements", type=int, default=30, help="elements between droppers (default 30)")
+    p.add_argument("--targets", choices=["design", "paper"], default="design",
+                   help="design: CW heights and all x; paper: also the MW and registration heights "
+                        "of the analytic method")
+    p.add_argument("--out", metavar="design.toml", help="write the design with the form-found lengths")
+    p.set_defaults(func=cmd_formfind)
 
     p = sub.add_parser("bench", help="variant-steps per second for batch sizes and integrators")
     p.add_argument("--design", metavar="FILE.toml", help="a design file (default: the preset)")
