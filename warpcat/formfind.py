@@ -38,6 +38,7 @@ from . import nonlinear as nl
 from . import statics as lin
 from .mesh import CW, MW, Mesh, build_mesh, dof
 from .params import make_variants
+from .errors import DesignError
 from .spec import GRAVITY, Design
 
 FD_STEP_MM = 1e-4
@@ -148,6 +149,7 @@ class Problem:
         var = make_variants(design, len(self.mesh.dropper_nodes))
         self.vd = asm.variant_data(design, var, 0)
         self.model = nl.make_model(self.mesh, design, self.vd)
+        self.model.bilateral = True
         self.analytic = analytic_lengths(design, self.vd)
         self.base_L0 = nl.straight_lengths(self.model)
         m, c = self.mesh, design.catenary
@@ -223,7 +225,7 @@ class Problem:
         dvec = qe[:, 2:] - qe[:, :2]
         ll = np.hypot(dvec[:, 0], dvec[:, 1])
         e = dvec / ll[:, None]
-        active = ll > lengths
+        active = np.ones(len(ll), bool) if self.model.bilateral else ll > lengths
         lam_e = lam[dd]
         g[:self.nd] = np.where(active, self.vd.k_d * np.sum(e * (lam_e[:, 2:] - lam_e[:, :2]), axis=1), 0.0)
         # element lengths: dL0_e/dz = base_L0 / interval length
@@ -231,6 +233,7 @@ class Problem:
         for w in (CW, MW):
             bd = self.model.beam_dofs(w)
             dfe = nl.corot_beam_dL0(q[bd], self.mesh.h, L0[w], self.model.EA[w], self.vd.EI[w])
+            dfe[:, [1, 4]] -= self.model.weight_dL0(w)  # R = f_int - f_ext, f_ext grows with L0
             contrib = -np.sum(lam[bd] * dfe, axis=1) * self.base_L0[w] / self.int_len[self.elem_int]
             g[self.nd + w * ni:self.nd + (w + 1) * ni] = np.bincount(self.elem_int, contrib, minlength=ni)
         g /= 1000.0  # per mm of variable
@@ -264,7 +267,13 @@ def formfind(design: Design, gradient: str = "adjoint", elements: int = 8, targe
     res = so.minimize(fun, prob.x0(), jac=True, method="BFGS", options={"gtol": gtol, "maxiter": maxiter})
     wall = time.perf_counter() - t0
     lengths, L0 = prob.unpack(res.x)
+    prob.solve(res.x)
+    prob.model.bilateral = False  # the final state with tension-only droppers
     st = prob.solve(res.x)
+    slack = nl.dropper_forces(prob.model, st.q, lengths) <= 0.0
+    if slack.any():
+        raise DesignError("catenary.droppers", f"dropper {int(np.argmax(slack))} slack",
+                          "the targets need a dropper in compression; change the pre-sag or tensions")
     errs = prob.errors(st.q)
     fitted = max(v for k, v in errs.items() if k in prob.groups)
     return FormFindResult(lengths=lengths, L0=L0, state=st, analytic=prob.analytic, gradient=gradient,

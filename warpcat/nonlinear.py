@@ -47,6 +47,10 @@ class NonlinearModel:
     vd: asm.VariantData
     EA: tuple[float, float]
     """Axial stiffness of (CW, MW) [N]."""
+    bilateral: bool = False
+    """Droppers resist compression too. Form-finding uses this: a dropper that went slack
+    during a line search would have no gradient and BFGS could not pull it back; at a
+    valid solution every dropper is in tension and both laws give the same state."""
 
     @property
     def n(self) -> int:
@@ -66,20 +70,34 @@ class NonlinearModel:
             val.append(enc)
         return np.array(idx), np.array(val)
 
-    def external(self) -> np.ndarray:
-        """Loads at full gravity: self-weight (consistent moments), half the steady-arm weight
-        at interior CW masts, point masses, and the end tensions."""
+    def external(self, L0) -> tuple[np.ndarray, np.ndarray]:
+        """Loads at full gravity and the end tensions. Self-weight per unstressed length,
+        rho g L0 (1 + T/EA) per element (the mass of the element at its design stretch: a
+        sagging wire weighs its arc, not its span), half to each node, with the consistent
+        end moments; half the steady-arm weight at interior CW masts; point masses."""
         m, vd = self.mesh, self.vd
         f = np.zeros(self.n)
-        lin_g = asm.gravity(m, self.design, vd)  # vertical dofs and moments of the linear model
+        lin_g = asm.gravity(m, self.design, vd)  # moments and point masses of the linear model
+        nodes = np.arange(m.nnode)
         for w in (CW, MW):
-            f[ndof(np.arange(m.nnode), w, 1)] = lin_g[dof(np.arange(m.nnode), w)]
-            f[ndof(np.arange(m.nnode), w, 2)] = lin_g[dof(np.arange(m.nnode), w, True)]
+            f[ndof(nodes, w, 2)] = lin_g[dof(nodes, w, True)]
+            wire_only = asm.beam_gravity(m.h, vd.rho[w])[:, [0, 2]]
+            point = lin_g[dof(nodes, w)].copy()
+            np.subtract.at(point, np.stack([np.arange(m.nelem), np.arange(1, m.nnode)], 1), wire_only)
+            half = -0.5 * GRAVITY * vd.rho[w] * L0[w] * (1.0 + vd.T[w] / self.EA[w])
+            fy = point
+            np.add.at(fy, np.arange(m.nelem), half)
+            np.add.at(fy, np.arange(1, m.nnode), half)
+            f[ndof(nodes, w, 1)] = fy
         last = m.nnode - 1
         f_t = np.zeros(self.n)
         f_t[ndof(last, CW, 0)] = vd.T[0]
         f_t[ndof(last, MW, 0)] = vd.T[1]
         return f, f_t
+
+    def weight_dL0(self, wire: int) -> float:
+        """d(vertical load at each end node)/dL0 of an element of `wire` [N/m]."""
+        return -0.5 * GRAVITY * self.vd.rho[wire] * (1.0 + self.vd.T[wire] / self.EA[wire])
 
     def beam_dofs(self, wire: int) -> np.ndarray:
         """Dofs of every element of `wire`, shape (nelem, 6)."""
@@ -109,7 +127,7 @@ class NonlinearModel:
                 cols.append(np.tile(d, (1, 6)).ravel())
                 vals.append(ke.ravel())
         d = self.dropper_dofs()
-        fe, ke = dropper_bar(q[d], lengths, vd.k_d, tangent)
+        fe, ke = dropper_bar(q[d], lengths, vd.k_d, tangent, self.bilateral)
         np.add.at(fint, d, fe)
         if vd.k_sa > 0:
             i = ndof(asm.interior_masts(m), CW, 1)
@@ -175,16 +193,17 @@ def corot_beam_dL0(qe: np.ndarray, h: np.ndarray, L0: np.ndarray, EA: float, EI:
     return dN[:, None] * r + dMa[:, None] * Ba + dMb[:, None] * Bb
 
 
-def dropper_bar(qe: np.ndarray, L0: np.ndarray, k: float, tangent: bool = True):
-    """Tension-only bars, qe (n, 4) = (xa, ya, xb, yb); force k max(0, l - L0)."""
+def dropper_bar(qe: np.ndarray, L0: np.ndarray, k: float, tangent: bool = True, bilateral: bool = False):
+    """Tension-only bars, qe (n, 4) = (xa, ya, xb, yb); force k max(0, l - L0) (k (l - L0)
+    when bilateral)."""
     d = qe[:, 2:] - qe[:, :2]  # both ends share the design x: the x-difference of displacements
     l = np.hypot(d[:, 0], d[:, 1])
     e = d / l[:, None]
-    N = k * np.maximum(l - L0, 0.0)
+    N = k * (l - L0) if bilateral else k * np.maximum(l - L0, 0.0)
     f = np.concatenate([-N[:, None] * e, N[:, None] * e], axis=1)
     if not tangent:
         return f, None
-    active = (l > L0).astype(float)
+    active = np.ones_like(l) if bilateral else (l > L0).astype(float)
     ee = np.einsum("ni,nj->nij", e, e)
     kb = (k * active)[:, None, None] * ee + (N / l)[:, None, None] * (np.eye(2)[None] - ee)
     K = np.concatenate([np.concatenate([kb, -kb], axis=2), np.concatenate([-kb, kb], axis=2)], axis=1)
@@ -245,7 +264,7 @@ def solve(model: NonlinearModel, lengths: np.ndarray, L0=None,
     s = L0 if L0 is not None else straight_lengths(model)
     fixed, fval = model.fixed()
     free = np.setdiff1d(np.arange(model.n), fixed)
-    fg, ft = model.external()
+    fg, ft = model.external(s)
     if guess is not None:
         q, its = _newton(model, lengths, s, guess, fg + ft, fixed, fval, free, "full load")
         return NonlinearState(q=q, K=model.forces(q, lengths, s)[1], newton_iterations=its, load_steps=1)
