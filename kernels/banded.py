@@ -7,10 +7,9 @@ import warp as wp
 f64 = wp.float64
 
 
-@wp.kernel
-def ldlt_factor(band: wp.array3d(dtype=f64)):
-    """Factor band[tid] in place."""
-    b = wp.tid()
+@wp.func
+def ldlt_factor_one(band: wp.array3d(dtype=f64), b: int):
+    """Factor band[b] in place."""
     n = band.shape[1]
     p = band.shape[2] - 1
     for i in range(n):
@@ -25,6 +24,12 @@ def ldlt_factor(band: wp.array3d(dtype=f64)):
             lik = band[b, i, i - k]
             d = d - lik * lik * band[b, k, 0]
         band[b, i, 0] = d
+
+
+@wp.kernel
+def ldlt_factor(band: wp.array3d(dtype=f64)):
+    """Factor band[tid] in place."""
+    ldlt_factor_one(band, wp.tid())
 
 
 @wp.func

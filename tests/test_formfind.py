@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-import scipy.optimize as so
 
 from warpcat import assembly as asm
 from warpcat import formfind as ff
@@ -168,11 +167,32 @@ def test_analytic_lengths_match_the_fe_for_strings(design):
     assert np.max(np.abs(r.lengths - r.analytic.unstressed(d.catenary.droppers.stiffness))) < bound_mm / 1000
 
 
-def test_linear_model_reproduces_the_nonlinear_state(design):
-    r = ff.formfind(design, "adjoint", elements=30)
-    check = ff.linear_check(design, r, elements=30)
+@pytest.fixture(scope="module")
+def found30(design):
+    return ff.formfind(design, "adjoint", elements=30)
+
+
+def test_linear_model_reproduces_the_nonlinear_state(design, found30):
+    check = ff.linear_check(design, found30, elements=30)
     assert check["cw_height_mm"] < 1.0
     assert check["dropper_force_pct"] < 1.0
+
+
+def test_batched_perturbed_lengths_match_the_nonlinear_solve(design, found30):
+    from warpcat.batch_statics import static_states
+    rng = np.random.default_rng(5)
+    lengths = found30.lengths[None] + np.concatenate([np.zeros((1, 90)), rng.uniform(-0.01, 0.01, (3, 90))])
+    y1, e0, passes = static_states(design, lengths, elements=30)
+    assert np.all(passes > 0)
+    mesh = build_mesh(design.catenary, 30)
+    vd = asm.variant_data(design, make_variants(design, 90), 0)
+    model = nl.make_model(mesh, design, vd)
+    nodes = np.arange(mesh.nnode)
+    for v in range(len(lengths)):
+        y_host, _ = lin.step1(mesh, design, vd, lengths[v])
+        assert np.allclose(y1[v], y_host, rtol=0, atol=1e-10)
+        q = nl.solve(model, lengths[v], found30.L0, guess=found30.state.q).q
+        assert np.max(np.abs(y1[v][dof(nodes, CW)] - q[nl.ndof(nodes, CW, 1)])) < 1e-3
 
 
 def test_formfind_writes_a_design_that_runs(tmp_path, capsys):
