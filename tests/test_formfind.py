@@ -152,10 +152,12 @@ def test_tensions_converge(design, tension):
     assert r.max_error_mm < 0.1
 
 
-def test_analytic_lengths_match_the_fe_for_strings(design):
+@pytest.mark.parametrize("presag", [0.0, 0.055])
+def test_analytic_lengths_match_the_fe_for_strings(design, presag):
     """With (nearly) no bending stiffness the FE reproduces the analytic string lengths;
     with the real EI the messenger's bending at its supports lifts it by a few mm."""
     d = copy.deepcopy(design)
+    d.catenary.presag = presag
     d.catenary.contact_wire.bending_stiffness = 1e-3
     d.catenary.messenger_wire.bending_stiffness = 1e-3
     r = ff.formfind(d, "adjoint", elements=8)

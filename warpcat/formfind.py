@@ -93,8 +93,10 @@ def analytic_lengths(design: Design, vd: asm.VariantData) -> Analytic:
         a, b = px[j], px[j + 1]
         ell = b - a
         chord = (py[j + 1] - py[j]) / ell
-        left = wc * ell / 2 + Tc * chord   # upward support each end must give
-        right = wc * ell / 2 - Tc * chord
+        # upward support each end must give: half the weight, less the pull of the tension
+        # along the chord towards the other (higher) end
+        left = wc * ell / 2 - Tc * chord
+        right = wc * ell / 2 + Tc * chord
         masts = [k for k in range(1, ns) if a < k * L < b]
         for k in masts:
             xm = k * L
