@@ -163,7 +163,6 @@ def cmd_formfind(args) -> int:
     a = r.analytic
     from . import nonlinear as nl
     from .mesh import CW, MW
-    from .params import make_variants
     q = r.state.q
     mesh_model = nl.make_model(*_formfind_mesh(design, n))
     forces = nl.dropper_forces(mesh_model, q, r.lengths)

@@ -154,7 +154,7 @@ class Problem:
         self.model.bilateral = True
         self.analytic = analytic_lengths(design, self.vd)
         self.base_L0 = nl.straight_lengths(self.model)
-        m, c = self.mesh, design.catenary
+        m = self.mesh
         points = np.sort(np.concatenate([m.x[m.mast_nodes], m.x[m.dropper_nodes]]))
         mid = 0.5 * (m.x[:-1] + m.x[1:])
         self.elem_int = np.searchsorted(points, mid) - 1

@@ -17,7 +17,7 @@ import warp as wp
 
 from . import assembly as asm
 from .kernels import structs as ks
-from .mesh import CW, HALF_BANDWIDTH, MW, Mesh, build_mesh, dof
+from .mesh import CW, HALF_BANDWIDTH, Mesh, build_mesh, dof
 from .params import Variants
 from .spec import Design
 from .statics import StaticState, static_state

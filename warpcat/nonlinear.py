@@ -327,9 +327,3 @@ def dropper_forces(model: NonlinearModel, q: np.ndarray, lengths: np.ndarray) ->
     dx = q[ndof(dn, MW, 0)] - q[ndof(dn, CW, 0)]
     dy = q[ndof(dn, MW, 1)] - q[ndof(dn, CW, 1)]
     return model.vd.k_d * np.maximum(np.hypot(dx, dy) - lengths, 0.0)
-
-
-def gravity_weight(model: NonlinearModel) -> float:
-    """Total weight of the line [N] (for checks)."""
-    vd, c = model.vd, model.design.catenary
-    return GRAVITY * (vd.rho[0] + vd.rho[1]) * c.length
