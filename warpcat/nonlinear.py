@@ -145,51 +145,51 @@ class NonlinearModel:
         return fint, K
 
 
-def corot_beam(qe: np.ndarray, h: np.ndarray, L0: np.ndarray, EA: float, EI: float, tangent: bool = True):
-    """Co-rotational 2D beam elements (Crisfield): qe (n, 6) = (ua, ya, tha, ub, yb, thb), u the
-    x-displacement from the design positions (h apart), y absolute; stress-free straight and
-    horizontal with length L0. Returns forces (n, 6) and tangents (n, 6, 6)."""
+def _corot_geometry(qe: np.ndarray, h: np.ndarray):
+    """Chord length, local rotations and the B-matrix rows of co-rotational elements."""
     dx = h + qe[:, 3] - qe[:, 0]
     dy = qe[:, 4] - qe[:, 1]
     l = np.hypot(dx, dy)
     c, s = dx / l, dy / l
     beta = np.arctan2(dy, dx)
-    ta, tb = qe[:, 2] - beta, qe[:, 5] - beta
-    N = EA * (l - L0) / L0
-    Ma = EI / L0 * (4 * ta + 2 * tb)
-    Mb = EI / L0 * (2 * ta + 4 * tb)
     z0 = np.zeros_like(l)
     r = np.stack([-c, -s, z0, c, s, z0], axis=1)
     zv = np.stack([s, -c, z0, -s, c, z0], axis=1)
     Ba = np.stack([-s / l, c / l, z0 + 1, s / l, -c / l, z0], axis=1)
     Bb = np.stack([-s / l, c / l, z0, s / l, -c / l, z0 + 1], axis=1)
+    return l, qe[:, 2] - beta, qe[:, 5] - beta, r, zv, Ba, Bb
+
+
+def corot_beam(qe: np.ndarray, h: np.ndarray, L0: np.ndarray, EA: float, EI: float, tangent: bool = True):
+    """Co-rotational 2D beam elements (Crisfield): qe (n, 6) = (ua, ya, tha, ub, yb, thb), u the
+    x-displacement from the design positions (h apart), y absolute; stress-free straight and
+    horizontal with length L0. Returns forces (n, 6) and tangents (n, 6, 6)."""
+    l, ta, tb, r, zv, Ba, Bb = _corot_geometry(qe, h)
+    N = EA * (l - L0) / L0
+    Ma = EI / L0 * (4 * ta + 2 * tb)
+    Mb = EI / L0 * (2 * ta + 4 * tb)
     f = N[:, None] * r + Ma[:, None] * Ba + Mb[:, None] * Bb
     if not tangent:
         return f, None
     k11, k12 = 4 * EI / L0, 2 * EI / L0
-    K = (EA / L0)[:, None, None] * np.einsum("ni,nj->nij", r, r) \
-        + k11[:, None, None] * (np.einsum("ni,nj->nij", Ba, Ba) + np.einsum("ni,nj->nij", Bb, Bb)) \
-        + k12[:, None, None] * (np.einsum("ni,nj->nij", Ba, Bb) + np.einsum("ni,nj->nij", Bb, Ba)) \
-        + (N / l)[:, None, None] * np.einsum("ni,nj->nij", zv, zv) \
-        + ((Ma + Mb) / l**2)[:, None, None] * (np.einsum("ni,nj->nij", r, zv) + np.einsum("ni,nj->nij", zv, r))
+
+    def outer(a, b):
+        return np.einsum("ni,nj->nij", a, b)
+
+    K = (EA / L0)[:, None, None] * outer(r, r) \
+        + k11[:, None, None] * (outer(Ba, Ba) + outer(Bb, Bb)) \
+        + k12[:, None, None] * (outer(Ba, Bb) + outer(Bb, Ba)) \
+        + (N / l)[:, None, None] * outer(zv, zv) \
+        + ((Ma + Mb) / l**2)[:, None, None] * (outer(r, zv) + outer(zv, r))
     return f, K
 
 
 def corot_beam_dL0(qe: np.ndarray, h: np.ndarray, L0: np.ndarray, EA: float, EI: float) -> np.ndarray:
     """Derivative of corot_beam's forces with respect to each element's unstressed length, (n, 6)."""
-    dx = h + qe[:, 3] - qe[:, 0]
-    dy = qe[:, 4] - qe[:, 1]
-    l = np.hypot(dx, dy)
-    c, s = dx / l, dy / l
-    beta = np.arctan2(dy, dx)
-    ta, tb = qe[:, 2] - beta, qe[:, 5] - beta
+    l, ta, tb, r, _, Ba, Bb = _corot_geometry(qe, h)
     dN = -EA * l / L0**2
     dMa = -EI / L0**2 * (4 * ta + 2 * tb)
     dMb = -EI / L0**2 * (2 * ta + 4 * tb)
-    z0 = np.zeros_like(l)
-    r = np.stack([-c, -s, z0, c, s, z0], axis=1)
-    Ba = np.stack([-s / l, c / l, z0 + 1, s / l, -c / l, z0], axis=1)
-    Bb = np.stack([-s / l, c / l, z0, s / l, -c / l, z0 + 1], axis=1)
     return dN[:, None] * r + dMa[:, None] * Ba + dMb[:, None] * Bb
 
 
