@@ -203,3 +203,16 @@ def test_formfind_writes_a_design_that_runs(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "largest target error" in text and "linear vertical model vs nonlinear" in text
     assert main(["run", "--design", str(out), "--json", "--elements", "4", "--dt", "1e-3"]) == 0
+
+
+def test_non_convergence_names_the_load_step_and_residual(design, monkeypatch):
+    from warpcat.errors import SolveError
+    mesh = build_mesh(design.catenary, 4)
+    vd = asm.variant_data(design, make_variants(design, 90), 0)
+    model = nl.make_model(mesh, design, vd)
+    lengths = lin.design_lengths(mesh, design, vd)
+    monkeypatch.setattr(nl, "MAX_NEWTON", 1)
+    with pytest.raises(SolveError) as e:
+        nl.solve(model, lengths, load_steps=2, max_cuts=0)
+    msg = str(e.value)
+    assert "load step 1/2" in msg and "largest residual" in msg and "tolerance" in msg
