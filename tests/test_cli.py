@@ -45,3 +45,8 @@ def test_rerun_recording_is_written(tmp_path):
     rrd = tmp_path / "v.rrd"
     assert main(["run", "--speed", "250", "--rrd", str(rrd)] + FAST) == 0
     assert rrd.stat().st_size > 10_000
+
+
+def test_missing_device_is_a_clear_error(capsys):
+    assert main(["run", "--device", "cuda:7"] + FAST) == 2
+    assert "--device = 'cuda:7': not available here" in capsys.readouterr().err

@@ -21,9 +21,8 @@ def static_states(design: Design, lengths: np.ndarray, elements: int = 30,
     e0 (nvariant, ndropper) (< 0: slack) and the active-set passes per variant (-1: did
     not settle)."""
     from .kernels.statics import static_lengths
-    from .simulate import init_warp
+    from .simulate import get_device
 
-    init_warp()
     mesh = build_mesh(design.catenary, elements)
     lengths = np.atleast_2d(np.asarray(lengths, dtype=np.float64))
     nv, nd = lengths.shape
@@ -39,7 +38,7 @@ def static_states(design: Design, lengths: np.ndarray, elements: int = 30,
     f0[fixed] = fvals
     import scipy.sparse as sp
     Kb = (sp.diags(keep) @ K @ sp.diags(keep) + sp.diags(1.0 - keep)).tocsr()
-    dev = wp.get_device(device)
+    dev = get_device(device)
     band0 = wp.array(to_band(Kb, HALF_BANDWIDTH)[None], dtype=wp.float64, device=dev)
     band = wp.zeros((nv, mesh.ndof, HALF_BANDWIDTH + 1), dtype=wp.float64, device=dev)
     y = wp.zeros((nv, mesh.ndof), dtype=wp.float64, device=dev)

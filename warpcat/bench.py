@@ -17,13 +17,10 @@ from .presets import preset
 def bench(design=None, batches: list[int] | None = None, steps: int = 200, device: str = "cpu",
           reference: bool = True, out=sys.stdout) -> list[dict]:
     """Print and return one row per (integrator, batch size)."""
-    import warp as wp
-
     from .reference import reference_run
-    from .simulate import init_warp, run_batch
+    from .simulate import get_device, run_batch
 
-    init_warp()
-    dev = wp.get_device(device)
+    dev = get_device(device)
     if batches is None:
         batches = [1, 16, 256] + ([1024] if dev.is_cuda else [])
     design = design or preset("en50318-2002")

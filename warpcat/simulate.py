@@ -89,6 +89,15 @@ class BatchResult:
         return (self.status[v] & (ks.STATUS_DIVERGED | ks.STATUS_INVALID)) == 0
 
 
+def get_device(name: str):
+    """The Warp device `name`, or a DesignError listing the devices this machine has."""
+    init_warp()
+    names = [d.alias for d in wp.get_devices()]
+    if name not in names and not (name == "cuda" and any(n.startswith("cuda") for n in names)):
+        raise DesignError("--device", name, f"not available here; devices: {names}")
+    return wp.get_device(name)
+
+
 def choose_dt(prep: mdl.Prepared, requested: float | None) -> float:
     """Time step of the batch [s]. Explicit: stable step times the safety factor, refused when
     a requested step is above the limit. Newmark: requested or DEFAULT_NEWMARK_DT."""
@@ -178,7 +187,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     if max_steps is not None:
         nsteps = np.minimum(nsteps, max_steps).astype(np.int32)
 
-    dev = wp.get_device(device)
+    dev = get_device(device)
     dm = mdl.device_model(mesh, dev)
     params = mdl.device_params(prep, dev)
     st = ks.State()
