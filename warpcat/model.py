@@ -142,7 +142,7 @@ def stable_dt(prep: Prepared, g: int) -> float:
     return 2.0 / w * (np.sqrt(1.0 + xi_d**2) - xi_d)
 
 
-def _rows(prep: Prepared, per_group, dtype=np.float64) -> np.ndarray:
+def per_variant_rows(prep: Prepared, per_group, dtype=np.float64) -> np.ndarray:
     """Stack a per-group quantity into (1, ...) when shared, else (nv, ...) by variant."""
     arrs = [np.asarray(a, dtype=dtype) for a in per_group]
     if prep.shared:
@@ -180,11 +180,11 @@ def device_params(prep: Prepared, device) -> ks.Params:
                                design.catenary.messenger_wire.bending_stiffness]]))
     p.k_d = arr(var.values["dropper_stiffness"])
     p.k_sa = wp.float64(design.catenary.steady_arm.stiffness)
-    p.e0 = arr(_rows(prep, [s.e0 for s in ok]))
-    p.y1 = arr(_rows(prep, [s.y1 for s in ok]))
-    p.point_mass = arr(_rows(prep, [asm.point_masses(mesh, design, vd) for vd in prep.data]))
+    p.e0 = arr(per_variant_rows(prep, [s.e0 for s in ok]))
+    p.y1 = arr(per_variant_rows(prep, [s.y1 for s in ok]))
+    p.point_mass = arr(per_variant_rows(prep, [asm.point_masses(mesh, design, vd) for vd in prep.data]))
     if prep.integrator == "explicit":
-        p.lumped_mass = arr(_rows(prep, [asm.mass(mesh, design, vd, lumped=True).diagonal() for vd in prep.data]))
+        p.lumped_mass = arr(per_variant_rows(prep, [asm.mass(mesh, design, vd, lumped=True).diagonal() for vd in prep.data]))
     else:
         p.lumped_mass = arr(np.ones((1, 1)))
     p.stage_m = arr(var.values["stage_mass"])

@@ -152,6 +152,9 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     nd_per_line = design.catenary.n_spans * len(design.catenary.droppers.positions)
     variants = make_variants(design, nd_per_line, overrides)
     prep = mdl.prepare(design, variants, integrator, mesh_n)
+    if not any(st is not None for st in prep.statics):
+        why = next(iter(variants.invalid.values()), None) or next(e for e in prep.group_error if e)
+        raise DesignError("variants", f"<all {variants.nvariant}>", f"no variant can run; first reason: {why}")
     mesh = prep.mesh
     dt = choose_dt(prep, dt or run.dt)
     every = max(1, int(round(run.record_dt / dt)))
@@ -217,7 +220,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         from .kernels.banded import ldlt_factor
         from .kernels.newmark import newmark_steps
         bands = [mdl.to_band(mdl.newmark_matrix(prep, g, dt)) for g in range(len(prep.statics))]
-        band = wp.array(mdl._rows(prep, bands), dtype=wp.float64, device=dev)
+        band = wp.array(mdl.per_variant_rows(prep, bands), dtype=wp.float64, device=dev)
         wp.launch(ldlt_factor, dim=band.shape[0], inputs=[band], device=dev)
         work = wp.zeros((nv, ndof), dtype=wp.float64, device=dev)
         loads = wp.zeros((nv, ndof), dtype=wp.float64, device=dev)
