@@ -180,6 +180,15 @@ def test_linear_model_reproduces_the_nonlinear_state(design, found30):
     assert check["dropper_force_pct"] < 1.0
 
 
+def test_analytic_lengths_agree_with_the_fe_lengths(design, found30):
+    """The analytic method with its closed-form messenger-bending corrections agrees with the
+    FE within 2 mm; the plain string method misses by more (the MW lifts at its supports)."""
+    k_d = design.catenary.droppers.stiffness
+    assert np.max(np.abs(found30.lengths - found30.analytic.unstressed(k_d))) < 2e-3
+    plain = ff.analytic_lengths(design, ff.Problem(design, 4).vd, bending=False)
+    assert np.max(np.abs(found30.lengths - plain.unstressed(k_d))) > 3e-3
+
+
 def test_batched_perturbed_lengths_match_the_nonlinear_solve(design, found30):
     from warpcat.batch_statics import static_states
     rng = np.random.default_rng(5)

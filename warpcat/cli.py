@@ -185,8 +185,11 @@ def cmd_formfind(args) -> int:
     lc = linear_check(design, r, elements=n)
     print(f"linear vertical model vs nonlinear statics with these lengths: CW heights within "
           f"{lc['cw_height_mm']:.2f} mm, dropper forces within {lc['dropper_force_pct']:.2f} %")
+    from .formfind import analytic_lengths
+    plain = analytic_lengths(design, mesh_model.vd, bending=False)
     print(f"FE minus analytic dropper lengths: largest {1000 * np.max(np.abs(geo - a.geometric)):.2f} mm "
-          f"(the analytic method treats the wires as strings)")
+          f"(strings with the messenger's bending corrections; the plain string method: "
+          f"{1000 * np.max(np.abs(geo - plain.geometric)):.2f} mm)")
     if args.out:
         out = copy.deepcopy(design)
         out.catenary.droppers.unstressed_lengths = [float(x) for x in r.lengths]

@@ -14,10 +14,9 @@ Targets (eq. (1)): x and y of the CW dropper nodes (y on the pre-sag profile), x
 dropper nodes and x of the mast nodes. With ``targets="paper"`` the MW dropper nodes'
 heights from the analytic dropper lengths and the CW height at the registrations from the
 analytic string model join them, as in the paper. Those heights are not free: once the
-CW heights are fixed, the dropper forces and so the MW shape follow, and the wire's bending
-stiffness rounds the kink at each MW support, lifting the span by about
-sqrt(EI/T) * kink / 2 (3 mm on the reference line) above the string the analytic method
-assumes. They are therefore reported, not fitted, by default.
+CW heights are fixed, the dropper forces and so the MW shape follow, so the analytic values
+can only be met to the accuracy of the analytic model (0.8 mm at 30 elements, see
+analytic_lengths). They are therefore reported, not fitted, by default.
 
 Gradients: ``adjoint`` solves K_T lambda = dL/dq once per evaluation at the converged
 state (exact); ``fd`` is forward differences, one nonlinear solve per variable (the paper's
@@ -70,10 +69,18 @@ class Analytic:
         return self.geometric - self.force / k_d
 
 
-def analytic_lengths(design: Design, vd: asm.VariantData) -> Analytic:
+def analytic_lengths(design: Design, vd: asm.VariantData, bending: bool = True) -> Analytic:
     """CW as a string on the dropper points (heights on the pre-sag targets), pinned at the
     line ends and free at the registrations (steady arm: half its weight); the MW as a
-    string pinned at the masts under its weight and the dropper forces."""
+    string pinned at the masts under its weight and the dropper forces.
+
+    With `bending`, two closed-form corrections for the messenger's bending stiffness (a
+    tensioned beam, EI w_xxxx - T w_xx = q, has boundary layers of length lam = sqrt(EI/T)):
+    - at each interior support the beam rounds the string's kink dtheta = R/T (R: the support
+      reaction), which lifts the far field by lam dtheta / 2; the lift varies linearly
+      across each span (zero at the line ends, where the wire ends and there is no kink);
+    - under each dropper pull F the beam node sits lam F / (2T) above the string's corner.
+    Without them (bending=False) this is the plain string method of SPEC §5."""
     c = design.catenary
     L, ns = c.span_length, c.n_spans
     pos = np.asarray(c.droppers.positions)
@@ -112,13 +119,23 @@ def analytic_lengths(design: Design, vd: asm.VariantData) -> Analytic:
     # MW: simply supported string per span under its weight and the dropper pulls
     ym = np.zeros(len(xs))
     nd = len(pos)
+    reaction = np.zeros(ns + 1)  # support reactions of the string spans
     for k in range(ns):
         f_k = F[k * nd:(k + 1) * nd] + GRAVITY * (d.clamp_mass_messenger + d.mass / 2)
+        reaction[k] += wm * L / 2 + np.sum(f_k * (L - pos) / L)
+        reaction[k + 1] += wm * L / 2 + np.sum(f_k * pos / L)
         for i, xi in enumerate(pos):
             # bending moment of a simply supported span at xi
             m_w = wm * xi * (L - xi) / 2
             m_p = sum(fj * (xj * (L - xi) / L if xj <= xi else xi * (L - xj) / L) for fj, xj in zip(f_k, pos))
             ym[k * nd + i] = c.encumbrance - (m_w + m_p) / Tm
+    if bending:
+        lam = np.sqrt(vd.EI[1] / Tm)
+        lift = lam * reaction / (2 * Tm)
+        lift[[0, -1]] = 0.0
+        for k in range(ns):
+            ym[k * nd:(k + 1) * nd] += lift[k] + (lift[k + 1] - lift[k]) * pos / L
+        ym += lam * (F + GRAVITY * (d.clamp_mass_messenger + d.mass / 2)) / (2 * Tm)
     return Analytic(x=xs, cw=yc, force=F, mw=ym, cw_mast=cw_mast)
 
 
@@ -145,14 +162,14 @@ class FormFindResult:
 class Problem:
     """Objective, adjoint and finite-difference gradients for one design."""
 
-    def __init__(self, design: Design, elements: int = 8, targets: str = "design"):
+    def __init__(self, design: Design, elements: int = 8, targets: str = "design", bending: bool = True):
         self.design = design
         self.mesh: Mesh = build_mesh(design.catenary, elements)
         var = make_variants(design, len(self.mesh.dropper_nodes))
         self.vd = asm.variant_data(design, var, 0)
         self.model = nl.make_model(self.mesh, design, self.vd)
         self.model.bilateral = True
-        self.analytic = analytic_lengths(design, self.vd)
+        self.analytic = analytic_lengths(design, self.vd, bending)
         self.base_L0 = nl.straight_lengths(self.model)
         m = self.mesh
         points = np.sort(np.concatenate([m.x[m.mast_nodes], m.x[m.dropper_nodes]]))
@@ -261,9 +278,10 @@ class Problem:
 
 
 def formfind(design: Design, gradient: str = "adjoint", elements: int = 8, targets: str = "design",
-             gtol: float = 1e-7, maxiter: int = 2000) -> FormFindResult:
-    """Minimise eq. (1) with BFGS; returns the lengths, the state and the convergence summary."""
-    prob = Problem(design, elements, targets)
+             gtol: float = 1e-7, maxiter: int = 2000, bending: bool = True) -> FormFindResult:
+    """Minimise eq. (1) with BFGS; returns the lengths, the state and the convergence summary.
+    `bending` selects the analytic method's beam corrections (see analytic_lengths)."""
+    prob = Problem(design, elements, targets, bending)
     t0 = time.perf_counter()
     fun = prob.adjoint if gradient == "adjoint" else prob.fd
     res = so.minimize(fun, prob.x0(), jac=True, method="BFGS", options={"gtol": gtol, "maxiter": maxiter})
