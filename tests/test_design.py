@@ -61,14 +61,11 @@ def test_bad_input_names_field_value_and_range(edit, field, words):
 
 
 def test_bad_design_file_gives_clear_cli_error(tmp_path, capsys):
-    data = _data()
     f = tmp_path / "bad.toml"
     f.write_text(design_to_toml(preset("en50318-2002")).replace("tension = 20000.0", "tension = -1.0"))
     assert main(["run", "--design", str(f), "--json"]) == 2
     err = capsys.readouterr().err
     assert "catenary.contact_wire.tension = -1.0" in err
-    assert data  # the unedited data stay valid
-    design_from_dict(data)
 
 
 def test_bad_variant_is_flagged_not_fatal():

@@ -9,7 +9,7 @@ import warp as wp
 from . import assembly as asm
 from . import statics as lin
 from .mesh import HALF_BANDWIDTH, build_mesh
-from .model import to_band
+from .model import hold_fixed, to_band
 from .params import make_variants
 from .spec import Design
 
@@ -32,12 +32,9 @@ def static_states(design: Design, lengths: np.ndarray, elements: int = 30,
     K = asm.stiffness(mesh, vd)
     f = asm.gravity(mesh, design, vd)
     fixed, fvals = mesh.fixed_dofs, lin._fixed_values(mesh, design)
-    keep = np.ones(mesh.ndof)
-    keep[fixed] = 0.0
     f0 = f - K[:, fixed] @ fvals
     f0[fixed] = fvals
-    import scipy.sparse as sp
-    Kb = (sp.diags(keep) @ K @ sp.diags(keep) + sp.diags(1.0 - keep)).tocsr()
+    Kb = hold_fixed(mesh, K)
     dev = get_device(device)
     band0 = wp.array(to_band(Kb, HALF_BANDWIDTH)[None], dtype=wp.float64, device=dev)
     band = wp.zeros((nv, mesh.ndof, HALF_BANDWIDTH + 1), dtype=wp.float64, device=dev)

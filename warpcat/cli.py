@@ -164,7 +164,7 @@ def cmd_formfind(args) -> int:
     from . import nonlinear as nl
     from .mesh import CW, MW
     q = r.state.q
-    mesh_model = nl.make_model(*_formfind_mesh(design, n))
+    mesh_model = r.model
     forces = nl.dropper_forces(mesh_model, q, r.lengths)
     dn = mesh_model.mesh.dropper_nodes
     geo = q[nl.ndof(dn, MW, 1)] - q[nl.ndof(dn, CW, 1)]
@@ -201,14 +201,6 @@ def cmd_formfind(args) -> int:
             fh.write(text)
         print(f"wrote {args.out}")
     return 0
-
-
-def _formfind_mesh(design, n):
-    from . import assembly as asm
-    from .mesh import build_mesh
-    from .params import make_variants
-    mesh = build_mesh(design.catenary, n)
-    return mesh, design, asm.variant_data(design, make_variants(design, len(mesh.dropper_nodes)), 0)
 
 
 def cmd_bench(args) -> int:

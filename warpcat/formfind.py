@@ -146,6 +146,8 @@ class FormFindResult:
     L0: tuple[np.ndarray, np.ndarray]
     """Unstressed element lengths of (CW, MW) [m]."""
     state: nl.NonlinearState
+    model: nl.NonlinearModel
+    """The model the state belongs to (mesh, variant data)."""
     analytic: Analytic
     gradient: str
     iterations: int
@@ -296,7 +298,7 @@ def formfind(design: Design, gradient: str = "adjoint", elements: int = 8, targe
                           "the targets need a dropper in compression; change the pre-sag or tensions")
     errs = prob.errors(st.q)
     fitted = max(v for k, v in errs.items() if k in prob.groups)
-    return FormFindResult(lengths=lengths, L0=L0, state=st, analytic=prob.analytic, gradient=gradient,
+    return FormFindResult(lengths=lengths, L0=L0, state=st, model=prob.model, analytic=prob.analytic, gradient=gradient,
                           iterations=int(res.nit), nfev=int(res.nfev), njev=int(res.njev), wall_s=wall,
                           max_error_mm=fitted, errors_mm=errs, message=str(res.message))
 

@@ -81,7 +81,7 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int |
                     groups=groups, statics=statics, group_error=errors, data=data)
 
 
-def _free_matrix(mesh: Mesh, A: sp.spmatrix) -> sp.csr_matrix:
+def hold_fixed(mesh: Mesh, A: sp.spmatrix) -> sp.csr_matrix:
     """A with the fixed dofs' rows and columns replaced by the identity."""
     keep = np.ones(mesh.ndof)
     keep[mesh.fixed_dofs] = 0.0
@@ -97,7 +97,7 @@ def newmark_matrix(prep: Prepared, g: int, dt: float) -> sp.csr_matrix:
     M = asm.mass(mesh, prep.design, vd, lumped=False)
     a0, a1 = 4.0 / dt**2, 2.0 / dt
     A = K * (1.0 + a1 * vd.beta) + vd.k_d * (B.T @ B) + M * (a0 + a1 * vd.alpha)
-    return _free_matrix(mesh, A)
+    return hold_fixed(mesh, A)
 
 
 def to_band(A: sp.csr_matrix, p: int = HALF_BANDWIDTH) -> np.ndarray:
@@ -207,11 +207,6 @@ def _pair(var: Variants, a: str, b: str) -> np.ndarray:
 
 
 def _placeholder(prep: Prepared) -> StaticState:
-    """Zero state for a group whose static solve failed (its variants are flagged, not run)."""
-    good = next((s for s in prep.statics if s is not None), None)
-    nd, ndof = len(prep.mesh.dropper_nodes), prep.mesh.ndof
-    ns = len(prep.design.pantograph.stages)
-    if good is not None:
-        return good
-    return StaticState(y1=np.zeros(ndof), lengths=np.ones(nd), e0=np.zeros(nd), u2=np.zeros(ndof),
-                       y_panto=np.zeros(ns), contact_force=0.0)
+    """Stand-in for a group whose static solve failed (its variants are flagged and not run):
+    any solved group's state (run_batch refuses a batch without one)."""
+    return next(s for s in prep.statics if s is not None)

@@ -230,7 +230,7 @@ def _linear_guess(model: NonlinearModel, lengths: np.ndarray, L0, lam: float) ->
     """Configuration from the linearised vertical model at gravity fraction lam; x from the
     straight stretched wire."""
     m, vd, design = model.mesh, model.vd, model.design
-    y_lin = _linear_step1(m, design, vd, lengths, lam)
+    y_lin, _ = lin.step1(m, design, vd, lengths, gravity_scale=lam)
     q = np.zeros(model.n)
     for w in (CW, MW):
         stretched = np.concatenate([[0.0], np.cumsum(L0[w] * (1.0 + vd.T[w] / model.EA[w]))])
@@ -238,22 +238,6 @@ def _linear_guess(model: NonlinearModel, lengths: np.ndarray, L0, lam: float) ->
         q[ndof(np.arange(m.nnode), w, 1)] = y_lin[dof(np.arange(m.nnode), w)]
         q[ndof(np.arange(m.nnode), w, 2)] = y_lin[dof(np.arange(m.nnode), w, True)]
     return q
-
-
-def _linear_step1(mesh, design, vd, lengths, lam):
-    """Linear step 1 with gravity scaled by lam (lam = 1: statics.step1)."""
-    K = asm.stiffness(mesh, vd)
-    f = lam * asm.gravity(mesh, design, vd)
-    B = asm.dropper_incidence(mesh)
-    fixed, fvals = mesh.fixed_dofs, lin._fixed_values(mesh, design)
-
-    def solve(active):
-        Ka = K + vd.k_d * B.T @ sp.diags(active.astype(float)) @ B
-        y = lin._solve_fixed(Ka.tocsr(), f + vd.k_d * B.T @ (active * lengths), fixed, fvals)
-        return y, (B @ y - lengths) > 0
-
-    y, _ = lin._active_set(solve, np.ones(len(lengths), bool), "linear guess")
-    return y
 
 
 def solve(model: NonlinearModel, lengths: np.ndarray, L0=None,

@@ -119,10 +119,12 @@ def _active_set(solve, active0: np.ndarray, what: str) -> tuple[np.ndarray, np.n
                      f"iterations ({int(np.sum(active != new))} elements still switching)")
 
 
-def step1(mesh: Mesh, design: Design, vd: asm.VariantData, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Step-1 equilibrium with given unstressed lengths: returns (y1, e0)."""
+def step1(mesh: Mesh, design: Design, vd: asm.VariantData, lengths: np.ndarray,
+          gravity_scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Step-1 equilibrium with given unstressed lengths: returns (y1, e0). `gravity_scale`
+    scales the self-weight (load steps of the nonlinear statics)."""
     K = asm.stiffness(mesh, vd)
-    f = asm.gravity(mesh, design, vd)
+    f = gravity_scale * asm.gravity(mesh, design, vd)
     B = asm.dropper_incidence(mesh)
     fixed, fvals = mesh.fixed_dofs, _fixed_values(mesh, design)
 
