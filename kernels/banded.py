@@ -84,12 +84,14 @@ def ldlt_forward(band: wp.array3d(dtype=f64), b: int, f: wp.array2d(dtype=f64), 
 
 @wp.func
 def ldlt_backward_update(band: wp.array3d(dtype=f64), b: int, y: wp.array2d(dtype=f64),
-                         x: wp.array2d(dtype=f64), v: int) -> f64:
+                         x: wp.array2d(dtype=f64), v: int) -> wp.vec2d:
     """x[v] = L^-T D^-1 y[v], overwriting the previous iterate in x[v]; returns the largest
-    change of any entry."""
+    change of the even entries and of the odd entries (in the catenary's dof order:
+    displacements [m] and rotations [rad])."""
     n = band.shape[1]
     p = band.shape[2] - 1
-    change = f64(0.0)
+    change_even = f64(0.0)
+    change_odd = f64(0.0)
     for ii in range(n):
         i = n - 1 - ii
         acc = y[v, i] / band[b, i, 0]
@@ -100,6 +102,9 @@ def ldlt_backward_update(band: wp.array3d(dtype=f64), b: int, y: wp.array2d(dtyp
         else:
             for k in range(i + 1, wp.min(n, i + p + 1)):
                 acc = acc - band[b, k, k - i] * x[v, k]
-        change = wp.max(change, wp.abs(acc - x[v, i]))
+        if i % 2 == 0:
+            change_even = wp.max(change_even, wp.abs(acc - x[v, i]))
+        else:
+            change_odd = wp.max(change_odd, wp.abs(acc - x[v, i]))
         x[v, i] = acc
-    return change
+    return wp.vec2d(change_even, change_odd)

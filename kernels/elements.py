@@ -1,7 +1,9 @@
-"""Element laws as Warp functions: tensioned Hermite beam, tension-only dropper, penalty
-contact and pantograph stages. Shared by the explicit and Newmark drivers.
+"""Element laws as Warp functions: tensioned Hermite beam, tension-only dropper, steady-arm
+restraint, penalty contact and the pantograph chain. Shared by the explicit, Newmark and
+static kernels.
 
-The float64 NumPy counterparts live in ``warpcat.assembly``; tests compare them.
+The float64 NumPy counterparts live in ``warpcat.assembly`` (beam matrices) and
+``warpcat.laws`` (dropper, steady arm, chain); tests compare them on random inputs.
 """
 
 import warp as wp
@@ -49,10 +51,64 @@ def hermite(xi: f64, h: f64) -> wp.vec4d:
 
 
 @wp.func
+def dropper_tension(k_d: f64, elongation: f64) -> f64:
+    """Force of a tension-only dropper [N]: k_d [N/m] times the elongation [m] when taut, exactly
+    zero when compressed (SPEC §2). Host twin: warpcat.laws.dropper_tension."""
+    return k_d * wp.max(elongation, f64(0.0))
+
+
+@wp.func
+def dropper_is_taut(elongation: f64) -> int:
+    """1 when a dropper with this elongation [m] carries force, else 0."""
+    if elongation > f64(0.0):
+        return 1
+    return 0
+
+
+@wp.func
 def dropper_tension_change(k_d: f64, e0: f64, s: f64) -> f64:
-    """Change of a tension-only dropper's force from its static value [N]: static
-    elongation e0 [m], extra elongation s = w_mw - w_cw [m]; zero force in compression."""
-    return k_d * wp.max(e0 + s, f64(0.0)) - k_d * wp.max(e0, f64(0.0))
+    """Change of a dropper's force from its static value [N]: static elongation e0 [m], extra
+    elongation s = w_mw - w_cw [m]."""
+    return dropper_tension(k_d, e0 + s) - dropper_tension(k_d, e0)
+
+
+@wp.func
+def steady_arm_force(k_sa: f64, w: f64) -> f64:
+    """Vertical force of the steady-arm restraint on the CW at a mast [N] for a displacement w
+    [m] from step 1 (k_sa [N/m]; 0 for the pinned bar of SPEC §2). Host twin:
+    warpcat.laws.steady_arm_force."""
+    return -k_sa * w
+
+
+@wp.func
+def chain_apply(c: wp.array2d(dtype=f64), ic: int, x: wp.array2d(dtype=f64), cx: f64,
+                y: wp.array2d(dtype=f64), cy: f64, v: int, k: int) -> f64:
+    """Row k of C (cx x[v] + cy y[v]) for the pantograph chain C built from the link
+    coefficients c[ic] (springs [N/m] or dampers [N s/m]): link k joins stage k to k + 1, the
+    last one joins the last stage to the roof (held at y = 0). Host twin: warpcat.laws.chain_matrix."""
+    ns = c.shape[1]
+    zk = cx * x[v, k] + cy * y[v, k]
+    out = c[ic, k] * zk
+    if k + 1 < ns:
+        out = out - c[ic, k] * (cx * x[v, k + 1] + cy * y[v, k + 1])
+    if k > 0:
+        out = out + c[ic, k - 1] * (zk - (cx * x[v, k - 1] + cy * y[v, k - 1]))
+    return out
+
+
+@wp.func
+def chain_diagonal(c: wp.array2d(dtype=f64), ic: int, k: int) -> f64:
+    """C[k, k] of the pantograph chain (see chain_apply)."""
+    d = c[ic, k]
+    if k > 0:
+        d = d + c[ic, k - 1]
+    return d
+
+
+@wp.func
+def chain_upper(c: wp.array2d(dtype=f64), ic: int, k: int) -> f64:
+    """C[k, k + 1] of the pantograph chain (see chain_apply)."""
+    return -c[ic, k]
 
 
 @wp.func

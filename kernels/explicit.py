@@ -6,7 +6,7 @@ u_{n+1} = u_n + dt v_{n+1/2}. Stiffness-proportional damping enters as K (u + be
 
 import warp as wp
 
-from .elements import beam_apply_stiffness
+from .elements import beam_apply_stiffness, chain_apply, steady_arm_force
 from .shared import add_contact_load, add_dropper_loads, contact_at, record_step, row
 from .structs import STATUS_DIVERGED, Model, Params, Record, State
 
@@ -58,24 +58,19 @@ def explicit_steps(m: Model, p: Params, s: State, r: Record, v0: int, step0: int
         if p.k_sa > f64(0.0):
             for k in range(m.mast_node.shape[0]):
                 i = 4 * m.mast_node[k]
-                s.f[v, i] = s.f[v, i] - p.k_sa * (s.u[v, i] + p.beta * s.v[v, i])
+                s.f[v, i] = s.f[v, i] + steady_arm_force(p.k_sa, s.u[v, i] + p.beta * s.v[v, i])
         add_dropper_loads(m, p, v, s.u, s.f, f64(0.0))
         fc = contact_at(m, p, s, v, s.u, xp)
         add_contact_load(m, s, v, s.f, xp, fc)
-        # pantograph stages: spring/damper k from stage k to k+1 (the last to the roof at y = 0)
+        # pantograph: the chain's springs and dampers, the contact force on the head, the
+        # uplift on the last stage
         for k in range(ns):
-            fk = f64(0.0)
+            fk = -chain_apply(p.stage_k, ipk, s.yp, f64(1.0), s.vp, f64(0.0), v, k) \
+                - chain_apply(p.stage_r, ipr, s.yp, f64(0.0), s.vp, f64(1.0), v, k)
             if k == 0:
-                fk = -fc
+                fk = fk - fc
             if k == ns - 1:
                 fk = fk + uplift
-                fk = fk - p.stage_k[ipk, k] * s.yp[v, k] - p.stage_r[ipr, k] * s.vp[v, k]
-            else:
-                fk = fk - p.stage_k[ipk, k] * (s.yp[v, k] - s.yp[v, k + 1]) \
-                    - p.stage_r[ipr, k] * (s.vp[v, k] - s.vp[v, k + 1])
-            if k > 0:
-                fk = fk + p.stage_k[ipk, k - 1] * (s.yp[v, k - 1] - s.yp[v, k]) \
-                    + p.stage_r[ipr, k - 1] * (s.vp[v, k - 1] - s.vp[v, k])
             s.ap[v, k] = fk / p.stage_m[ipm, k]
         for k in range(ns):
             s.vp[v, k] = s.vp[v, k] + dt * s.ap[v, k]

@@ -9,7 +9,7 @@ f64 = wp.float64
 STATUS_DIVERGED = 1
 """A displacement became NaN or exceeded DIVERGENCE_LIMIT."""
 STATUS_NOT_CONVERGED = 2
-"""Newmark: a step reached max_iterations without meeting the tolerance."""
+"""Newmark: a step reached max_iterations without meeting the tolerances."""
 STATUS_INVALID = 4
 """The variant's input was refused; it was not run."""
 DIVERGENCE_LIMIT = 10.0
@@ -110,6 +110,8 @@ class State:
     """Of those, steps with zero contact force, shape (nv,)."""
     max_iter: wp.array(dtype=int)
     """Newmark: most iterations any step needed, shape (nv,)."""
+    bad_step: wp.array(dtype=int)
+    """Newmark: first step that reached max_iterations unconverged (-1: none), shape (nv,)."""
 
 
 @wp.struct

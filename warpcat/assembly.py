@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from . import laws
 from .mesh import CW, MW, Mesh, dof
 from .params import Variants
 from .spec import GRAVITY, Design
@@ -119,19 +120,19 @@ def point_masses(mesh: Mesh, design: Design, vd: VariantData) -> np.ndarray:
     of each interior mast, dropper and clamp masses at the dropper nodes."""
     d = design.catenary.droppers
     m = np.zeros(mesh.ndof)
-    m[dof(interior_masts(mesh), CW)] += vd.m_sa / 3.0
+    m[dof(interior_masts(mesh), CW)] += laws.steady_arm_inertia(vd.m_sa)
     m[dof(mesh.dropper_nodes, CW)] += d.clamp_mass_contact + d.mass / 2
     m[dof(mesh.dropper_nodes, MW)] += d.clamp_mass_messenger + d.mass / 2
     return m
 
 
 def stiffness(mesh: Mesh, vd: VariantData) -> sp.csr_matrix:
-    """Beam stiffness of both wires plus steady-arm springs, no droppers, (ndof, ndof)."""
+    """Beam stiffness of both wires plus the steady-arm restraint (the tangent of
+    laws.steady_arm_force), no droppers, (ndof, ndof)."""
     K = sum(_scatter(mesh, w, beam_stiffness(mesh.h, vd.EI[w], vd.T[w])) for w in (CW, MW))
-    K = K.tocsr()
-    if vd.k_sa > 0:
-        K = K + sp.diags(np.where(np.isin(np.arange(mesh.ndof), dof(interior_masts(mesh), CW)), vd.k_sa, 0.0))
-    return K.tocsr()
+    sa = np.zeros(mesh.ndof)
+    sa[dof(interior_masts(mesh), CW)] = -laws.steady_arm_force(vd.k_sa, 1.0)
+    return (K.tocsr() + sp.diags(sa)).tocsr()
 
 
 def mass(mesh: Mesh, design: Design, vd: VariantData, lumped: bool) -> sp.csr_matrix:
@@ -146,13 +147,15 @@ def mass(mesh: Mesh, design: Design, vd: VariantData, lumped: bool) -> sp.csr_ma
 
 
 def gravity(mesh: Mesh, design: Design, vd: VariantData) -> np.ndarray:
-    """Static load vector of self-weight [N], shape (ndof,): wires, point masses (steady arm:
-    half its weight on the contact wire, the other half on its mast pivot)."""
+    """Static load vector of self-weight [N], shape (ndof,): wires, point masses, and the
+    steady arms' share of their weight (laws.steady_arm_weight)."""
     f = np.zeros(mesh.ndof)
     for w in (CW, MW):
         np.add.at(f, _element_dofs(mesh, w), beam_gravity(mesh.h, vd.rho[w]))
+    masts = dof(interior_masts(mesh), CW)
     pm = point_masses(mesh, design, vd)
-    pm[dof(interior_masts(mesh), CW)] += vd.m_sa / 2.0 - vd.m_sa / 3.0
+    pm[masts] -= laws.steady_arm_inertia(vd.m_sa)
+    f[masts] -= laws.steady_arm_weight(vd.m_sa)
     return f - GRAVITY * pm
 
 

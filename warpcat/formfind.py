@@ -33,11 +33,12 @@ import scipy.optimize as so
 import scipy.sparse.linalg as spla
 
 from . import assembly as asm
+from . import laws
 from . import nonlinear as nl
 from . import statics as lin
 from .mesh import CW, MW, Mesh, build_mesh, dof
 from .params import make_variants
-from .errors import DesignError
+from .errors import DesignError, SolveError
 from .spec import GRAVITY, Design
 
 FD_STEP_MM = 1e-4
@@ -90,7 +91,7 @@ def analytic_lengths(design: Design, vd: asm.VariantData, bending: bool = True) 
     Tc, Tm = vd.T
     wc, wm = vd.rho[0] * GRAVITY, vd.rho[1] * GRAVITY
     d = c.droppers
-    P = vd.m_sa * GRAVITY / 2.0  # steady arm weight on the CW
+    P = laws.steady_arm_weight(vd.m_sa)  # steady arm weight on the CW
     # CW points: line end, droppers, line end; segments between them
     px = np.concatenate([[0.0], xs, [c.length]])
     py = np.concatenate([[0.0], yc, [0.0]])
@@ -218,8 +219,8 @@ class Problem:
         try:
             st = nl.solve(self.model, lengths, L0, guess=self.q) if self.q is not None else \
                 nl.solve(self.model, lengths, L0)
-        except Exception:
-            st = nl.solve(self.model, lengths, L0)  # cold start with load steps
+        except SolveError:
+            st = nl.solve(self.model, lengths, L0)  # the warm start failed: cold, with load steps
         self.q = st.q
         return st
 
@@ -313,7 +314,7 @@ def linear_check(design: Design, result: FormFindResult, elements: int = 8) -> d
     q = result.state.q
     ycw_nl = q[nl.ndof(np.arange(mesh.nnode), CW, 1)]
     dh = 1000.0 * float(np.max(np.abs(ycw_nl - y1[dof(np.arange(mesh.nnode), CW)])))
-    f_lin = vd.k_d * np.maximum(e0, 0.0)
+    f_lin = laws.dropper_tension(vd.k_d, e0)
     f_nl = nl.dropper_forces(model, q, result.lengths)
     df = 100.0 * float(np.max(np.abs(f_lin - f_nl)) / np.min(f_nl)) if np.all(f_nl > 0) else float("inf")
     return {"cw_height_mm": dh, "dropper_force_pct": df}

@@ -17,6 +17,7 @@ import warp as wp
 
 from . import assembly as asm
 from .kernels import structs as ks
+from .errors import DesignError, SolveError
 from .mesh import CW, HALF_BANDWIDTH, Mesh, build_mesh, dof
 from .params import Variants
 from .spec import Design
@@ -52,7 +53,8 @@ class Prepared:
 
 def prepare(design: Design, variants: Variants, integrator: str, elements: int | None) -> Prepared:
     """Mesh and static states (steps 1 and 2) for every static group of the batch."""
-    n = elements or design.run.elements_between_droppers or DEFAULT_ELEMENTS[integrator]
+    n = next(x for x in (elements, design.run.elements_between_droppers, DEFAULT_ELEMENTS[integrator])
+             if x is not None)
     mesh = build_mesh(design.catenary, n)
     x0, _ = design.run.span_range(design.catenary)
     keys: dict[bytes, int] = {}
@@ -74,7 +76,7 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int |
         try:
             statics.append(static_state(mesh, design, vd, x0))
             errors.append(None)
-        except Exception as e:  # a bad variant is flagged, the batch goes on
+        except (SolveError, DesignError, np.linalg.LinAlgError) as e:  # flagged; the batch goes on
             statics.append(None)
             errors.append(f"static solve failed: {e}")
     return Prepared(design=design, mesh=mesh, variants=variants, integrator=integrator,

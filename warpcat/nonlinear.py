@@ -21,6 +21,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from . import assembly as asm
+from . import laws
 from . import statics as lin
 from .errors import SolveError
 from .mesh import CW, MW, Mesh, dof
@@ -129,9 +130,8 @@ class NonlinearModel:
         d = self.dropper_dofs()
         fe, ke = dropper_bar(q[d], lengths, vd.k_d, tangent, self.bilateral)
         np.add.at(fint, d, fe)
-        if vd.k_sa > 0:
-            i = ndof(asm.interior_masts(m), CW, 1)
-            fint[i] += vd.k_sa * q[i]
+        sa = ndof(asm.interior_masts(m), CW, 1)
+        fint[sa] -= laws.steady_arm_force(vd.k_sa, q[sa])
         if not tangent:
             return fint, None
         rows.append(np.repeat(d, 4, axis=1).ravel())
@@ -139,9 +139,8 @@ class NonlinearModel:
         vals.append(ke.ravel())
         K = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                           shape=(self.n, self.n)).tocsr()
-        if vd.k_sa > 0:
-            i = ndof(asm.interior_masts(m), CW, 1)
-            K = K + sp.csr_matrix((np.full(len(i), vd.k_sa), (i, i)), shape=K.shape)
+        k_sa = -laws.steady_arm_force(vd.k_sa, 1.0)  # its tangent
+        K = K + sp.csr_matrix((np.full(len(sa), k_sa), (sa, sa)), shape=K.shape)
         return fint, K
 
 
@@ -199,11 +198,11 @@ def dropper_bar(qe: np.ndarray, L0: np.ndarray, k: float, tangent: bool = True, 
     d = qe[:, 2:] - qe[:, :2]  # both ends share the design x: the x-difference of displacements
     l = np.hypot(d[:, 0], d[:, 1])
     e = d / l[:, None]
-    N = k * (l - L0) if bilateral else k * np.maximum(l - L0, 0.0)
+    N = k * (l - L0) if bilateral else laws.dropper_tension(k, l - L0)
     f = np.concatenate([-N[:, None] * e, N[:, None] * e], axis=1)
     if not tangent:
         return f, None
-    active = np.ones_like(l) if bilateral else (l > L0).astype(float)
+    active = np.ones_like(l) if bilateral else laws.dropper_is_taut(l - L0).astype(float)
     ee = np.einsum("ni,nj->nij", e, e)
     kb = (k * active)[:, None, None] * ee + (N / l)[:, None, None] * (np.eye(2)[None] - ee)
     K = np.concatenate([np.concatenate([kb, -kb], axis=2), np.concatenate([-kb, kb], axis=2)], axis=1)
@@ -310,4 +309,4 @@ def dropper_forces(model: NonlinearModel, q: np.ndarray, lengths: np.ndarray) ->
     dn = model.mesh.dropper_nodes
     dx = q[ndof(dn, MW, 0)] - q[ndof(dn, CW, 0)]
     dy = q[ndof(dn, MW, 1)] - q[ndof(dn, CW, 1)]
-    return model.vd.k_d * np.maximum(np.hypot(dx, dy) - lengths, 0.0)
+    return laws.dropper_tension(model.vd.k_d, np.hypot(dx, dy) - lengths)

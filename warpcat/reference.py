@@ -44,8 +44,8 @@ def reference_run(design: Design, *, speed_kmh: float | None = None, elements: i
     t_start = time.perf_counter()
     design.validate()
     run, cat = design.run, design.catenary
-    n = elements or run.elements_between_droppers or DEFAULT_ELEMENTS["newmark"]
-    dt = dt or run.dt or DEFAULT_NEWMARK_DT
+    n = next(x for x in (elements, run.elements_between_droppers, DEFAULT_ELEMENTS["newmark"]) if x is not None)
+    dt = next(x for x in (dt, run.dt, DEFAULT_NEWMARK_DT) if x is not None)
     mesh = build_mesh(cat, n)
     ov = dict(overrides or {})
     if speed_kmh is not None:
@@ -76,11 +76,15 @@ def reference_run(design: Design, *, speed_kmh: float | None = None, elements: i
         nvec = asm.contact_vector(mesh, xp)
         return nvec[free], float(nvec @ y1_cw)
 
-    def dropper_force(u: np.ndarray) -> np.ndarray:
+    def dropper_change(u: np.ndarray) -> np.ndarray:
+        """Change of each dropper's tension from step 1 [N]."""
         s = B @ u
-        dT = vd.k_d * np.maximum(st.e0 + s, 0.0) - vd.k_d * np.maximum(st.e0, 0.0)
-        return -B.T @ dT  # CW pulled up (+dT), MW down (-dT)
+        return vd.k_d * np.maximum(st.e0 + s, 0.0) - vd.k_d * np.maximum(st.e0, 0.0)
 
+    def contact(z_head: float, u: np.ndarray, nrow: np.ndarray, ycw0: float) -> float:
+        return vd.k_c * max(0.0, z_head - (ycw0 + nrow @ u))
+
+    rotation = (free % 2) == 1  # dof order per node: w_cw, theta_cw, w_mw, theta_mw
     u, v, a = st.u2[free].copy(), np.zeros(len(free)), np.zeros(len(free))
     y, yv, ya = st.y_panto.copy(), np.zeros(ns), np.zeros(ns)
     speed = vd.speed
@@ -92,7 +96,8 @@ def reference_run(design: Design, *, speed_kmh: float | None = None, elements: i
     fc_rec = np.zeros((1, nrec))
     pan_rec = np.zeros((1, nrec, ns), dtype=np.float32)
     mast_rec = np.zeros((1, nrec, len(mesh.mast_nodes)), dtype=np.float32)
-    fsum, n_an, n_loss, worst_iter, status = 0.0, 0, 0, 0, 0
+    fsum, n_an, n_loss, worst_iter, status, bad_step = 0.0, 0, 0, 0, 0, -1
+    t_loop = time.perf_counter()
     for step in range(nsteps):
         xp = x0 + speed * (step + 1) * dt
         nrow, ycw0 = contact_row(xp)
@@ -101,16 +106,25 @@ def reference_run(design: Design, *, speed_kmh: float | None = None, elements: i
         w = u + dt * v + 0.25 * dt * dt * a
         z = y + dt * yv + 0.25 * dt * dt * ya
         for it in range(1, run.max_iterations + 1):
-            fc = vd.k_c * max(0.0, z[0] - (ycw0 + nrow @ w))
-            w_new = sla.cho_solve_banded((chol, False), b + dropper_force(w) + vd.k_d * (B.T @ (B @ w)) + fc * nrow)
-            fc = vd.k_c * max(0.0, z[0] - (ycw0 + nrow @ w_new))
-            z_new = np.linalg.solve(Ap, bp + head * (vd.k_c * z[0] - fc))
-            change = max(np.max(np.abs(w_new - w)), np.max(np.abs(z_new - z)))
+            # droppers and contact at the iterate, beyond the all-taut part in the matrix
+            fc_cat = contact(z[0], w, nrow, ycw0)
+            nonlinear = dropper_change(w) - vd.k_d * (B @ w)
+            w_new = sla.cho_solve_banded((chol, False), b - B.T @ nonlinear + fc_cat * nrow)
+            fc_pan = contact(z[0], w_new, nrow, ycw0)
+            z_new = np.linalg.solve(Ap, bp + head * (vd.k_c * z[0] - fc_pan))
+            fc_new = contact(z_new[0], w_new, nrow, ycw0)
+            residual = max(np.max(np.abs(dropper_change(w_new) - vd.k_d * (B @ w_new) - nonlinear), initial=0.0),
+                           abs(fc_new - fc_cat), abs(fc_new - fc_pan))
+            dw = np.abs(w_new - w)
+            moved = max(np.max(dw[~rotation]), np.max(np.abs(z_new - z)))
+            turned = np.max(dw[rotation])
             w, z = w_new, z_new
-            if change <= run.tolerance:
+            if (moved <= run.displacement_tolerance and turned <= run.rotation_tolerance
+                    and residual <= run.force_tolerance):
                 break
         else:
             status |= ks.STATUS_NOT_CONVERGED
+            bad_step = step if bad_step < 0 else bad_step
         worst_iter = max(worst_iter, it)
         a_new = a0 * (w - u - dt * v) - a
         v = a1 * (w - u) - v
@@ -118,7 +132,7 @@ def reference_run(design: Design, *, speed_kmh: float | None = None, elements: i
         ya_new = a0 * (z - y - dt * yv) - ya
         yv = a1 * (z - y) - yv
         y, ya = z, ya_new
-        fc = vd.k_c * max(0.0, y[0] - (ycw0 + nrow @ u))
+        fc = contact(y[0], u, nrow, ycw0)
         fsum += fc
         if a_start <= xp <= a_end:
             n_an += 1
@@ -133,12 +147,13 @@ def reference_run(design: Design, *, speed_kmh: float | None = None, elements: i
             if not np.isfinite(y[0]) or abs(y[0]) > ks.DIVERGENCE_LIMIT:
                 status |= ks.STATUS_DIVERGED
                 break
-    wall = time.perf_counter() - t_start
+    wall = time.perf_counter() - t_loop
     return BatchResult(design=design, mesh=mesh, integrator="reference", dt=dt, record_dt=every * dt,
                        speed_kmh=np.array([speed * 3.6]), nsteps=np.array([nsteps]), fc=fc_rec, panto=pan_rec,
                        mast=mast_rec, n_analysis=np.array([n_an]), n_loss=np.array([n_loss]),
                        max_iterations=np.array([worst_iter]), status=np.array([status]),
-                       static_contact_force=np.array([st.contact_force]), wall_s=wall)
+                       static_contact_force=np.array([st.contact_force]), wall_s=wall,
+                       prepare_s=t_loop - t_start, bad_step=np.array([bad_step]))
 
 
 def _cholesky_banded(A) -> np.ndarray:

@@ -12,7 +12,7 @@ import numpy as np
 import warp as wp
 
 from . import model as mdl
-from .errors import DesignError
+from .errors import DesignError, SolveError
 from .kernels import structs as ks
 from .mesh import Mesh
 from .params import make_variants
@@ -70,6 +70,8 @@ class BatchResult:
     """Wall time of the statics and set-up [s]."""
     device_bytes: int = 0
     """Memory of the batch's device arrays [bytes]."""
+    bad_step: np.ndarray | None = None
+    """Newmark: first step of each variant that ended unconverged (-1: none), shape (nv,)."""
 
     @property
     def nvariant(self) -> int:
@@ -85,8 +87,26 @@ class BatchResult:
         t = (np.arange(self.nrec(v)) + 0.5) * self.record_dt
         return x0 + self.speed_kmh[v] / 3.6 * t
 
-    def ok(self, v: int) -> bool:
+    def ran(self, v: int) -> bool:
+        """Variant v was run to its end and has a trace (it may still be flagged not converged)."""
         return (self.status[v] & (ks.STATUS_DIVERGED | ks.STATUS_INVALID)) == 0
+
+    def ok(self, v: int) -> bool:
+        """Variant v ran to its end with no flag: every Newmark step met its tolerances."""
+        return self.status[v] == 0
+
+    def flagged(self) -> dict[int, str]:
+        """Variant -> why it is not ok, for every variant that is not."""
+        return {v: self.messages.get(v, f"status {int(self.status[v])}")
+                for v in range(self.nvariant) if not self.ok(v)}
+
+    def require_ok(self, what: str) -> None:
+        """Raise SolveError naming the first flagged variant (for studies, which must not
+        report statistics of a flagged run)."""
+        bad = self.flagged()
+        if bad:
+            v, why = next(iter(bad.items()))
+            raise SolveError(f"{what}: variant {v} ({self.speed_kmh[v]:g} km/h) is flagged: {why}")
 
 
 def get_device(name: str):
@@ -146,9 +166,17 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     init_warp()
     t_prep = time.perf_counter()
     design.validate()
+    if elements is not None and not (isinstance(elements, int) and 1 <= elements <= 200):
+        raise DesignError("elements", elements, "must be an integer 1..200 (elements between droppers)")
+    if not (isinstance(threads, int) and threads >= 1):
+        raise DesignError("threads", threads, "must be an integer >= 1")
+    if max_steps is not None and not (isinstance(max_steps, int) and max_steps >= 1):
+        raise DesignError("max_steps", max_steps, "must be an integer >= 1")
+    if dt is not None and not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise DesignError("dt", dt, "must be a finite number > 0 s")
     run = design.run
     integrator = integrator or run.integrator
-    mesh_n = elements or run.elements_between_droppers
+    mesh_n = elements if elements is not None else run.elements_between_droppers
     nd_per_line = design.catenary.n_spans * len(design.catenary.droppers.positions)
     variants = make_variants(design, nd_per_line, overrides)
     prep = mdl.prepare(design, variants, integrator, mesh_n)
@@ -156,7 +184,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         why = next(iter(variants.invalid.values()), None) or next(e for e in prep.group_error if e)
         raise DesignError("variants", f"<all {variants.nvariant}>", f"no variant can run; first reason: {why}")
     mesh = prep.mesh
-    dt = choose_dt(prep, dt or run.dt)
+    dt = choose_dt(prep, dt if dt is not None else run.dt)
     every = max(1, int(round(run.record_dt / dt)))
     record_dt = every * dt
     nv, ndof = variants.nvariant, mesh.ndof
@@ -210,6 +238,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     st.n_analysis = wp.zeros(nv, dtype=int, device=dev)
     st.n_loss = wp.zeros(nv, dtype=int, device=dev)
     st.max_iter = wp.zeros(nv, dtype=int, device=dev)
+    st.bad_step = wp.array(np.full(nv, -1, dtype=np.int32), dtype=int, device=dev)
     rec = ks.Record()
     rec.every = every
     rec.fc = wp.zeros((nv, nrec), dtype=wp.float64, device=dev)
@@ -228,7 +257,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         def launch(v0, count, step0, n):
             wp.launch(newmark_steps, dim=count, device=dev,
                       inputs=[dm, params, st, rec, band, work, loads, v0, step0, n, wp.float64(dt),
-                              wp.float64(run.tolerance), run.max_iterations])
+                              wp.float64(run.displacement_tolerance), wp.float64(run.rotation_tolerance),
+                              wp.float64(run.force_tolerance), run.max_iterations])
     else:
         from .kernels.explicit import explicit_steps
 
@@ -273,18 +303,27 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     wall = time.perf_counter() - t0
 
     status = st.status.numpy()
+    bad_step = st.bad_step.numpy()
     for v in np.flatnonzero(status & ks.STATUS_DIVERGED):
         messages.setdefault(int(v), "diverged (NaN or displacement above "
                                     f"{ks.DIVERGENCE_LIMIT} m)")
     for v in np.flatnonzero(status & ks.STATUS_NOT_CONVERGED):
-        messages.setdefault(int(v), f"Newmark iteration reached {run.max_iterations} iterations "
-                                    f"without meeting the tolerance {run.tolerance} m")
+        messages.setdefault(int(v), not_converged_message(run, int(bad_step[v]), dt, x0, speeds[v]))
     return BatchResult(design=design, mesh=mesh, integrator=integrator, dt=dt, record_dt=record_dt,
                        speed_kmh=speeds, nsteps=nsteps, fc=rec.fc.numpy(), panto=rec.panto.numpy(),
                        mast=rec.mast.numpy(), n_analysis=st.n_analysis.numpy(), n_loss=st.n_loss.numpy(),
                        max_iterations=st.max_iter.numpy(), status=status, messages=messages,
                        static_contact_force=fc_static, wall_s=wall, prepare_s=prepare_s,
-                       device_bytes=device_bytes)
+                       device_bytes=device_bytes, bad_step=bad_step)
+
+
+def not_converged_message(run, step: int, dt: float, x0: float, speed_kmh: float) -> str:
+    """Why a Newmark variant is flagged: the first step that reached max_iterations."""
+    t = (step + 1) * dt
+    return (f"Newmark iteration not converged at step {step} (t = {t:.4f} s, x = {x0 + speed_kmh / 3.6 * t:.2f} m): "
+            f"{run.max_iterations} iterations did not meet the tolerances {run.displacement_tolerance:g} m, "
+            f"{run.rotation_tolerance:g} rad, {run.force_tolerance:g} N (run.max_iterations, "
+            f"run.*_tolerance); that step kept its last iterate")
 
 
 def _bytes(struct) -> int:

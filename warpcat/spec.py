@@ -242,10 +242,17 @@ class Run:
     """Cut-off of the 6th-order zero-phase Butterworth low-pass [Hz]."""
     safety_factor: float = 0.8
     """Explicit integrator: dt = safety_factor * stable step [-]."""
-    tolerance: float = 1.0e-10
-    """Newmark: iteration stops when no displacement changes by more than this [m]."""
+    displacement_tolerance: float = 1.0e-10
+    """Newmark: an iterate is accepted when no vertical displacement (catenary or pantograph)
+    changed by more than this [m] ..."""
+    rotation_tolerance: float = 1.0e-9
+    """... no rotation by more than this [rad] ..."""
+    force_tolerance: float = 1.0e-4
+    """... and the residual of the step's equations, the out-of-balance force of the droppers
+    and the contact at the iterate, is below this [N]."""
     max_iterations: int = 50
-    """Newmark: iterations allowed per step before the variant is flagged [-]."""
+    """Newmark: iterations allowed per step; a step that needs more keeps its last iterate
+    and the variant is flagged as not converged [-]."""
 
     def validate(self, catenary: Catenary, path: str = "run") -> None:
         _positive(f"{path}.speed_kmh", self.speed_kmh, "km/h")
@@ -262,10 +269,19 @@ class Run:
             raise DesignError(f"{path}.elements_between_droppers", self.elements_between_droppers,
                               "must be an integer 1..200")
         x0, x1 = self.span_range(catenary)
+        if self.start_position is None and self.end_position is None and catenary.n_spans < 2:
+            raise DesignError("catenary.n_spans", catenary.n_spans,
+                              "the default run (from L/2 to n_spans L - L/2) needs n_spans >= 2; "
+                              "or set run.start_position and run.end_position")
         if not (0.0 < x0 < x1 < catenary.length):
             raise DesignError(f"{path}.start_position", self.start_position,
                               f"start and end must satisfy 0 < start < end < {catenary.length} m")
         a0, a1 = self.analysis_range(catenary)
+        if (self.analysis_start is None and self.analysis_end is None and self.end_position is None
+                and catenary.n_spans < 7):
+            raise DesignError("catenary.n_spans", catenary.n_spans,
+                              "the default analysis section, spans 5 and 6 (x in [4 L, 6 L]), needs "
+                              "n_spans >= 7; or set run.analysis_start and run.analysis_end [m]")
         if not (x0 <= a0 < a1 <= x1):
             raise DesignError(f"{path}.analysis_start", self.analysis_start,
                               f"the analysis section must lie inside the run [{x0}, {x1}] m")
@@ -275,7 +291,9 @@ class Run:
                               f"must be > 0 and below the Nyquist frequency {0.5 / self.record_dt} Hz")
         if not (0 < self.safety_factor <= 1):
             raise DesignError(f"{path}.safety_factor", self.safety_factor, "must be in (0, 1]")
-        _positive(f"{path}.tolerance", self.tolerance, "m")
+        _positive(f"{path}.displacement_tolerance", self.displacement_tolerance, "m")
+        _positive(f"{path}.rotation_tolerance", self.rotation_tolerance, "rad")
+        _positive(f"{path}.force_tolerance", self.force_tolerance, "N")
         if not (isinstance(self.max_iterations, int) and self.max_iterations >= 1):
             raise DesignError(f"{path}.max_iterations", self.max_iterations, "must be an integer >= 1")
 

@@ -17,6 +17,7 @@ absolute (its springs are unstretched at y = 0, SPEC §2).
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +25,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from . import assembly as asm
+from . import laws
 from .errors import DesignError, SolveError
 from .mesh import CW, MW, Mesh, dof
 from .spec import Design
@@ -50,7 +52,7 @@ class StaticState:
 
     def dropper_forces(self, k_d: float) -> np.ndarray:
         """Step-1 dropper tensions [N]."""
-        return k_d * np.maximum(self.e0, 0.0)
+        return laws.dropper_tension(k_d, self.e0)
 
 
 def presag_targets(mesh: Mesh, design: Design) -> np.ndarray:
@@ -68,7 +70,14 @@ def _solve_fixed(K: sp.csr_matrix, b: np.ndarray, fixed: np.ndarray, values: np.
     x = np.zeros(n)
     x[fixed] = values
     rhs = b[free] - K[free][:, fixed] @ values
-    x[free] = spla.spsolve(K[free][:, free].tocsc(), rhs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", spla.MatrixRankWarning)
+        try:
+            x[free] = spla.spsolve(K[free][:, free].tocsc(), rhs)
+        except spla.MatrixRankWarning:
+            raise SolveError("static solve: the stiffness matrix is singular") from None
+    if not np.all(np.isfinite(x)):
+        raise SolveError("static solve: the solution is not finite")
     return x
 
 
@@ -88,7 +97,10 @@ def design_lengths(mesh: Mesh, design: Design, vd: asm.VariantData) -> np.ndarra
     cw_drop = dof(mesh.dropper_nodes, CW)
     # y = y_g + G F with G = K^-1 [unit upward loads at the CW dropper nodes], fixed dofs held
     free = np.setdiff1d(np.arange(mesh.ndof), fixed)
-    lu = spla.splu(K[free][:, free].tocsc())
+    try:
+        lu = spla.splu(K[free][:, free].tocsc())
+    except RuntimeError as e:  # SciPy: "Factor is exactly singular"
+        raise SolveError(f"dropper-length statics: {e}") from None
     pos = np.searchsorted(free, cw_drop)
     y_g = _solve_fixed(K, f, fixed, fvals)
     unit = np.zeros((len(free), nd))
@@ -132,23 +144,10 @@ def step1(mesh: Mesh, design: Design, vd: asm.VariantData, lengths: np.ndarray,
         Ka = K + vd.k_d * B.T @ sp.diags(active.astype(float)) @ B
         # taut dropper force k_d (B y - l0) on the nodes is -B^T F: moves k_d B^T l0 to the load
         y = _solve_fixed(Ka.tocsr(), f + vd.k_d * B.T @ (active * lengths), fixed, fvals)
-        return y, (B @ y - lengths) > 0
+        return y, laws.dropper_is_taut(B @ y - lengths)
 
     y1, _ = _active_set(solve, np.ones(len(lengths), bool), "step 1 (gravity and tension)")
     return y1, B @ y1 - lengths
-
-
-def pantograph_stiffness(k: np.ndarray) -> np.ndarray:
-    """Stiffness of the stage chain, head first; stage i's spring joins i to i+1 (last: roof)."""
-    n = len(k)
-    Kp = np.zeros((n, n))
-    for i in range(n):
-        Kp[i, i] += k[i]
-        if i + 1 < n:
-            Kp[i + 1, i + 1] += k[i]
-            Kp[i, i + 1] -= k[i]
-            Kp[i + 1, i] -= k[i]
-    return Kp
 
 
 def step2(mesh: Mesh, design: Design, vd: asm.VariantData, y1: np.ndarray, e0: np.ndarray,
@@ -159,7 +158,7 @@ def step2(mesh: Mesh, design: Design, vd: asm.VariantData, y1: np.ndarray, e0: n
     n = asm.contact_vector(mesh, x0)
     y_cw0 = float(n @ y1)
     ns = len(vd.stage_m)
-    Kp = pantograph_stiffness(vd.stage_k)
+    Kp = laws.chain_matrix(vd.stage_k)
     fp = np.zeros(ns)
     fp[-1] = vd.uplift
     nd = len(e0)
@@ -171,8 +170,8 @@ def step2(mesh: Mesh, design: Design, vd: asm.VariantData, y1: np.ndarray, e0: n
         Ka = K + vd.k_d * B.T @ sp.diags(drop.astype(float)) @ B
         Kfull = sp.bmat([[Ka, None], [None, sp.csr_matrix(Kp)]]).tocsr()
         b = np.zeros(ndof + ns)
-        # dropper force change: k_d (e0 + B u) on active, 0 on slack, minus k_d max(e0, 0)
-        b[:ndof] = -B.T @ (vd.k_d * (drop * e0 - np.maximum(e0, 0.0)))
+        # dropper force change: k_d (e0 + B u) on active, 0 on slack, minus the step-1 force
+        b[:ndof] = -B.T @ (vd.k_d * drop * e0 - laws.dropper_tension(vd.k_d, e0))
         b[ndof:] = fp
         if contact:
             c = np.zeros(ndof + ns)  # penetration = y_head - (y_cw0 + n u) = c x - y_cw0
@@ -183,11 +182,12 @@ def step2(mesh: Mesh, design: Design, vd: asm.VariantData, y1: np.ndarray, e0: n
         x = _solve_fixed(Kfull.tocsr(), b, fixed, np.zeros(len(fixed)))
         u, yp = x[:ndof], x[ndof:]
         pen = yp[0] - (y_cw0 + n @ u)
-        return x, np.concatenate([(e0 + B @ u) > 0, [pen > 0]])
+        return x, np.concatenate([laws.dropper_is_taut(e0 + B @ u), [pen > 0]])
 
-    x, _ = _active_set(solve, np.concatenate([e0 > 0, [True]]), "step 2 (pantograph pressed on)")
+    x, _ = _active_set(solve, np.concatenate([laws.dropper_is_taut(e0), [True]]),
+                       "step 2 (pantograph pressed on)")
     u, yp = x[:ndof], x[ndof:]
-    fc = vd.k_c * max(0.0, yp[0] - (y_cw0 + n @ u))
+    fc = laws.contact_force(vd.k_c, yp[0] - (y_cw0 + n @ u))
     return u, yp, fc
 
 
