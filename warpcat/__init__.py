@@ -4,6 +4,13 @@ Data flow: design spec -> mesh -> statics (steps 1, 2) -> batched Model/State on
 device -> integrate (step 3) -> EN 50318 post-processing -> table and rerun log.
 """
 
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    __version__ = version("warpcat")
+except PackageNotFoundError:  # a source tree that is not installed
+    __version__ = "0+unknown"
+
 from .design_io import design_to_toml, load_design
 from .en50318 import check_ranges, format_table, run_statistics
 from .errors import DesignError, SolveError

@@ -12,14 +12,24 @@ import sys
 import numpy as np
 
 from .presets import preset
+from .results import renders
+
+MEMORY_BATCH = 1024
+"""Batch size whose device memory the benchmark states."""
 
 
 def bench(design=None, batches: list[int] | None = None, steps: int = 200, device: str = "cpu",
-          reference: bool = True, out=sys.stdout) -> list[dict]:
-    """Print and return one row per (integrator, batch size)."""
+          reference: bool = True, out=sys.stdout) -> dict:
+    """Print the table and return the results-file content (one row per integrator and batch)."""
+    from .errors import DesignError
     from .reference import reference_run
     from .simulate import get_device, run_batch
 
+    if not (isinstance(steps, int) and steps >= 1):
+        raise DesignError("--steps", steps, "must be an integer >= 1")
+    for nv in batches or []:
+        if not (isinstance(nv, int) and nv >= 1):
+            raise DesignError("--batches", nv, "each must be an integer >= 1")
     dev = get_device(device)
     if batches is None:
         batches = [1, 16, 256] + ([1024] if dev.is_cuda else [])
@@ -41,16 +51,32 @@ def bench(design=None, batches: list[int] | None = None, steps: int = 200, devic
             rows.append({"integrator": integ, "batch": nv, "dt_s": r.dt,
                          "elements": r.mesh.elements_between_droppers, "variant_steps_per_s": rate,
                          "sim_s_per_wall_s": rate * r.dt, "memory_MiB": r.device_bytes / 2**20})
-    print(f"warpcat bench on {dev.alias} ({dev.name}), {steps} steps per measurement", file=out)
-    head = (f"{'integrator':27s} {'batch':>6s} {'elements':>8s} {'dt [s]':>9s} {'variant-steps/s':>16s} "
-            f"{'sim s / wall s':>15s} {'vs scipy':>9s} {'memory MiB':>11s}")
-    print(head, file=out)
-    print("-" * len(head), file=out)
+    memory = {}
+    for integ in ("newmark", "explicit"):
+        r = run_batch(design, {"speed_kmh": [250.0] * MEMORY_BATCH}, integrator=integ, max_steps=1, device=device)
+        memory[integ] = r.device_bytes / 2**30
     for row in rows:
-        ratio = row["variant_steps_per_s"] * row["dt_s"] / (base * rows[0]["dt_s"]) if base else float("nan")
-        print(f"{row['integrator']:27s} {row['batch']:6d} {row['elements']:8d} {row['dt_s']:9.2e} "
-              f"{row['variant_steps_per_s']:16.1f} {row['sim_s_per_wall_s']:15.4f} {ratio:9.1f} "
-              f"{row['memory_MiB']:11.1f}", file=out)
-    print("vs scipy: simulated seconds per wall second relative to the SciPy reference "
-          "(each integrator on its own default mesh and step)", file=out)
-    return rows
+        row["vs_scipy"] = row["variant_steps_per_s"] * row["dt_s"] / (base * rows[0]["dt_s"]) if base else None
+    data = {"device": f"{dev.alias} ({dev.name})", "steps": steps, "rows": rows,
+            "memory_GiB": {"batch": MEMORY_BATCH, **memory}}
+    print(render(data), file=out)
+    return data
+
+
+@renders("bench", "bench")
+def render(data: dict) -> str:
+    head = ["integrator", "batch", "elements", "dt [s]", "variant-steps/s", "sim s / wall s", "vs scipy",
+            "memory MiB"]
+    lines = [f"`warpcat bench` on {data['device']}, {data['steps']} steps per measurement:", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in data["rows"]:
+        ratio = "–" if r.get("vs_scipy") is None else f"{r['vs_scipy']:.1f}"
+        mem = "–" if r["memory_MiB"] != r["memory_MiB"] else f"{r['memory_MiB']:.1f}"
+        lines.append(f"| {r['integrator']} | {r['batch']} | {r['elements']} | {r['dt_s']:.2e} | "
+                     f"{r['variant_steps_per_s']:.0f} | {r['sim_s_per_wall_s']:.3f} | {ratio} | {mem} |")
+    m = data["memory_GiB"]
+    lines += ["", "vs scipy: simulated seconds per wall second relative to the SciPy reference (each "
+                  "integrator on its own default mesh and step). Device memory of "
+                  f"{m['batch']} variants of the reference run at 250 km/h: Newmark {m['newmark']:.2f} GiB, "
+                  f"explicit {m['explicit']:.2f} GiB (the host copies made while setting up come on top)."]
+    return "\n".join(lines)

@@ -30,48 +30,66 @@ def _common(p: argparse.ArgumentParser, speed: bool = False) -> None:
     p.add_argument("--rrd", metavar="FILE.rrd", help="log the traces to a rerun recording")
 
 
+OPTION_FIELDS = {"run.integrator": "--integrator", "run.dt": "--dt", "run.elements_between_droppers": "--elements",
+                 "run.speed_kmh": "--speed"}
+"""Design fields that command-line options set: a bad value is reported under the option's name."""
+
+
 def _apply(design, args):
+    """The design with the run options of the command line applied, validated."""
     run = design.run
-    if args.integrator:
-        run.integrator = args.integrator
-    if args.dt:
-        run.dt = args.dt
-    if args.elements:
-        run.elements_between_droppers = args.elements
-    if getattr(args, "speed", None):
-        run.speed_kmh = args.speed
-    return design.validate()
+    for field, option in OPTION_FIELDS.items():
+        value = getattr(args, option[2:], None)
+        if value is not None:
+            setattr(run, field.split(".", 1)[1], value)
+    try:
+        return design.validate()
+    except DesignError as e:
+        if e.field in OPTION_FIELDS:
+            raise DesignError(OPTION_FIELDS[e.field], e.value, e.allowed) from None
+        raise
 
 
-def _settings(result, v: int) -> dict:
-    return {"speed_kmh": float(result.speed_kmh[v]), "integrator": result.integrator, "dt_s": result.dt,
-            "elements_between_droppers": result.mesh.elements_between_droppers,
-            "record_dt_s": result.record_dt, "static_contact_force_N": float(result.static_contact_force[v]),
-            "newmark_max_iterations": int(result.max_iterations[v]), "status": int(result.status[v])}
+def _check_elements(n):
+    """The --elements option, refused outside 1..200."""
+    if n is not None and not 1 <= n <= 200:
+        raise DesignError("--elements", n, "must be an integer 1..200")
+    return n
+
+
+def _warn_flagged(result, labels) -> bool:
+    """Print a warning for every flagged variant (naming it and, for Newmark, the step); True
+    when there was one."""
+    bad = result.flagged()
+    for v, why in bad.items():
+        print(f"warpcat: warning: {labels[v]}: {why}", file=sys.stderr)
+    return bool(bad)
 
 
 def cmd_validate(args) -> int:
+    from .results import save
     from .simulate import run_batch
+    from .validation import SPEEDS, validation_data
     design, source = _load(args)
     design = _apply(design, args)
     t0 = time.perf_counter()
     print(f"warpcat validate: {source}, integrator {design.run.integrator}, both speeds in one batch",
           file=sys.stderr)
-    result = run_batch(design, {"speed_kmh": [250.0, 300.0]}, device=args.device, progress=True)
-    tables, all_pass, out = [], True, []
-    for v, speed in enumerate((250, 300)):
-        if not result.ok(v):
-            print(f"{speed} km/h: variant flagged: {result.messages.get(v)}")
+    result = run_batch(design, {"speed_kmh": list(SPEEDS)}, device=args.device, progress=True)
+    labels = [f"{s:g} km/h" for s in SPEEDS]
+    flagged = _warn_flagged(result, labels)
+    data = validation_data(result, source)
+    tables, all_pass = [], not flagged
+    for v, row in enumerate(data["rows"]):
+        if "stats" not in row:
+            print(f"{labels[v]}: no statistics: {row['flag']}")
             all_pass = False
             continue
-        stats = en.run_statistics(result, v)
-        checks = en.check_ranges(stats, speed)
-        all_pass &= all(c.passed for c in checks)
-        paper = en.PAPER_250 if speed == 250 and source == "en50318-2002" else None
-        tables.append(en.format_table(speed, stats, paper))
-        out.append({**stats, **_settings(result, v)})
+        all_pass &= all(ok for _, _, ok in row["ranges"].values())
+        paper = en.PAPER_250 if row["speed_kmh"] == 250 and source == "en50318-2002" else None
+        tables.append(en.format_table(row["speed_kmh"], row["stats"], paper))
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(json.dumps(data["rows"], indent=2))
     else:
         for t in tables:
             print(t)
@@ -82,8 +100,9 @@ def cmd_validate(args) -> int:
               f"total {time.perf_counter() - t0:.1f} s")
         if source == "en50318-2002":
             print("assumed inputs (SPEC §3): " + ", ".join(sorted(ASSUMED)))
-        for v, why in result.messages.items():
-            print(f"flag: variant {v}: {why}")
+    if args.results:
+        for path in save(args.results, f"validation-{result.integrator}", data):
+            print(f"wrote {path}", file=sys.stderr)
     if args.rrd:
         from .rerun_log import log_batch
         log_batch(result, args.rrd, labels=["250_kmh", "300_kmh"], tables=tables)
@@ -92,17 +111,22 @@ def cmd_validate(args) -> int:
 
 def cmd_run(args) -> int:
     from .simulate import run_batch
+    from .validation import settings
     design, source = _load(args)
     design = _apply(design, args)
     result = run_batch(design, device=args.device, progress=not args.json)
-    if not result.ok(0):
-        print(f"run failed: {result.messages.get(0)}", file=sys.stderr)
+    speed = design.run.speed_kmh
+    if not result.ran(0):
+        print(f"warpcat: run failed: {result.messages.get(0)}", file=sys.stderr)
         return 2
+    flagged = _warn_flagged(result, [f"{speed:g} km/h"])
     stats = en.run_statistics(result, 0)
+    checks = en.check_ranges(stats, speed)
     if args.json:
-        print(json.dumps({**stats, **_settings(result, 0), "design": source}, indent=2))
+        ranges = None if checks is None else {c.key: [c.low, c.high, c.passed] for c in checks}
+        print(json.dumps({**stats, **settings(result, 0), "ranges": ranges, "design": source}, indent=2))
     else:
-        print(en.format_table(design.run.speed_kmh, stats))
+        print(en.format_table(speed, stats))
         print(f"integrator {result.integrator}, dt {result.dt:.3g} s, "
               f"{result.mesh.elements_between_droppers} elements between droppers; "
               f"step 3 took {result.wall_s:.1f} s")
@@ -110,8 +134,9 @@ def cmd_run(args) -> int:
         write_trace(result, 0, args.trace)
     if args.rrd:
         from .rerun_log import log_batch
-        log_batch(result, args.rrd, labels=[f"{design.run.speed_kmh:g}_kmh"])
-    return 0
+        log_batch(result, args.rrd, labels=[f"{speed:g}_kmh"])
+    outside = checks is not None and not all(c.passed for c in checks)
+    return 1 if (args.strict and (flagged or outside)) else 0
 
 
 def write_trace(result, v: int, path: str) -> None:
@@ -134,8 +159,10 @@ def cmd_design(args) -> int:
     if args.design:
         print(design_to_toml(load_design(args.design)), end="")
     else:
+        from .assumptions import design_comments
         name = args.name or "en50318-2002"
         print(f"# warpcat design: preset {name}; values marked 'assumed' are documented in SPEC §3")
+        print("\n".join(design_comments()))
         print(design_to_toml(preset(name), ASSUMED if name == "en50318-2002" else None), end="")
     return 0
 
@@ -152,8 +179,13 @@ def cmd_formfind(args) -> int:
     if args.presag is not None:
         design.catenary.presag = args.presag
     design.catenary.droppers.unstressed_lengths = None
-    design.validate()
-    n = args.elements
+    try:
+        design.validate()
+    except DesignError as e:
+        if e.field == "catenary.presag" and args.presag is not None:
+            raise DesignError("--presag", e.value, e.allowed) from None
+        raise
+    n = _check_elements(args.elements)
     print(f"warpcat formfind: {source}, pre-sag {1000 * design.catenary.presag:g} mm, gradient {args.gradient}, "
           f"{n} elements between droppers, targets: {args.targets}", file=sys.stderr)
     r = formfind(design, gradient=args.gradient, elements=n, targets=args.targets)
@@ -205,16 +237,71 @@ def cmd_formfind(args) -> int:
 
 def cmd_bench(args) -> int:
     from .bench import bench
+    from .results import save
     design, _ = _load(args)
-    bench(design, batches=args.batches, steps=args.steps, device=args.device, reference=not args.no_reference)
+    data = bench(design, batches=args.batches, steps=args.steps, device=args.device, reference=not args.no_reference)
+    if args.results:
+        for path in save(args.results, "bench", data):
+            print(f"wrote {path}", file=sys.stderr)
     return 0
 
 
 def cmd_convergence(args) -> int:
-    from .convergence import mesh_study
+    from .convergence import convergence_study, render_dt, render_gap, render_mesh, render_uncertainty
+    from .results import save
     design, _ = _load(args)
-    mesh_study(design, speeds=args.speeds, integrators=args.integrators, meshes=args.meshes)
+    data = convergence_study(design, speeds=args.speeds, integrators=args.integrators, meshes=args.meshes,
+                             newmark_dts=args.dts)
+    for render in (render_mesh, render_dt, render_uncertainty, render_gap):
+        print(render(data))
+        print()
+    if args.results:
+        for path in save(args.results, "convergence", data):
+            print(f"wrote {path}", file=sys.stderr)
     return 0
+
+
+def cmd_sensitivity(args) -> int:
+    from .results import save
+    from .sensitivity import render, sensitivity_study
+    design, _ = _load(args)
+    data = sensitivity_study(design, elements=_check_elements(args.elements))
+    print(render(data))
+    if args.results:
+        for path in save(args.results, "sensitivity", data):
+            print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+def cmd_formfind_study(args) -> int:
+    from .formfind_study import formfind_study, render_gradient, render_linear, render_runs
+    from .results import save
+    design, _ = _load(args)
+    data = formfind_study(design, fd=args.fd)
+    for render in (render_runs, render_gradient, render_linear):
+        print(render(data))
+        print()
+    if args.results:
+        for path in save(args.results, "formfind", data):
+            print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+def cmd_report(args) -> int:
+    from . import report
+    if args.check:
+        stale = report.stale_blocks(args.readme, args.results)
+        for name in stale:
+            print(f"warpcat report: {args.readme}: block '{name}' differs from {args.results}", file=sys.stderr)
+        return 1 if stale else 0
+    changed = report.update(args.readme, args.results)
+    print(f"{args.readme}: {len(changed)} block(s) rewritten" + (f": {', '.join(changed)}" if changed else ""))
+    return 0
+
+
+def _results(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--results", metavar="DIR",
+                   help="write the results file (JSON) and its Markdown tables into DIR (the README's: results/)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -223,8 +310,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("validate", help="EN 50318:2002 Validation 1 at 250 and 300 km/h")
     _common(p)
-    p.add_argument("--strict", action="store_true", help="exit status 1 when a quantity is outside its range")
+    p.add_argument("--strict", action="store_true",
+                   help="exit status 1 when a quantity is outside its range or a variant is flagged")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
+    _results(p)
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("run", help="one run")
@@ -232,6 +321,8 @@ def build_parser() -> argparse.ArgumentParser:
     _common(p)
     p.add_argument("--speed", type=float, help="pantograph speed [km/h]")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--strict", action="store_true",
+                   help="exit status 1 when a quantity is outside its range or the run is flagged")
     p.add_argument("--trace", metavar="OUT.csv", help="write the recorded traces as CSV")
     p.set_defaults(func=cmd_run)
 
@@ -260,14 +351,38 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=200, help="time steps per measurement")
     p.add_argument("--device", default="cpu")
     p.add_argument("--no-reference", action="store_true", help="skip the SciPy reference")
+    _results(p)
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser("convergence", help="mesh-convergence study of the reference case")
+    p = sub.add_parser("convergence", help="mesh and time-step convergence, uncertainty of the defaults")
     p.add_argument("--design", metavar="FILE.toml")
     p.add_argument("--speeds", type=float, nargs="+", default=[250.0, 300.0])
-    p.add_argument("--integrators", nargs="+", default=["newmark", "explicit"])
-    p.add_argument("--meshes", type=int, nargs="+", default=[4, 8, 15, 30, 60])
+    p.add_argument("--integrators", nargs="+", choices=["newmark", "explicit"], default=["newmark", "explicit"])
+    p.add_argument("--meshes", type=int, nargs="+", default=[4, 8, 15, 30, 60, 120],
+                   help="elements between droppers (must include the defaults, 30 and 60)")
+    p.add_argument("--dts", type=float, nargs="+", default=[5e-4, 2.5e-4, 1.25e-4, 6.25e-5],
+                   help="Newmark time steps [s] (must include the default 2.5e-4)")
+    _results(p)
     p.set_defaults(func=cmd_convergence)
+
+    p = sub.add_parser("sensitivity", help="effect of the assumed inputs and modelling assumptions")
+    p.add_argument("--design", metavar="FILE.toml")
+    p.add_argument("--elements", type=int, help="elements between droppers (default: the Newmark default)")
+    _results(p)
+    p.set_defaults(func=cmd_sensitivity)
+
+    p = sub.add_parser("formfind-study", help="the form-finding figures of the README")
+    p.add_argument("--design", metavar="FILE.toml")
+    p.add_argument("--fd", action="store_true", help="add the finite-difference gradient run (minutes)")
+    _results(p)
+    p.set_defaults(func=cmd_formfind_study)
+
+    from .results import RESULTS_DIR
+    p = sub.add_parser("report", help="copy the tables of the results files into the README")
+    p.add_argument("--readme", default=str(RESULTS_DIR.parent / "README.md"))
+    p.add_argument("--results", default=str(RESULTS_DIR), metavar="DIR")
+    p.add_argument("--check", action="store_true", help="exit status 1 when the README differs from the results")
+    p.set_defaults(func=cmd_report)
     return ap
 
 

@@ -32,10 +32,11 @@ PAPER_250: dict[str, float] = {"mean_N": 113.18, "std_N": 26.54, "stat_max_N": 1
 """The reference paper's Table III at 250 km/h."""
 
 
-def lowpass(force: np.ndarray, fs: float, cutoff_hz: float) -> np.ndarray:
-    """6th-order Butterworth low-pass, zero phase, over the whole record (SPEC §4)."""
+def lowpass(force: np.ndarray, fs: float, cutoff_hz: float, zero_phase: bool = True) -> np.ndarray:
+    """6th-order Butterworth low-pass over the whole record: zero phase, forward and back
+    (SPEC §4), or one forward pass (for comparison only)."""
     sos = signal.butter(6, cutoff_hz, fs=fs, output="sos")
-    return signal.sosfiltfilt(sos, force)
+    return signal.sosfiltfilt(sos, force) if zero_phase else signal.sosfilt(sos, force)
 
 
 def force_statistics(filtered: np.ndarray) -> dict[str, float]:
@@ -45,12 +46,13 @@ def force_statistics(filtered: np.ndarray) -> dict[str, float]:
             "max_N": float(np.max(filtered)), "min_N": float(np.min(filtered))}
 
 
-def run_statistics(result, v: int) -> dict[str, float]:
-    """All eight Validation-1 quantities of variant v of a BatchResult (SPEC §4)."""
+def run_statistics(result, v: int, zero_phase: bool = True) -> dict[str, float]:
+    """All eight Validation-1 quantities of variant v of a BatchResult (SPEC §4); zero_phase=False
+    filters in one forward pass instead (for comparison only)."""
     d, run = result.design, result.design.run
     n = result.nrec(v)
     a0, a1 = run.analysis_range(d.catenary)
-    filtered = lowpass(result.fc[v, :n], 1.0 / result.record_dt, run.filter_hz)
+    filtered = lowpass(result.fc[v, :n], 1.0 / result.record_dt, run.filter_hz, zero_phase)
     x = result.sample_x(v)
     window = (x >= a0) & (x <= a1)
     out = force_statistics(filtered[window])
@@ -73,15 +75,33 @@ class Check:
         return self.low - 1e-9 <= self.value <= self.high + 1e-9
 
 
-def check_ranges(stats: dict[str, float], speed_kmh: float) -> list[Check]:
-    """Compare with the 2002 ranges of the nearest tabulated speed (250 or 300 km/h)."""
-    speed = min(RANGES_2002, key=lambda s: abs(s - speed_kmh))
+def tabulated_speed(speed_kmh: float) -> int | None:
+    """The EN 50318:2002 speed [km/h] whose ranges apply at speed_kmh, or None: the standard
+    tabulates 250 and 300 km/h only, and a range is never carried over to another speed."""
+    return next((s for s in RANGES_2002 if abs(s - speed_kmh) < 1e-9), None)
+
+
+def check_ranges(stats: dict[str, float], speed_kmh: float) -> list[Check] | None:
+    """Compare with the 2002 ranges at speed_kmh; None at a speed the standard does not tabulate."""
+    speed = tabulated_speed(speed_kmh)
+    if speed is None:
+        return None
     return [Check(k, stats[k], *RANGES_2002[speed][k]) for k, _, _ in QUANTITIES]
 
 
+def no_range_note(speed_kmh: float) -> str:
+    return f"no EN 50318:2002 range at {speed_kmh:g} km/h (ranges exist at 250 and 300 km/h only)"
+
+
 def format_table(speed_kmh: float, stats: dict[str, float], paper: dict[str, float] | None = None) -> str:
-    """Validation-1 table: quantity, range, warpcat value, pass/fail (and the paper's value)."""
+    """Validation-1 table: quantity, range, warpcat value, pass/fail (and the paper's value).
+    At a speed without ranges: the values alone and a note saying so."""
     checks = check_ranges(stats, speed_kmh)
+    if checks is None:
+        lines = [f"EN 50318 statistics, {speed_kmh:g} km/h", f"{'quantity':34s} {'warpcat':>10s}", "-" * 45]
+        lines += [f"{label + ' [' + unit + ']':34s} {stats[key]:10.2f}" for key, label, unit in QUANTITIES]
+        lines.append(no_range_note(speed_kmh))
+        return "\n".join(lines)
     head = f"{'quantity':34s} {'range':>14s} {'warpcat':>10s} {'':4s}"
     if paper:
         head += f" {'paper':>8s}"

@@ -22,7 +22,7 @@ def log_batch(result, path: str | Path, labels: list[str] | None = None,
     for v in range(result.nvariant):
         name = labels[v] if labels else f"variant_{v}"
         n = result.nrec(v)
-        if n == 0 or not result.ok(v):
+        if n == 0 or not result.ran(v):
             continue
         t = (np.arange(n) + 0.5) * result.record_dt
         x_mm = np.rint(result.sample_x(v) * 1000.0).astype(np.int64)

@@ -1,0 +1,93 @@
+"""Results files: every table in the README is rendered from a JSON file that a command wrote.
+
+A study command (``warpcat validate``, ``convergence``, ``sensitivity``, ``bench``,
+``formfind-study``) given ``--results DIR`` writes ``DIR/NAME.json`` (the figures and how they
+were obtained) and one Markdown file per table, ``DIR/BLOCK.md``. ``warpcat report`` copies
+the tables into the README between ``<!-- results:BLOCK -->`` and ``<!-- /results:BLOCK -->``
+markers, and ``warpcat report --check`` (a test runs it) fails when the README no longer
+matches its results files.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import os
+import platform
+import subprocess
+import sys
+from pathlib import Path
+from typing import Callable
+
+RESULTS_DIR = Path(__file__).resolve().parent.parent / "results"
+"""The results files of the README (a checkout's top-level results/ folder)."""
+
+RENDERERS: dict[str, tuple[str, Callable[[dict], str]]] = {}
+"""Block name -> (results file name, function rendering the block from that file's data)."""
+
+
+def renders(block: str, name: str):
+    """Register `fn(data) -> markdown` as the renderer of README block `block` from NAME.json."""
+    def deco(fn):
+        RENDERERS[block] = (name, fn)
+        return fn
+    return deco
+
+
+def provenance(command: str) -> dict:
+    """How a results file was made: command, time, version, commit, machine."""
+    from . import __version__
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                                cwd=Path(__file__).parent, timeout=10).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        commit = None
+    return {"command": command, "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+            "warpcat": __version__, "commit": commit, "python": platform.python_version(),
+            "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
+
+
+def command_line() -> str:
+    """The command that is running, as a user would type it."""
+    return "warpcat " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("warpcat") else \
+        " ".join(sys.argv)
+
+
+def save(directory: str | Path, name: str, data: dict, command: str | None = None) -> list[Path]:
+    """Write NAME.json and every Markdown block rendered from it into `directory`; returns the
+    paths written."""
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    data = {"provenance": provenance(command or command_line()), **data}
+    path = d / f"{name}.json"
+    path.write_text(json.dumps(data, indent=1, allow_nan=True) + "\n")
+    written = [path]
+    _load_renderers()
+    for block, (source, fn) in RENDERERS.items():
+        if source == name:
+            md = d / f"{block}.md"
+            md.write_text(fn(data).rstrip() + "\n")
+            written.append(md)
+    return written
+
+
+def load(name: str, directory: str | Path = RESULTS_DIR) -> dict:
+    """The data of results file NAME.json."""
+    return json.loads((Path(directory) / f"{name}.json").read_text())
+
+
+def render(block: str, directory: str | Path = RESULTS_DIR) -> str:
+    """Markdown of README block `block` from its results file in `directory`."""
+    _load_renderers()
+    name, fn = RENDERERS[block]
+    return fn(load(name, directory)).rstrip() + "\n"
+
+
+def _load_renderers() -> None:
+    # the renderers live next to the studies that produce the data
+    from . import assumptions, bench, convergence, formfind_study, sensitivity, validation  # noqa: F401
+
+
+def fmt(x: float, digits: int = 2) -> str:
+    """A figure for a table: fixed digits, a real minus sign."""
+    return f"{x:.{digits}f}".replace("-", "−")
