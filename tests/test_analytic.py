@@ -30,15 +30,19 @@ def _omega(length, n_mode, EI, T, rho):
 
 @pytest.mark.parametrize("length, n_elem", [(60.0, 60), (3.0, 8)])
 def test_tensioned_beam_first_three_frequencies(length, n_elem):
+    """The FE frequencies resolve the bending part of the exact formula: their error is under
+    1 % of the gap between the tensioned beam and the plain string (EI = 0), so the check sees
+    EI even on the long beam, where the whole bending effect is only 1e-5 to 1e-4.
+    Measured error / effect: 3e-6 at (60 m, 60 elements), 4e-5 / 7e-4 / 3.2e-3 for modes 1-3 at
+    (3 m, 8 elements)."""
     EI, T, rho = 195.0, 20000.0, 1.35
     K, M = _pinned_beam(length, n_elem, EI, T, rho)
     w = np.sqrt(sla.eigh(K, M, eigvals_only=True, subset_by_index=[0, 2]))
-    exact = [_omega(length, n, EI, T, rho) for n in (1, 2, 3)]
-    assert np.allclose(w, exact, rtol=5e-3, atol=0)
-    if length < 10:
-        # on a short beam bending is far from negligible, so the check sees EI
-        w_string = np.array([n * math.pi / length * math.sqrt(T / rho) for n in (1, 2, 3)])
-        assert not np.allclose(w, w_string, rtol=5e-3, atol=0)
+    exact = np.array([_omega(length, n, EI, T, rho) for n in (1, 2, 3)])
+    w_string = np.array([n * math.pi / length * math.sqrt(T / rho) for n in (1, 2, 3)])
+    bending_effect = np.abs(w_string / exact - 1)
+    assert np.all(bending_effect > 1e-5)
+    assert np.all(np.abs(w / exact - 1) < 1e-2 * bending_effect)
 
 
 def test_string_wave_speed():
@@ -67,8 +71,25 @@ def test_static_sag_of_a_string():
     assert sag == pytest.approx(rho * 9.81 * length**2 / (8 * T), rel=1e-9)
 
 
-def test_hrz_mass_conserves_total_mass():
-    h = np.array([0.5, 0.7, 1.1])
-    m = asm.beam_mass_hrz(h, 1.35)
-    assert m[:, [0, 2]].sum() == pytest.approx(1.35 * h.sum())
-    assert asm.beam_mass(h, 1.35)[:, [0, 2]][:, :, [0, 2]].sum() == pytest.approx(1.35 * h.sum())
+@pytest.mark.parametrize("rho", [1.35, 1.07, 7.0])
+def test_hrz_mass_is_the_scaled_consistent_diagonal(rho):
+    """HRZ lumping (Hinton, Rock & Zienkiewicz): keep the consistent mass diagonal, scaled so the
+    translational entries sum to the element mass rho h. The rotational entries are then
+    M_cons[th, th] * rho h / (M_cons[w1, w1] + M_cons[w2, w2]), computed here from beam_mass's own
+    diagonal (4 h^2 rho h/420 scaled by rho h / (312 rho h/420): rho h^3/78), not from 1/78."""
+    h = np.array([0.05, 0.5, 0.7, 1.1, 6.5])
+    cons = asm.beam_mass(h, rho)
+    # the consistent matrix itself, from rigid-body modes (Hermite cubics represent them exactly):
+    # translation u = [1, 0, 1, 0] carries the element mass, rotation about the element's middle
+    # u = [-h/2, 1, h/2, 1] its moment of inertia rho h^3/12
+    tr = np.array([1.0, 0.0, 1.0, 0.0])
+    rot = np.stack([-h / 2, np.ones_like(h), h / 2, np.ones_like(h)], axis=1)
+    assert np.allclose(np.einsum("i,eij,j->e", tr, cons, tr), rho * h, rtol=1e-13, atol=0)
+    assert np.allclose(np.einsum("ei,eij,ej->e", rot, cons, rot), rho * h**3 / 12, rtol=1e-13, atol=0)
+    diag = np.einsum("eii->ei", cons)
+    scale = rho * h / (diag[:, 0] + diag[:, 2])
+    hrz = asm.beam_mass_hrz(h, rho)
+    assert hrz.shape == (len(h), 4)
+    assert np.allclose(hrz, diag * scale[:, None], rtol=1e-13, atol=0)
+    # so the lumped element carries exactly the consistent (rigid-translation) mass
+    assert np.allclose(hrz[:, [0, 2]].sum(axis=1), np.einsum("i,eij,j->e", tr, cons, tr), rtol=1e-13, atol=0)

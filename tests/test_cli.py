@@ -50,3 +50,75 @@ def test_rerun_recording_is_written(tmp_path):
 def test_missing_device_is_a_clear_error(capsys):
     assert main(["run", "--device", "cuda:7"] + FAST) == 2
     assert "--device = 'cuda:7': not available here" in capsys.readouterr().err
+
+
+def test_speed_without_a_tabulated_range_prints_no_pass_fail(capsys):
+    assert main(["run", "--speed", "200"] + FAST) == 0
+    out = capsys.readouterr().out
+    assert "no EN 50318:2002 range at 200 km/h" in out
+    assert "pass" not in out and "FAIL" not in out
+    assert main(["run", "--speed", "200", "--json"] + FAST) == 0
+    assert json.loads(capsys.readouterr().out)["ranges"] is None
+
+
+def test_non_converged_run_warns_and_strict_fails(tmp_path, capsys):
+    f = tmp_path / "one_iteration.toml"
+    assert main(["design", "show", "en50318-2002"]) == 0
+    f.write_text(capsys.readouterr().out.replace("max_iterations = 50", "max_iterations = 1"))
+    assert main(["run", "--design", str(f), "--speed", "200"] + FAST) == 0
+    captured = capsys.readouterr()
+    assert "warning: 200 km/h: Newmark iteration not converged at step 0" in captured.err
+    assert "Mean contact force" in captured.out  # the statistics are still shown, with the warning
+    assert main(["run", "--design", str(f), "--speed", "200", "--strict"] + FAST) == 1
+    capsys.readouterr()
+    assert main(["validate", "--design", str(f), "--json"] + FAST) == 0
+    captured = capsys.readouterr()
+    assert "warning: 250 km/h" in captured.err and "warning: 300 km/h" in captured.err
+    assert all(row["ok"] is False for row in json.loads(captured.out))
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["run", "--elements", "0"], "--elements = 0: must be an integer 1..200"),
+    (["run", "--elements", "500"], "--elements = 500: must be an integer 1..200"),
+    (["run", "--dt", "0"], "--dt = 0.0: must be a finite number > 0 s"),
+    (["run", "--dt", "nan"], "--dt = nan: must be a finite number > 0 s"),
+    (["run", "--speed", "-5"], "--speed = -5.0: must be a finite number > 0 km/h"),
+    (["run", "--speed", "500"], "--speed = 500.0: must be below the contact-wire wave speed"),
+    (["validate", "--elements", "-1"], "--elements = -1"),
+    (["bench", "--steps", "0"], "--steps = 0: must be an integer >= 1"),
+    (["bench", "--batches", "0"], "--batches = 0: each must be an integer >= 1"),
+    (["convergence", "--meshes", "0", "30", "60"], "--meshes = 0: each must be an integer 1..200"),
+    (["convergence", "--meshes", "30", "120"], "must include the explicit default, 60 elements"),
+    (["convergence", "--dts", "1e-3", "0"], "--dts = 0.0: each must be > 0 s"),
+    (["formfind", "--elements", "0"], "--elements = 0: must be an integer 1..200"),
+    (["formfind", "--presag", "-0.1"], "--presag = -0.1: must be >= 0 m"),
+    (["sensitivity", "--elements", "0"], "--elements = 0: must be an integer 1..200"),
+])
+def test_bad_options_name_the_option_value_and_range(argv, words, capsys):
+    assert main(argv) == 2
+    assert words in capsys.readouterr().err
+
+
+def test_one_span_design_is_refused_by_its_span_count(tmp_path, capsys):
+    f = tmp_path / "one_span.toml"
+    assert main(["design", "show", "en50318-2002"]) == 0
+    f.write_text(capsys.readouterr().out.replace("n_spans = 10", "n_spans = 1"))
+    assert main(["run", "--design", str(f)] + FAST) == 2
+    err = capsys.readouterr().err
+    assert "catenary.n_spans = 1: the default run (from L/2 to n_spans L - L/2) needs n_spans >= 2" in err
+    f.write_text(f.read_text().replace("n_spans = 1", "n_spans = 5"))
+    assert main(["run", "--design", str(f)] + FAST) == 2
+    assert "catenary.n_spans = 5: the default analysis section, spans 5 and 6" in capsys.readouterr().err
+
+
+def test_readme_tables_match_their_results_files(capsys):
+    """Every generated table of the README is what its results file renders (warpcat report
+    --check); `warpcat report` rewrites them after a study has written new results."""
+    from warpcat import report
+    from warpcat.results import RESULTS_DIR
+    readme = RESULTS_DIR.parent / "README.md"
+    names = report.blocks(readme.read_text())
+    assert {"validation-newmark", "validation-explicit", "convergence-mesh", "convergence-dt",
+            "convergence-uncertainty", "convergence-gap", "sensitivity", "assumptions", "bench",
+            "formfind-runs", "formfind-gradient", "formfind-linear"} <= set(names)
+    assert main(["report", "--check"]) == 0, capsys.readouterr().err

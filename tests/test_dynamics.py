@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from warpcat import en50318 as en
-from warpcat.errors import DesignError
-from warpcat.kernels.structs import STATUS_DIVERGED, STATUS_INVALID
+from warpcat.errors import DesignError, SolveError
+from warpcat.kernels.structs import STATUS_DIVERGED, STATUS_INVALID, STATUS_NOT_CONVERGED
 from warpcat.presets import preset
 from warpcat.reference import reference_run
 from warpcat.simulate import run_batch
@@ -18,45 +18,51 @@ def design():
     return preset("en50318-2002")
 
 
-def test_newmark_kernel_matches_scipy_reference_step_by_step(design):
-    """Same model, mesh, dt and iteration tolerance: the traces agree to round-off."""
-    steps = 2000
-    w = run_batch(design, integrator="newmark", max_steps=steps)
-    r = reference_run(design, max_steps=steps)
-    n = steps // round(w.record_dt / w.dt)
-    assert np.max(np.abs(w.fc[0, :n] - r.fc[0, :n])) < 1e-6 * np.max(np.abs(r.fc[0, :n]))
-    assert np.allclose(w.panto[0, :n], r.panto[0, :n], rtol=0, atol=1e-7)
-    assert np.allclose(w.mast[0, :n], r.mast[0, :n], rtol=0, atol=1e-7)
+@pytest.mark.parametrize("speed, measured", [(250.0, 4.5e-11), (300.0, 2.7e-11)])
+def test_newmark_kernel_matches_scipy_reference_step_by_step(design, speed, measured):
+    """Same model, mesh, dt and stopping rule: the kernel and the float64 reference agree to
+    round-off. 4000 steps at 15 elements (1 s, past the first mast and ten droppers, which go
+    slack and taut again); the contact-force record agreed to `measured` (relative to its
+    largest value) when this test was written."""
+    steps = 4000
+    w = run_batch(design, {"speed_kmh": [speed]}, integrator="newmark", elements=15, max_steps=steps)
+    r = reference_run(design, speed_kmh=speed, elements=15, max_steps=steps)
+    n = r.nrec(0)
+    assert w.nrec(0) == n and w.ok(0) and r.ok(0)
+    assert np.max(np.abs(w.fc[0, :n] - r.fc[0, :n])) < 3 * measured * np.max(np.abs(r.fc[0, :n]))
+    # the traces are recorded in float32: one unit in the last place of the largest value
+    for a, b in ((w.panto[0, :n], r.panto[0, :n]), (w.mast[0, :n], r.mast[0, :n])):
+        assert np.max(np.abs(a - b)) <= np.spacing(np.max(np.abs(b)).astype(np.float32))
+    assert w.max_iterations[0] == r.max_iterations[0]
 
 
-@pytest.fixture(scope="module")
-def full_runs(design):
-    """The reference case at 250 km/h, each integrator on its default mesh."""
-    runs = {
-        "newmark": run_batch(design, integrator="newmark"),
-        "explicit": run_batch(design, integrator="explicit"),
-        "reference": reference_run(design),
-    }
-    return {k: en.run_statistics(r, 0) for k, r in runs.items()} | {"_runs": runs}
+def test_non_converged_newmark_step_flags_the_variant(design):
+    """One iteration per step cannot meet the tolerances: the variant is not ok, and the
+    message names the first step that failed (the kernel and the reference agree on it)."""
+    d = copy.deepcopy(design)
+    d.run.max_iterations = 1
+    w = run_batch(d, integrator="newmark", elements=4, dt=1e-3, max_steps=300)
+    r = reference_run(d, elements=4, dt=1e-3, max_steps=300)
+    assert w.status[0] & STATUS_NOT_CONVERGED and r.status[0] & STATUS_NOT_CONVERGED
+    assert not w.ok(0) and w.ran(0)
+    assert w.bad_step[0] == r.bad_step[0] == 0
+    assert "not converged at step 0" in w.messages[0] and "run.max_iterations" in w.messages[0]
+    with pytest.raises(SolveError, match="variant 0"):
+        w.require_ok("a study")
+    # with the default iteration budget the same run meets every tolerance
+    ok = run_batch(design, integrator="newmark", elements=4, dt=1e-3, max_steps=300)
+    assert ok.ok(0) and ok.bad_step[0] == -1
 
 
-@pytest.mark.parametrize("other", ["explicit", "reference"])
-def test_integrators_agree_on_the_reference_case(full_runs, other):
-    a, b = full_runs["newmark"], full_runs[other]
-    assert b["mean_N"] == pytest.approx(a["mean_N"], rel=0.005)
-    assert b["std_N"] == pytest.approx(a["std_N"], rel=0.01)
-    assert b["max_N"] == pytest.approx(a["max_N"], rel=0.05)
-    assert b["min_N"] == pytest.approx(a["min_N"], rel=0.05)
-    assert abs(b["uplift_mm"] - a["uplift_mm"]) < 1.0
-    assert b["contact_loss_pct"] == a["contact_loss_pct"]
-
-
-def test_default_meshes_and_steps(full_runs):
-    runs = full_runs["_runs"]
-    assert runs["newmark"].mesh.elements_between_droppers == 30
-    assert runs["explicit"].mesh.elements_between_droppers == 60
-    assert runs["explicit"].dt < runs["newmark"].dt
-    assert runs["newmark"].max_iterations[0] < 20
+def test_force_residual_is_part_of_the_stopping_rule(design):
+    """With loose displacement and rotation tolerances the force residual decides: a tighter
+    force tolerance needs more iterations."""
+    iters = []
+    for tol_f in (1e1, 1e-2, 1e-6):
+        d = copy.deepcopy(design)
+        d.run.displacement_tolerance, d.run.rotation_tolerance, d.run.force_tolerance = 1.0, 1.0, tol_f
+        iters.append(int(run_batch(d, integrator="newmark", elements=4, dt=1e-3, max_steps=300).max_iterations[0]))
+    assert iters[0] < iters[1] < iters[2], iters
 
 
 def test_explicit_step_above_the_limit_is_refused(design):

@@ -6,9 +6,11 @@ import pytest
 import warp as wp
 
 from warpcat import assembly as asm
+from warpcat import laws
 from warpcat.kernels.banded import ldlt_factor, ldlt_solve_kernel
-from warpcat.kernels.elements import (beam_apply_mass, beam_apply_stiffness, contact_force,
-                                      dropper_tension_change, hermite)
+from warpcat.kernels.elements import (beam_apply_mass, beam_apply_stiffness, chain_apply, chain_diagonal,
+                                      chain_upper, contact_force, dropper_is_taut, dropper_tension,
+                                      dropper_tension_change, hermite, steady_arm_force)
 from warpcat.model import to_band
 from warpcat.simulate import init_warp
 
@@ -79,3 +81,63 @@ def test_dropper_and_contact_laws():
     assert total[3] == 0.0 and total[4] == pytest.approx(k * 1e-3)
     assert total[5] == 0.0
     assert np.array_equal(fc.numpy(), k * np.maximum(s, 0.0))
+
+
+@wp.kernel
+def _point_laws(k: f64, e0: wp.array(dtype=f64), s: wp.array(dtype=f64), tension: wp.array(dtype=f64),
+                taut: wp.array(dtype=int), change: wp.array(dtype=f64), arm: wp.array(dtype=f64),
+                contact: wp.array(dtype=f64)):
+    i = wp.tid()
+    contact[i] = contact_force(k, s[i])
+    tension[i] = dropper_tension(k, e0[i])
+    taut[i] = dropper_is_taut(e0[i])
+    change[i] = dropper_tension_change(k, e0[i], s[i])
+    arm[i] = steady_arm_force(k, s[i])
+
+
+@wp.kernel
+def _chain_rows(c: wp.array2d(dtype=f64), x: wp.array2d(dtype=f64), y: wp.array2d(dtype=f64), cx: f64, cy: f64,
+                out: wp.array2d(dtype=f64), diag: wp.array2d(dtype=f64), upper: wp.array2d(dtype=f64)):
+    v, k = wp.tid()
+    out[v, k] = chain_apply(c, v, x, cx, y, cy, v, k)
+    diag[v, k] = chain_diagonal(c, v, k)
+    if k + 1 < c.shape[1]:
+        upper[v, k] = chain_upper(c, v, k)
+
+
+def test_host_and_warp_point_laws_agree_on_random_inputs():
+    """One definition per law, two transcriptions (NumPy for the host paths, Warp for the
+    kernels): they must agree to round-off."""
+    rng = np.random.default_rng(7)
+    n = 64
+    k = 1.0e5
+    e0 = rng.normal(scale=2e-3, size=n)
+    e0[:4] = [0.0, -0.0, 1e-300, -1e-300]
+    s = rng.normal(scale=3e-3, size=n)
+    outs = [wp.zeros(n, dtype=f64), wp.zeros(n, dtype=int), wp.zeros(n, dtype=f64), wp.zeros(n, dtype=f64),
+            wp.zeros(n, dtype=f64)]
+    wp.launch(_point_laws, dim=n, inputs=[f64(k), wp.array(e0, dtype=f64), wp.array(s, dtype=f64), *outs])
+    tension, taut, change, arm, contact = (o.numpy() for o in outs)
+    assert np.array_equal(contact, [laws.contact_force(k, x) for x in s])
+    assert np.array_equal(tension, laws.dropper_tension(k, e0))
+    assert np.array_equal(taut.astype(bool), laws.dropper_is_taut(e0))
+    assert np.allclose(change, laws.dropper_tension_change(k, e0, s), rtol=1e-15, atol=1e-12)
+    assert np.array_equal(arm, laws.steady_arm_force(k, s))
+    for ns in (1, 2, 3, 5):
+        c = rng.uniform(0.0, 5e3, size=(8, ns))
+        x, y = rng.normal(size=(8, ns)), rng.normal(size=(8, ns))
+        cx, cy = 0.7, -1.3
+        out, diag, upper = (wp.zeros((8, ns), dtype=f64) for _ in range(3))
+        wp.launch(_chain_rows, dim=(8, ns), inputs=[wp.array(c, dtype=f64), wp.array(x, dtype=f64),
+                                                     wp.array(y, dtype=f64), f64(cx), f64(cy), out, diag, upper])
+        for v in range(8):
+            A = laws.chain_matrix(c[v])
+            assert np.allclose(out.numpy()[v], A @ (cx * x[v] + cy * y[v]), rtol=1e-13, atol=1e-9)
+            assert np.allclose(diag.numpy()[v], np.diag(A), rtol=1e-15)
+            assert np.allclose(upper.numpy()[v, :-1], np.diag(A, 1), rtol=1e-15)
+
+
+def test_chain_matrix_is_the_series_chain():
+    """Two stages: head-frame spring k1 and frame-roof spring k2 (SPEC §3 pantograph)."""
+    k1, k2 = 4200.0, 50.0
+    assert np.array_equal(laws.chain_matrix([k1, k2]), [[k1, -k1], [-k1, k1 + k2]])

@@ -39,3 +39,26 @@ def test_range_checks_and_table():
     table = en.format_table(250, stats, en.PAPER_250)
     assert "7 of 8" in table and "FAIL" in table
     assert en.check_ranges(stats, 300)[1].passed is False  # sigma 26.5 is below the 300 km/h range
+
+
+def test_ranges_apply_only_at_the_tabulated_speeds():
+    stats = dict(en.PAPER_250)
+    assert en.check_ranges(stats, 200.0) is None and en.check_ranges(stats, 275.0) is None
+    assert en.check_ranges(stats, 300.0) is not None
+    table = en.format_table(200.0, stats)
+    assert "no EN 50318:2002 range at 200 km/h" in table and "pass" not in table and "FAIL" not in table
+
+
+def test_one_pass_filter_delays_the_signal():
+    """For comparison only: one forward pass of the same Butterworth delays a 2 Hz sine by the
+    filter's group delay there (scipy.signal.group_delay), the zero-phase filter does not."""
+    from scipy import signal
+    fs = 1000.0
+    t = np.arange(0, 8, 1 / fs)
+    x = np.sin(2 * np.pi * 2.0 * t)
+    one = en.lowpass(x, fs, 20.0, zero_phase=False)
+    two = en.lowpass(x, fs, 20.0)
+    lag = lambda y: np.argmax(np.correlate(y[2000:6000], x[2000:6000], "full")) - 3999  # samples
+    _, delay = signal.group_delay(signal.butter(6, 20.0, fs=fs), w=[2.0], fs=fs)
+    assert lag(two) == 0
+    assert abs(lag(one) - delay[0]) <= 1.0

@@ -4,6 +4,8 @@ import copy
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from warpcat import assembly as asm
 from warpcat import statics
@@ -32,7 +34,7 @@ def test_mesh_nodes_at_masts_and_droppers():
 
 @pytest.mark.parametrize("presag", [0.0, 0.055])
 def test_step1_contact_wire_on_presag_targets(presag):
-    d, m, vd = _setup(presag)
+    d, m, vd = _setup(presag, n=30)
     ell = statics.design_lengths(m, d, vd)
     y1, e0 = statics.step1(m, d, vd, ell)
     target = statics.presag_targets(m, d)
@@ -41,11 +43,20 @@ def test_step1_contact_wire_on_presag_targets(presag):
     assert np.allclose(y1[dof(m.mast_nodes, MW)], d.catenary.encumbrance)
     # mid-span pre-sag of 55 mm at the middle dropper of each span
     assert target[4] == pytest.approx(-presag)
-    # total vertical equilibrium of the CW: the droppers carry its weight (+ half the steady arms)
+    # vertical equilibrium of the CW: the droppers carry its weight (+ half the steady arms) but
+    # for what the two line ends hold. Between a line end and the first dropper (a = 5 m, both on
+    # y = 0) a string gives the end w a / 2; the beam's hogging moment F_1 lam / 2 at the first
+    # dropper (boundary layer lam = sqrt(EI/T), dropper force F_1) takes F_1 lam / (2 a) of it.
+    # Measured at 30 elements: the FE is 0.06 % (presag 0) / 0.03 % (0.055) off this, 0.08 % at
+    # 60 and 120 (what the closed form neglects); the bending term is 2.1 % / 4.6 %.
     F = vd.k_d * e0
-    cw_weight = vd.rho[0] * 9.81 * d.catenary.length + 9 * vd.m_sa * 9.81 / 2
-    end_reactions = F.sum() - cw_weight
-    assert abs(end_reactions) < 0.1 * cw_weight
+    wc = vd.rho[0] * 9.81
+    cw_weight = wc * d.catenary.length + 9 * vd.m_sa * 9.81 / 2
+    a = d.catenary.droppers.positions[0]
+    assert d.catenary.span_length - d.catenary.droppers.positions[-1] == pytest.approx(a)
+    lam = np.sqrt(vd.EI[0] / vd.T[0])
+    ends = wc * a - (F[0] + F[-1]) * lam / (2 * a)
+    assert cw_weight - F.sum() == pytest.approx(ends, rel=3e-3)
 
 
 def test_dropper_offset_can_slacken_a_dropper():
@@ -58,10 +69,47 @@ def test_dropper_offset_can_slacken_a_dropper():
     assert np.all(np.delete(e0, 40) > 0)
 
 
-def test_step2_contact_force_balances_the_pantograph():
-    d, m, vd = _setup()
-    st = statics.static_state(m, d, vd, 30.0)
-    # springs unstretched at y = 0: contact force = uplift - k_roof * y_frame
-    assert st.contact_force == pytest.approx(vd.uplift - vd.stage_k[-1] * st.y_panto[-1], rel=1e-9)
-    assert st.contact_force == pytest.approx(116.0, abs=1.0)
-    assert st.u2[dof(m.element_at(30.0), CW)] > 0.03  # pushed up about 50 mm at mid-span
+@pytest.mark.parametrize("presag", [0.0, 0.055])
+@pytest.mark.parametrize("x0", [30.0, 33.2, 62.0])  # on a dropper, between droppers, by a mast
+@pytest.mark.parametrize("uplift", [120.0, 300.0])  # the preset's; one that slackens droppers
+def test_step2_contact_force_is_the_series_spring_closed_form(presag, x0, uplift):
+    """Step 2 against springs in series. Catenary: static compliance c at x0 (CW displacement per
+    unit upward point load, from a separate linear solve with step 2's taut droppers) plus the
+    displacement u_s from releasing the step-1 tension of droppers that went slack in step 2;
+    then contact k_c, head-frame spring k1, frame-roof spring k2 (unstretched at y = 0) and the
+    uplift F_up on the frame:
+        F_c = (F_up - k2 (y_cw0 + u_s)) / (1 + k2 (c + 1/k_c + 1/k1)),
+    y_cw0 the step-1 CW height at x0. Measured (8 elements): at the preset's 120 N no dropper
+    changes state (u_s = 0; the dropper under x0 = 30 m loses 0.50 of its 0.86 mm elongation);
+    at 300 N one or two droppers next to x0 go slack (u_s = -10 to -54 mm) except at
+    (presag 0, x0 = 33.2) and (presag 0.055, x0 = 62). Over all 12 cases the closed form matches
+    to 6e-15 relative, the CW displacement at x0 to 7e-15, the pantograph positions to 8e-16 m."""
+    d, m, vd = _setup(presag, overrides={"uplift_force": [uplift]})
+    st = statics.static_state(m, d, vd, x0)
+    k1, k2 = vd.stage_k  # head first: head-frame, frame-roof
+    assert len(vd.stage_k) == 2
+    B = asm.dropper_incidence(m)
+    taut2 = st.e0 + B @ st.u2 > 0
+    if uplift == 300.0 and x0 == 30.0:
+        assert not taut2[4] and st.e0[4] > 0  # the u_s path is exercised
+    Ka = (asm.stiffness(m, vd) + vd.k_d * B.T @ sp.diags(taut2.astype(float)) @ B).tocsr()
+    free = np.setdiff1d(np.arange(m.ndof), m.fixed_dofs)
+    lu = spla.splu(Ka[free][:, free].tocsc())
+    n = asm.contact_vector(m, x0)  # CW displacement at x0, and the nodal loads of a point load
+
+    def cw_at_x0(load):
+        u = np.zeros(m.ndof)
+        u[free] = lu.solve(load[free])
+        return n @ u
+
+    c = cw_at_x0(n)
+    u_s = cw_at_x0(B.T @ (vd.k_d * np.where(taut2, 0.0, np.maximum(st.e0, 0.0))))
+    y_cw0 = n @ st.y1
+    fc = (vd.uplift - k2 * (y_cw0 + u_s)) / (1 + k2 * (c + 1 / vd.k_c + 1 / k1))
+    assert c > 0 and fc > 0
+    assert st.contact_force == pytest.approx(fc, rel=5e-14, abs=0)
+    # the CW is pushed up by c F_c (+ u_s), the head sits F_c / k_c above it, the frame F_c / k1
+    # above the head
+    assert n @ st.u2 == pytest.approx(c * fc + u_s, rel=5e-14, abs=0)
+    y_head = y_cw0 + c * fc + u_s + fc / vd.k_c
+    assert st.y_panto == pytest.approx([y_head, y_head + fc / k1], rel=0, abs=2e-15)

@@ -77,6 +77,11 @@ def convergence_study(design: Design, speeds=(250.0, 300.0), meshes=MESHES, newm
     """Run the mesh and time-step studies; returns the results-file content."""
     meshes, dts = sorted(meshes), sorted(newmark_dts, reverse=True)
     _check(meshes, speeds, dts)
+    for integ in integrators:
+        if DEFAULT_ELEMENTS[integ] not in meshes:
+            raise DesignError("--meshes", meshes, f"must include the {integ} default, {DEFAULT_ELEMENTS[integ]} elements")
+    if "newmark" in integrators and DEFAULT_NEWMARK_DT not in dts:
+        raise DesignError("--dts", dts, f"must include the Newmark default {DEFAULT_NEWMARK_DT} s")
     count = {"k": 0}
 
     def log(msg):
@@ -94,11 +99,7 @@ def convergence_study(design: Design, speeds=(250.0, 300.0), meshes=MESHES, newm
         data["mesh"][integ] = [_run(design, speeds, integ, n, dt=default_dt[integ], log=log) for n in meshes]
         n_def = DEFAULT_ELEMENTS[integ]
         by_n = {row["elements"]: row for row in data["mesh"][integ]}
-        if n_def not in by_n:
-            raise DesignError("--meshes", meshes, f"must include the {integ} default, {n_def} elements")
         if integ == "newmark":
-            if DEFAULT_NEWMARK_DT not in dts:
-                raise DesignError("--dts", dts, f"must include the Newmark default {DEFAULT_NEWMARK_DT} s")
             steps = [by_n[n_def] if dt == DEFAULT_NEWMARK_DT else
                      _run(design, speeds, integ, n_def, dt=dt, log=log) for dt in dts]
             i_def = dts.index(DEFAULT_NEWMARK_DT)

@@ -33,7 +33,7 @@ def _analytic_gap(design: Design, r) -> dict:
             "plain_mm": 1000 * float(np.max(np.abs(geo - plain.geometric)))}
 
 
-def formfind_study(design: Design, elements: int = 30, fine: int = 60, gap_meshes=(4, 8, 15, 30),
+def formfind_study(design: Design, elements: int = 30, fine: int = 60, gap_meshes=(4, 8, 16, 30),
                    fd: bool = False, fd_elements: int = 8, progress: bool = True) -> dict:
     """Run the form-finding study; returns the results-file content. `fd` adds the
     finite-difference run (one nonlinear solve per variable per gradient: minutes)."""
