@@ -189,11 +189,14 @@ def newmark_steps(m: Model, p: Params, s: State, r: Record, band: wp.array3d(dty
             change = ldlt_backward_update(band, fb, g, s.w, v)
             # pantograph with the contact force of the updated catenary
             fc_pan = contact_at_iterate(m, p, s, v, xp)
+            head_old = s.pw[v, 3 * ns]
             change_p = pantograph_solve(p, s, v, a0, a1, a2, kc, fc_pan, uplift)
             # residual at the new iterate: its nonlinear forces against those it was solved with
+            # (the catenary with fc_cat, the head with fc_pan linearised by kc about head_old)
             fc_new = contact_at_iterate(m, p, s, v, xp)
+            res_head = fc_new - fc_pan - kc * (s.pw[v, 3 * ns] - head_old)
             res = wp.max(dropper_residual(m, p, v, s.w, q, kd),
-                         wp.max(wp.abs(fc_new - fc_cat), wp.abs(fc_new - fc_pan)))
+                         wp.max(wp.abs(fc_new - fc_cat), wp.abs(res_head)))
             clear_loads(m, s, v, q)
             if wp.max(change[0], change_p) <= tol_w and change[1] <= tol_th and res <= tol_f:
                 converged = 1

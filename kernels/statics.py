@@ -8,6 +8,7 @@ update the active set, repeat until it settles.
 import warp as wp
 
 from .banded import ldlt_factor_one, ldlt_solve
+from .elements import dropper_is_taut
 
 f64 = wp.float64
 
@@ -52,9 +53,7 @@ def static_lengths(band0: wp.array3d(dtype=f64), f0: wp.array(dtype=f64),
         settled = int(1)
         for d in range(nd):
             i = 4 * dropper_node[d]
-            taut = int(0)
-            if y[v, i + 2] - y[v, i] - lengths[v, d] > f64(0.0):
-                taut = 1
+            taut = dropper_is_taut(y[v, i + 2] - y[v, i] - lengths[v, d])
             if taut != active[v, d]:
                 settled = 0
             active[v, d] = taut

@@ -87,7 +87,7 @@ def test_non_converged_run_warns_and_strict_fails(tmp_path, capsys):
     (["validate", "--elements", "-1"], "--elements = -1"),
     (["bench", "--steps", "0"], "--steps = 0: must be an integer >= 1"),
     (["bench", "--batches", "0"], "--batches = 0: each must be an integer >= 1"),
-    (["convergence", "--meshes", "0", "30", "60"], "--meshes = 0: each must be an integer 1..200"),
+    (["convergence", "--meshes", "0", "30", "60"], "--meshes = 0: must be an integer 1..200"),
     (["convergence", "--meshes", "30", "120"], "must include the explicit default, 60 elements"),
     (["convergence", "--dts", "1e-3", "0"], "--dts = 0.0: each must be > 0 s"),
     (["formfind", "--elements", "0"], "--elements = 0: must be an integer 1..200"),

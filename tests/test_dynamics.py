@@ -21,12 +21,12 @@ def design():
 @pytest.mark.parametrize("speed, measured", [(250.0, 4.5e-11), (300.0, 2.7e-11)])
 def test_newmark_kernel_matches_scipy_reference_step_by_step(design, speed, measured):
     """Same model, mesh, dt and stopping rule: the kernel and the float64 reference agree to
-    round-off. 4000 steps at 15 elements (1 s, past the first mast and ten droppers, which go
+    round-off. 4000 steps of 0.25 ms at 15 elements (1 s, past the first mast and ten droppers, which go
     slack and taut again); the contact-force record agreed to `measured` (relative to its
     largest value) when this test was written."""
-    steps = 4000
-    w = run_batch(design, {"speed_kmh": [speed]}, integrator="newmark", elements=15, max_steps=steps)
-    r = reference_run(design, speed_kmh=speed, elements=15, max_steps=steps)
+    steps, dt = 4000, 2.5e-4
+    w = run_batch(design, {"speed_kmh": [speed]}, integrator="newmark", elements=15, dt=dt, max_steps=steps)
+    r = reference_run(design, speed_kmh=speed, elements=15, dt=dt, max_steps=steps)
     n = r.nrec(0)
     assert w.nrec(0) == n and w.ok(0) and r.ok(0)
     assert np.max(np.abs(w.fc[0, :n] - r.fc[0, :n])) < 3 * measured * np.max(np.abs(r.fc[0, :n]))
@@ -61,7 +61,9 @@ def test_force_residual_is_part_of_the_stopping_rule(design):
     for tol_f in (1e1, 1e-2, 1e-6):
         d = copy.deepcopy(design)
         d.run.displacement_tolerance, d.run.rotation_tolerance, d.run.force_tolerance = 1.0, 1.0, tol_f
-        iters.append(int(run_batch(d, integrator="newmark", elements=4, dt=1e-3, max_steps=300).max_iterations[0]))
+        r = run_batch(d, integrator="newmark", elements=4, dt=1e-3, max_steps=300)
+        assert r.ok(0), r.messages
+        iters.append(int(r.max_iterations[0]))
     assert iters[0] < iters[1] < iters[2], iters
 
 

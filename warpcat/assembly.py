@@ -115,14 +115,21 @@ def interior_masts(mesh: Mesh) -> np.ndarray:
     return mesh.mast_nodes[1:-1]
 
 
-def point_masses(mesh: Mesh, design: Design, vd: VariantData) -> np.ndarray:
-    """Lumped point masses on vertical dofs [kg], shape (ndof,): steady arm m_sa/3 at the CW
-    of each interior mast, dropper and clamp masses at the dropper nodes."""
+def dropper_masses(mesh: Mesh, design: Design) -> np.ndarray:
+    """Dropper and clamp masses on vertical dofs [kg], shape (ndof,): each dropper half on each
+    of its nodes, the clamps on theirs."""
     d = design.catenary.droppers
     m = np.zeros(mesh.ndof)
-    m[dof(interior_masts(mesh), CW)] += laws.steady_arm_inertia(vd.m_sa)
     m[dof(mesh.dropper_nodes, CW)] += d.clamp_mass_contact + d.mass / 2
     m[dof(mesh.dropper_nodes, MW)] += d.clamp_mass_messenger + d.mass / 2
+    return m
+
+
+def point_masses(mesh: Mesh, design: Design, vd: VariantData) -> np.ndarray:
+    """Lumped point masses on vertical dofs [kg], shape (ndof,): dropper and clamp masses, and
+    the steady arm's inertia (laws.steady_arm_inertia) at the CW of each interior mast."""
+    m = dropper_masses(mesh, design)
+    m[dof(interior_masts(mesh), CW)] += laws.steady_arm_inertia(vd.m_sa)
     return m
 
 
@@ -152,11 +159,8 @@ def gravity(mesh: Mesh, design: Design, vd: VariantData) -> np.ndarray:
     f = np.zeros(mesh.ndof)
     for w in (CW, MW):
         np.add.at(f, _element_dofs(mesh, w), beam_gravity(mesh.h, vd.rho[w]))
-    masts = dof(interior_masts(mesh), CW)
-    pm = point_masses(mesh, design, vd)
-    pm[masts] -= laws.steady_arm_inertia(vd.m_sa)
-    f[masts] -= laws.steady_arm_weight(vd.m_sa)
-    return f - GRAVITY * pm
+    f[dof(interior_masts(mesh), CW)] -= laws.steady_arm_weight(vd.m_sa)
+    return f - GRAVITY * dropper_masses(mesh, design)
 
 
 def dropper_incidence(mesh: Mesh) -> sp.csr_matrix:

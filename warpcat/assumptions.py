@@ -11,7 +11,7 @@ MODELLING: list[tuple[str, tuple[str, ...]]] = [
     ("catenary undamped (the EN 50318:2002 case)", ("damping",)),
     ("CW and MW held vertically at both line ends", ("line_ends",)),
     ("steady arm a rigid bar pinned at the mast: m/3 on the CW node for inertia, half its weight, "
-     "no vertical stiffness", ("steady_arm_none", "steady_arm_lumped")),
+     "no vertical stiffness", ("steady_arm_none",)),
     ("6th-order Butterworth at 20 Hz applied zero-phase (forward and back)", ("one_pass_filter",)),
     ("contact force recorded as its mean over each 1 ms", ("record_every_step",)),
 ]
@@ -29,10 +29,11 @@ INPUTS: dict[str, tuple[str, ...]] = {
 
 
 def _sensitivity():
+    from .errors import DesignError
     from .results import load
     try:
         return load("sensitivity")
-    except FileNotFoundError:
+    except DesignError:  # not written in this tree
         return None
 
 

@@ -1,4 +1,5 @@
-"""Command line: ``warpcat validate | run | design show | bench | convergence``."""
+"""Command line: ``warpcat validate | run | design show | formfind | convergence | sensitivity |
+formfind-study | bench | report``."""
 
 from __future__ import annotations
 
@@ -37,23 +38,24 @@ OPTION_FIELDS = {"run.integrator": "--integrator", "run.dt": "--dt", "run.elemen
 
 def _apply(design, args):
     """The design with the run options of the command line applied, validated."""
-    run = design.run
+    run, given = design.run, set()
     for field, option in OPTION_FIELDS.items():
         value = getattr(args, option[2:], None)
         if value is not None:
             setattr(run, field.split(".", 1)[1], value)
+            given.add(field)
     try:
         return design.validate()
     except DesignError as e:
-        if e.field in OPTION_FIELDS:
+        if e.field in given:
             raise DesignError(OPTION_FIELDS[e.field], e.value, e.allowed) from None
         raise
 
 
 def _check_elements(n):
-    """The --elements option, refused outside 1..200."""
-    if n is not None and not 1 <= n <= 200:
-        raise DesignError("--elements", n, "must be an integer 1..200")
+    """The --elements option, refused outside its range."""
+    from .spec import check_elements
+    check_elements("--elements", n)
     return n
 
 
@@ -79,11 +81,11 @@ def cmd_validate(args) -> int:
     labels = [f"{s:g} km/h" for s in SPEEDS]
     flagged = _warn_flagged(result, labels)
     data = validation_data(result, source)
-    tables, all_pass = [], not flagged
+    tables, all_pass, missing = [], not flagged, False
     for v, row in enumerate(data["rows"]):
         if "stats" not in row:
-            print(f"{labels[v]}: no statistics: {row['flag']}")
-            all_pass = False
+            print(f"warpcat: {labels[v]}: no statistics: {row['flag']}", file=sys.stderr)
+            all_pass, missing = False, True
             continue
         all_pass &= all(ok for _, _, ok in row["ranges"].values())
         paper = en.PAPER_250 if row["speed_kmh"] == 250 and source == "en50318-2002" else None
@@ -106,6 +108,8 @@ def cmd_validate(args) -> int:
     if args.rrd:
         from .rerun_log import log_batch
         log_batch(result, args.rrd, labels=["250_kmh", "300_kmh"], tables=tables)
+    if missing:
+        return 2
     return 1 if (args.strict and not all_pass) else 0
 
 
@@ -252,12 +256,12 @@ def cmd_convergence(args) -> int:
     design, _ = _load(args)
     data = convergence_study(design, speeds=args.speeds, integrators=args.integrators, meshes=args.meshes,
                              newmark_dts=args.dts)
+    if args.results:  # the figures first: a long study is never lost to a table
+        for path in save(args.results, "convergence", data):
+            print(f"wrote {path}", file=sys.stderr)
     for render in (render_mesh, render_dt, render_uncertainty, render_gap):
         print(render(data))
         print()
-    if args.results:
-        for path in save(args.results, "convergence", data):
-            print(f"wrote {path}", file=sys.stderr)
     return 0
 
 
@@ -360,8 +364,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--integrators", nargs="+", choices=["newmark", "explicit"], default=["newmark", "explicit"])
     p.add_argument("--meshes", type=int, nargs="+", default=[4, 8, 15, 30, 60, 120],
                    help="elements between droppers (must include the defaults, 30 and 60)")
-    p.add_argument("--dts", type=float, nargs="+", default=[5e-4, 2.5e-4, 1.25e-4, 6.25e-5],
-                   help="Newmark time steps [s] (must include the default 2.5e-4)")
+    p.add_argument("--dts", type=float, nargs="+", default=[5e-4, 2.5e-4, 1.25e-4, 6.25e-5, 3.125e-5],
+                   help="Newmark time steps [s] (must include the default 1.25e-4)")
     _results(p)
     p.set_defaults(func=cmd_convergence)
 

@@ -22,14 +22,18 @@ from . import en50318 as en
 from .errors import DesignError
 from .model import DEFAULT_ELEMENTS, DEFAULT_NEWMARK_DT
 from .results import fmt, renders
-from .spec import Design
+from .spec import Design, check_elements
 
 MESHES = (4, 8, 15, 30, 60, 120)
 """Elements between droppers of the mesh study."""
-NEWMARK_DTS = (5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
+NEWMARK_DTS = (5e-4, 2.5e-4, 1.25e-4, 6.25e-5, 3.125e-5)
 """Newmark steps of the time-step study [s] (the default and two halvings among them)."""
 EXPLICIT_SAFETY = (0.8, 0.4)
 """Explicit safety factors of the time-step study (the default first)."""
+CRITERION = {"std_N": ("rel", 0.01), "uplift_mm": ("abs", 1.0), "max_N": ("rel", 0.025), "min_N": ("rel", 0.025)}
+"""A mesh counts as converged when, against the finest mesh at every speed, sigma is within 1 %,
+the uplift within 1 mm and the actual max and min within 2.5 % (the extremes converge slowly,
+SPEC §6)."""
 KEYS = ("mean_N", "std_N", "stat_max_N", "stat_min_N", "max_N", "min_N", "uplift_mm")
 """Statistics whose uncertainty is stated."""
 LABELS = {"mean_N": "Fm [N]", "std_N": "σ [N]", "stat_max_N": "Fm + 3σ [N]", "stat_min_N": "Fm − 3σ [N]",
@@ -41,9 +45,10 @@ def _run(design: Design, speeds, integrator: str, elements: int, dt=None, safety
     import copy
 
     from .simulate import run_batch
-    d = design
+    d = copy.deepcopy(design)
+    if integrator == "explicit":  # its step follows from the mesh and the safety factor
+        d.run.dt = None
     if safety is not None:
-        d = copy.deepcopy(design)
         d.run.safety_factor = safety
     if log:
         log(f"{integrator}, {elements} elements, " + (f"dt {dt:.4g} s" if dt else
@@ -59,8 +64,7 @@ def _run(design: Design, speeds, integrator: str, elements: int, dt=None, safety
 
 def _check(meshes, speeds, dts) -> None:
     for n in meshes:
-        if not (isinstance(n, int) and 1 <= n <= 200):
-            raise DesignError("--meshes", n, "each must be an integer 1..200 (elements between droppers)")
+        check_elements("--meshes", n)
     for s in speeds:
         if not (s > 0):
             raise DesignError("--speeds", s, "each must be > 0 km/h")
@@ -128,6 +132,8 @@ def uncertainty(mesh_rows: list[dict], step_rows: list[dict], n_default: int, i_
     ns = sorted(by_n)
     finest, second, default = by_n[ns[-1]], by_n[ns[-2]], by_n[n_default]
     finer = step_rows[i_default:i_default + 3]
+    if len(finer) < 2:
+        raise DesignError("--dts", [r["dt_s"] for r in step_rows], "needs a step finer than the default")
     out = []
     for k in range(nspeed):
         row = {}
@@ -145,29 +151,42 @@ def head_order(step_rows: list[dict], t_end: float = 0.5) -> dict:
     """Observed order of the pantograph head displacement over the first t_end seconds: the
     largest difference to the finest step, for each coarser step."""
     ref = step_rows[-1]
+    if any(abs(r["_record_dt"] - ref["_record_dt"]) > 1e-12 for r in step_rows):
+        raise DesignError("--dts", [r["dt_s"] for r in step_rows], "must all divide the record interval")
     n = int(round(t_end / ref["_record_dt"]))
     errs = [float(np.max(np.abs(r["_head"][:, :n] - ref["_head"][:, :n]))) for r in step_rows[:-1]]
-    orders = [float(np.log2(a / b)) if a > 0 and b > 0 else float("nan") for a, b in zip(errs[:-1], errs[1:])]
+    dts = [r["dt_s"] for r in step_rows[:-1]]
+    orders = [float(np.log(a / b) / np.log(da / db)) if a > 0 and b > 0 else float("nan")
+              for a, b, da, db in zip(errs[:-1], errs[1:], dts[:-1], dts[1:])]
     return {"t_end_s": t_end, "dt_s": [r["dt_s"] for r in step_rows[:-1]], "error_m": errs, "order": orders,
             "reference_dt_s": ref["dt_s"]}
 
 
-def integrator_gap(data: dict) -> list[dict]:
-    """Newmark minus explicit on every mesh both ran, with the sum of their uncertainties."""
+def integrator_gap(data: dict) -> dict:
+    """Newmark minus explicit: at the two defaults, with the sum of their uncertainties as the
+    bound (both estimate the same converged value), and on every mesh both ran at least as
+    fine as the finer default (measured only)."""
     if not {"newmark", "explicit"} <= set(data["mesh"]):
-        return []
+        return {}
     nm = {r["elements"]: r for r in data["mesh"]["newmark"]}
     ex = {r["elements"]: r for r in data["mesh"]["explicit"]}
+    un, ue = data["uncertainty"]["newmark"], data["uncertainty"]["explicit"]
+    defaults = [{q: {"gap": un[k][q]["value"] - ue[k][q]["value"], "bound": un[k][q]["total"] + ue[k][q]["total"]}
+                 for q in KEYS} for k in range(len(data["speeds"]))]
+    common = [{"elements": n, "speeds": [{q: nm[n]["stats"][k][q] - ex[n]["stats"][k][q] for q in KEYS}
+                                         for k in range(len(data["speeds"]))]}
+              for n in sorted(set(nm) & set(ex)) if n >= max(DEFAULT_ELEMENTS.values())]
+    return {"defaults": defaults, "common": common}
+
+
+def meets_criterion(stats: list[dict], reference: list[dict]) -> list[str]:
+    """The statistics (with their speed index) of `stats` outside CRITERION against `reference`."""
     out = []
-    for n in sorted(set(nm) & set(ex)):
-        if n < max(DEFAULT_ELEMENTS.values()):
-            continue
-        per = []
-        for k in range(len(data["speeds"])):
-            per.append({q: {"gap": nm[n]["stats"][k][q] - ex[n]["stats"][k][q],
-                            "bound": data["uncertainty"]["newmark"][k][q]["total"]
-                            + data["uncertainty"]["explicit"][k][q]["total"]} for q in KEYS})
-        out.append({"elements": n, "speeds": per})
+    for k, (s, r) in enumerate(zip(stats, reference)):
+        for q, (kind, tol) in CRITERION.items():
+            limit = tol * abs(r[q]) if kind == "rel" else tol
+            if abs(s[q] - r[q]) > limit:
+                out.append(f"{q} #{k}")
     return out
 
 
@@ -190,6 +209,17 @@ def render_mesh(data: dict) -> str:
             lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "σ, actual max and min [N], uplift [mm]; bold: the integrator's default mesh. Wall time of "
                   "step 3 for all speeds in one batch."]
+    for integ, rows in data["mesh"].items():
+        finest = rows[-1]
+        ok = [r["elements"] for r in rows[:-1] if not meets_criterion(r["stats"], finest["stats"])]
+        default = next(r for r in rows if r["elements"] == data["defaults"][integ]["elements"])
+        miss = meets_criterion(default["stats"], finest["stats"])
+        lines += ["", f"{integ}: coarsest mesh within σ 1 %, uplift 1 mm and actual max/min 2.5 % of the "
+                      f"{finest['elements']}-element mesh at every speed: {min(ok) if ok else 'none'}; the default "
+                      f"{default['elements']} " + ("meets it." if not miss else "misses it on " + ", ".join(
+                          f"{LABELS[m.split()[0]]} at {_speeds(data)[int(m.split('#')[1])]} km/h" for m in miss) + ".")
+                  + f" The {finest['elements']}-element runs took {finest['wall_s'] / default['wall_s']:.1f}× the "
+                    f"default's wall time."]
     return "\n".join(lines)
 
 
@@ -208,6 +238,12 @@ def render_dt(data: dict) -> str:
             cells += [fmt(st[q]) for st in r["stats"] for q in ("std_N", "min_N", "uplift_mm")]
             cells.append(", ".join(str(i) for i in r["max_iterations"]) if integ == "newmark" else "–")
             lines.append("| " + " | ".join(cells) + " |")
+    for integ, rows in data["timestep"].items():
+        for a, b in zip(rows[:-1], rows[1:]):
+            worst = max(((abs(b["stats"][k][q] - a["stats"][k][q]), q, k) for k in range(len(sp))
+                         for q in ("std_N", "max_N", "min_N")), key=lambda t: t[0])
+            lines.append(("" if a is not rows[0] else "\n") + f"{integ} {a['dt_s'] * 1e3:.4g} → {b['dt_s'] * 1e3:.4g} ms: "
+                         f"largest change {worst[0]:.2f} N ({LABELS[worst[1]].split(' [')[0]}, {sp[worst[2]]} km/h).  ")
     ho = data.get("head_order")
     if ho:
         pairs = ", ".join(f"{o:.2f}" for o in ho["order"])
@@ -230,6 +266,15 @@ def render_uncertainty(data: dict) -> str:
             cells.append(f"{fmt(u['value'])} ± {u['total']:.2f}")
         lines.append("| " + " | ".join(cells) + " |")
     d = data["defaults"]
+    sp = _speeds(data)
+    if "300" in sp:
+        k = sp.index("300")
+        bands = []
+        for integ in data["uncertainty"]:
+            u = data["uncertainty"][integ][k]["min_N"]
+            bands.append(f"{integ} {fmt(u['value'])} ± {u['total']:.2f} N (mesh {u['mesh']:.2f}, step "
+                         f"{u['dt']:.2f}), between {fmt(u['value'] - u['total'])} and {fmt(u['value'] + u['total'])} N")
+        lines += ["", "Actual minimum at 300 km/h: " + "; ".join(bands) + "."]
     lines += ["", f"Value at each integrator's default (Newmark {d['newmark']['elements']} elements, dt "
                   f"{d['newmark']['dt_s'] * 1e3:g} ms; explicit {d['explicit']['elements']} elements, "
                   f"{d['explicit']['safety']:g} × the stable step) ± its discretisation uncertainty "
@@ -240,21 +285,24 @@ def render_uncertainty(data: dict) -> str:
 @renders("convergence-gap", "convergence")
 def render_gap(data: dict) -> str:
     sp = _speeds(data)
-    if not data["gap"]:
-        return "(explicit and Newmark were not both run on a common fine mesh)"
-    head = ["n"] + [f"{LABELS[q].split(' [')[0]} {s}" for s in sp for q in ("std_N", "min_N", "uplift_mm")]
+    g = data["gap"]
+    if not g:
+        return "(explicit and Newmark were not both run)"
+    shown = ("std_N", "max_N", "min_N", "uplift_mm")
+    head = ["meshes"] + [f"{LABELS[q].split(' [')[0]} {s}" for s in sp for q in shown]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for g in data["gap"]:
-        cells = [str(g["elements"])]
-        for per in g["speeds"]:
-            for q in ("std_N", "min_N", "uplift_mm"):
-                cells.append(f"{fmt(per[q]['gap'])} (≤ {per[q]['bound']:.2f})")
-        lines.append("| " + " | ".join(cells) + " |")
-    inside = all(abs(per[q]["gap"]) <= per[q]["bound"] for g in data["gap"] for per in g["speeds"] for q in KEYS)
-    lines += ["", "Newmark minus explicit on a common mesh; in brackets the sum of the two defaults' "
-                  "uncertainties. " + ("Every gap of every statistic lies within it." if inside else
-                                       "Some gaps exceed it: " + ", ".join(
-                                           f"{q} {sp[k]} at {g['elements']}" for g in data["gap"]
-                                           for k, per in enumerate(g["speeds"]) for q in KEYS
-                                           if abs(per[q]["gap"]) > per[q]["bound"]) + ".")]
+    d = data["defaults"]
+    cells = [f"defaults ({d['newmark']['elements']} / {d['explicit']['elements']})"]
+    cells += [f"{fmt(per[q]['gap'])} (≤ {per[q]['bound']:.2f})" for per in g["defaults"] for q in shown]
+    lines.append("| " + " | ".join(cells) + " |")
+    for row in g["common"]:
+        lines.append("| " + " | ".join([f"both {row['elements']}"] + [fmt(per[q]) for per in row["speeds"]
+                                                                       for q in shown]) + " |")
+    out = [f"{LABELS[q]} at {sp[k]} km/h" for k, per in enumerate(g["defaults"]) for q in KEYS
+           if abs(per[q]["gap"]) > per[q]["bound"]]
+    lines += ["", "Newmark minus explicit [N, mm]. At the defaults, in brackets, the sum of the two "
+                  "uncertainties: both estimate the same converged value, so the gap must lie within it. "
+                  + ("It does for every statistic at both speeds." if not out else
+                     "It does not for: " + ", ".join(out) + ".")
+              + " On the common meshes both integrators use their default steps."]
     return "\n".join(lines)

@@ -247,7 +247,7 @@ class Problem:
         dvec = qe[:, 2:] - qe[:, :2]
         ll = np.hypot(dvec[:, 0], dvec[:, 1])
         e = dvec / ll[:, None]
-        active = np.ones(len(ll), bool) if self.model.bilateral else ll > lengths
+        active = np.ones(len(ll), bool) if self.model.bilateral else laws.dropper_is_taut(ll - lengths)
         lam_e = lam[dd]
         g[:self.nd] = np.where(active, self.vd.k_d * np.sum(e * (lam_e[:, 2:] - lam_e[:, :2]), axis=1), 0.0)
         # element lengths: dL0_e/dz = base_L0 / interval length

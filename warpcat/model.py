@@ -16,6 +16,7 @@ import scipy.sparse.linalg as spla
 import warp as wp
 
 from . import assembly as asm
+from . import laws
 from .kernels import structs as ks
 from .errors import DesignError, SolveError
 from .mesh import CW, HALF_BANDWIDTH, Mesh, build_mesh, dof
@@ -25,7 +26,7 @@ from .statics import StaticState, static_state
 
 DEFAULT_ELEMENTS = {"newmark": 30, "explicit": 60}
 """Default elements between droppers per integrator, from the mesh-convergence study (README)."""
-DEFAULT_NEWMARK_DT = 2.5e-4
+DEFAULT_NEWMARK_DT = 1.25e-4
 """Default Newmark time step [s], from the dt-convergence study (README)."""
 
 
@@ -127,8 +128,8 @@ def stable_dt(prep: Prepared, g: int) -> float:
     S = sp.diags(s) @ K.tocsr()[free][:, free] @ sp.diags(s)
     lam_cat = float(spla.eigsh(S.tocsc(), k=1, which="LA", return_eigenvectors=False, tol=1e-6)[0])
     # pantograph chain: Gershgorin bound of its M^-1 K
-    ks_, ms = vd.stage_k, vd.stage_m
-    lam_pan = max((2 * ks_[i] + (2 * ks_[i - 1] if i > 0 else 0.0)) / ms[i] for i in range(len(ms)))
+    ms = vd.stage_m
+    lam_pan = float(np.max(np.sum(np.abs(laws.chain_matrix(vd.stage_k)), axis=1) / ms))
     # contact spring between head and CW: k_c (1/m_head + max over x of sum N_i^2 / m_i)
     e = np.arange(mesh.nelem)
     idx = np.stack([dof(e, CW), dof(e, CW, True), dof(e + 1, CW), dof(e + 1, CW, True)], axis=1)

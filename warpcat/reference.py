@@ -113,8 +113,10 @@ def reference_run(design: Design, *, speed_kmh: float | None = None, elements: i
             fc_pan = contact(z[0], w_new, nrow, ycw0)
             z_new = np.linalg.solve(Ap, bp + head * (vd.k_c * z[0] - fc_pan))
             fc_new = contact(z_new[0], w_new, nrow, ycw0)
+            # out-of-balance forces: droppers and the contact on the catenary (solved with
+            # fc_cat), the contact on the head (solved with fc_pan and k_c about z[0])
             residual = max(np.max(np.abs(dropper_change(w_new) - vd.k_d * (B @ w_new) - nonlinear), initial=0.0),
-                           abs(fc_new - fc_cat), abs(fc_new - fc_pan))
+                           abs(fc_new - fc_cat), abs(fc_new - fc_pan - vd.k_c * (z_new[0] - z[0])))
             dw = np.abs(w_new - w)
             moved = max(np.max(dw[~rotation]), np.max(np.abs(z_new - z)))
             turned = np.max(dw[rotation])

@@ -38,7 +38,7 @@ def provenance(command: str) -> dict:
     """How a results file was made: command, time, version, commit, machine."""
     from . import __version__
     try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+        commit = subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True, text=True,
                                 cwd=Path(__file__).parent, timeout=10).stdout.strip() or None
     except (OSError, subprocess.SubprocessError):
         commit = None
@@ -72,8 +72,15 @@ def save(directory: str | Path, name: str, data: dict, command: str | None = Non
 
 
 def load(name: str, directory: str | Path = RESULTS_DIR) -> dict:
-    """The data of results file NAME.json."""
-    return json.loads((Path(directory) / f"{name}.json").read_text())
+    """The data of results file NAME.json (DesignError naming the command that writes it when
+    it is missing)."""
+    path = Path(directory) / f"{name}.json"
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        from .errors import DesignError
+        raise DesignError("results", str(path), f"not found; a study command writes it "
+                                                 f"(see README: --results {Path(directory).name})") from None
 
 
 def render(block: str, directory: str | Path = RESULTS_DIR) -> str:

@@ -7,7 +7,7 @@ design's values. Cases:
 - assumed inputs (SPEC §3): encumbrance, bending stiffness, span length (dropper layout
   scaled), steady-arm mass;
 - modelling assumptions: the pantograph springs' datum, the undamped catenary, the held line
-  ends, the steady arm as m/3 on the contact wire, the zero-phase filter, the 1 ms record.
+  ends, the steady arm's mass on the contact wire, the zero-phase filter, the 1 ms record.
 """
 
 from __future__ import annotations
@@ -42,8 +42,11 @@ class Case:
 
 
 def _edit(fn):
+    """A design change; form-found dropper lengths belong to the old geometry, so the edited
+    design gets its lengths from the linear statics again."""
     def apply(d: Design) -> Design:
         d = copy.deepcopy(d)
+        d.catenary.droppers.unstressed_lengths = None
         fn(d)
         return d
     return apply
@@ -51,9 +54,12 @@ def _edit(fn):
 
 def _scale_span(factor: float):
     def fn(d: Design):
-        c = d.catenary
+        c, r = d.catenary, d.run
         c.span_length *= factor
         c.droppers.positions = [p * factor for p in c.droppers.positions]
+        for name in ("start_position", "end_position", "analysis_start", "analysis_end"):
+            if getattr(r, name) is not None:
+                setattr(r, name, getattr(r, name) * factor)
     return fn
 
 
@@ -122,8 +128,6 @@ def cases(elements: int) -> list[Case]:
         Case("line_ends", "modelling", "one more span at each held line end (12 spans, run and "
              "analysis shifted by a span)", _edit(_held_ends)),
         Case("steady_arm_none", "modelling", "no steady-arm mass (not m/3 on the CW)", overrides=_steady_arm(0.0)),
-        Case("steady_arm_lumped", "modelling", "whole steady-arm bar lumped on the CW (m, not m/3)",
-             overrides=_steady_arm(3.0)),
         Case("one_pass_filter", "post-processing", "Butterworth applied in one forward pass (not zero phase)",
              zero_phase=False),
         Case("record_every_step", "post-processing", "contact force recorded every step (not its 1 ms mean)",
@@ -138,19 +142,19 @@ def sensitivity_study(design: Design, elements: int | None = None, progress: boo
     n = elements if elements is not None else DEFAULT_ELEMENTS["newmark"]
     design = copy.deepcopy(design)
     design.run.integrator = "newmark"
-    rows, cache = [], {}
+    rows, nominal = [], None
     for k, case in enumerate(cases(n)):
         if progress:
             print(f"  sensitivity {k + 1}: {case.change}", file=sys.stderr, flush=True)
-        d = case.edit(design) if case.edit else design
-        over = {"speed_kmh": list(SPEEDS)} | (case.overrides(d) if case.overrides else {})
-        key = (id(case.edit), repr(sorted(over.items())))
-        r = cache.get(key) if case.edit is None else None
-        if r is None:
+        plain = case.edit is None and case.overrides is None  # post-processing of the design's run
+        if plain and nominal is not None:
+            r = nominal
+        else:
+            d = case.edit(design) if case.edit else design
+            over = {"speed_kmh": list(SPEEDS)} | (case.overrides(d) if case.overrides else {})
             r = run_batch(d, over, elements=n)
             r.require_ok(f"sensitivity case '{case.name}'")
-            if case.edit is None:
-                cache[key] = r
+            nominal = r if plain else nominal
         rows.append({"name": case.name, "group": case.group, "change": case.change,
                      "stats": [en.run_statistics(r, v, case.zero_phase) for v in range(len(SPEEDS))]})
     return {"integrator": "newmark", "elements_between_droppers": n, "speeds": list(SPEEDS), "cases": rows}

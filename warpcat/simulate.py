@@ -16,7 +16,7 @@ from .errors import DesignError, SolveError
 from .kernels import structs as ks
 from .mesh import Mesh
 from .params import make_variants
-from .spec import Design
+from .spec import Design, check_elements
 
 _WARP_READY = False
 
@@ -166,8 +166,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     init_warp()
     t_prep = time.perf_counter()
     design.validate()
-    if elements is not None and not (isinstance(elements, int) and 1 <= elements <= 200):
-        raise DesignError("elements", elements, "must be an integer 1..200 (elements between droppers)")
+    check_elements("elements", elements)
     if not (isinstance(threads, int) and threads >= 1):
         raise DesignError("threads", threads, "must be an integer >= 1")
     if max_steps is not None and not (isinstance(max_steps, int) and max_steps >= 1):

@@ -16,6 +16,14 @@ GRAVITY = 9.81
 """Gravitational acceleration [m/s^2] (SPEC §3)."""
 
 INTEGRATORS = ("newmark", "explicit")
+MAX_ELEMENTS = 200
+"""Most elements between droppers a mesh may have [-]."""
+
+
+def check_elements(field: str, n) -> None:
+    """Refuse an element count outside 1..MAX_ELEMENTS (None: the default) under `field`."""
+    if n is not None and not (isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= MAX_ELEMENTS):
+        raise DesignError(field, n, f"must be an integer 1..{MAX_ELEMENTS}")
 
 
 def _positive(path: str, value: float, unit: str) -> None:
@@ -264,10 +272,7 @@ class Run:
             raise DesignError(f"{path}.integrator", self.integrator, f"must be one of {INTEGRATORS}")
         if self.dt is not None:
             _positive(f"{path}.dt", self.dt, "s")
-        if self.elements_between_droppers is not None and not (
-                isinstance(self.elements_between_droppers, int) and 1 <= self.elements_between_droppers <= 200):
-            raise DesignError(f"{path}.elements_between_droppers", self.elements_between_droppers,
-                              "must be an integer 1..200")
+        check_elements(f"{path}.elements_between_droppers", self.elements_between_droppers)
         x0, x1 = self.span_range(catenary)
         if self.start_position is None and self.end_position is None and catenary.n_spans < 2:
             raise DesignError("catenary.n_spans", catenary.n_spans,
