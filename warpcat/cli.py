@@ -251,11 +251,19 @@ def cmd_bench(args) -> int:
 
 
 def cmd_convergence(args) -> int:
-    from .convergence import convergence_study, render_dt, render_gap, render_mesh, render_uncertainty
+    from .convergence import convergence_study, derive, render_dt, render_gap, render_mesh, render_uncertainty
     from .results import save
-    design, _ = _load(args)
-    data = convergence_study(design, speeds=args.speeds, integrators=args.integrators, meshes=args.meshes,
-                             newmark_dts=args.dts)
+    if args.rederive:
+        import json
+        from pathlib import Path
+        data = json.loads(Path(args.rederive).read_text())
+        made = data.pop("provenance", {})
+        data = derive(data)
+        data.setdefault("runs_made_by", made)
+    else:
+        design, _ = _load(args)
+        data = convergence_study(design, speeds=args.speeds, integrators=args.integrators, meshes=args.meshes,
+                                 newmark_dts=args.dts)
     if args.results:  # the figures first: a long study is never lost to a table
         for path in save(args.results, "convergence", data):
             print(f"wrote {path}", file=sys.stderr)
@@ -366,6 +374,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="elements between droppers (must include the defaults, 30 and 60)")
     p.add_argument("--dts", type=float, nargs="+", default=[5e-4, 2.5e-4, 1.25e-4, 6.25e-5, 3.125e-5],
                    help="Newmark time steps [s] (must include the default 1.25e-4)")
+    p.add_argument("--rederive", metavar="FILE.json",
+                   help="recompute the uncertainty and the gap from the runs stored in a results file")
     _results(p)
     p.set_defaults(func=cmd_convergence)
 

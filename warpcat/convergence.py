@@ -3,13 +3,16 @@ each integrator's default (``warpcat convergence``; README tables).
 
 Every (integrator, mesh, step) runs both speeds in one batch. The uncertainty of a statistic
 at an integrator's default is the sum of
-- a mesh part: its difference to the finest mesh, and no less than the difference between
-  the two finest meshes (an estimate of the finest mesh's own error), at the default step;
+- a mesh part: its difference to the finest mesh plus a bound on the finest mesh's own error,
+  the difference between the two finest meshes (a bound when the error at least halves with
+  each halving of the element size, i.e. first order or better), at the default step;
 - a step part: Newmark, the larger of the differences default step vs half of it and half
   vs a quarter; explicit, the difference between its default safety factor and half of it,
   at the default mesh.
-Explicit and Newmark converge to the same model, so on a common fine mesh their gap must lie
-within the sum of their uncertainties; the study reports that gap.
+Explicit and Newmark converge to the same model, so the gap between their defaults must lie
+within the sum of their uncertainties; the study also reports the gap on common fine meshes.
+The uncertainty and the gap are derived from the stored runs (``derive``), so
+``warpcat convergence --rederive FILE`` recomputes them without running anything.
 """
 
 from __future__ import annotations
@@ -112,14 +115,25 @@ def convergence_study(design: Design, speeds=(250.0, 300.0), meshes=MESHES, newm
                                      for s in explicit_safety[1:]]
             i_def = 0
         data["timestep"][integ] = steps
-        data["uncertainty"][integ] = uncertainty(data["mesh"][integ], steps, n_def, i_def, len(speeds))
     if "newmark" in data["timestep"]:
         data["head_order"] = head_order(data["timestep"]["newmark"])
-    data["gap"] = integrator_gap(data)
     for rows in list(data["mesh"].values()) + list(data["timestep"].values()):
         for row in rows:
             row.pop("_head", None)
             row.pop("_record_dt", None)
+    return derive(data)
+
+
+def derive(data: dict) -> dict:
+    """`data` with the uncertainty of each default and the integrator gap computed from its runs."""
+    data = dict(data)
+    data["uncertainty"] = {}
+    for integ, steps in data["timestep"].items():
+        d = data["defaults"][integ]
+        i_def = next(i for i, r in enumerate(steps) if r["dt_s"] == d["dt_s"]) if integ == "newmark" else 0
+        data["uncertainty"][integ] = uncertainty(data["mesh"][integ], steps, d["elements"], i_def,
+                                                 len(data["speeds"]))
+    data["gap"] = integrator_gap(data)
     return data
 
 
@@ -139,7 +153,7 @@ def uncertainty(mesh_rows: list[dict], step_rows: list[dict], n_default: int, i_
         row = {}
         for q in KEYS:
             val = default["stats"][k][q]
-            u_mesh = max(abs(val - finest["stats"][k][q]), abs(second["stats"][k][q] - finest["stats"][k][q]))
+            u_mesh = abs(val - finest["stats"][k][q]) + abs(second["stats"][k][q] - finest["stats"][k][q])
             seq = [r["stats"][k][q] for r in finer]
             u_dt = max((abs(a - b) for a, b in zip(seq[:-1], seq[1:])), default=0.0)
             row[q] = {"value": val, "mesh": u_mesh, "dt": u_dt, "total": u_mesh + u_dt}
