@@ -122,3 +122,14 @@ def test_readme_tables_match_their_results_files(capsys):
             "convergence-uncertainty", "convergence-gap", "sensitivity", "assumptions", "bench",
             "formfind-runs", "formfind-gradient", "formfind-linear"} <= set(names)
     assert main(["report", "--check"]) == 0, capsys.readouterr().err
+
+
+def test_convergence_rederive_reproduces_the_stored_uncertainty(tmp_path, capsys):
+    """The uncertainty and the integrator gap are derived from the stored runs: deriving them
+    again from results/convergence.json gives the same figures."""
+    from warpcat import results
+    assert main(["convergence", "--rederive", str(results.RESULTS_DIR / "convergence.json"),
+                 "--results", str(tmp_path)]) == 0
+    new, old = results.load("convergence", tmp_path), results.load("convergence")
+    assert new["uncertainty"] == old["uncertainty"] and new["gap"] == old["gap"]
+    assert "Actual minimum at 300 km/h" in capsys.readouterr().out

@@ -16,7 +16,7 @@ from .errors import DesignError, SolveError
 from .kernels import structs as ks
 from .mesh import Mesh
 from .params import make_variants
-from .spec import Design, check_elements
+from .spec import INTEGRATORS, Design, check_elements
 
 _WARP_READY = False
 
@@ -175,6 +175,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         raise DesignError("dt", dt, "must be a finite number > 0 s")
     run = design.run
     integrator = integrator or run.integrator
+    if integrator not in INTEGRATORS:
+        raise DesignError("integrator", integrator, f"must be one of {INTEGRATORS}")
     mesh_n = elements if elements is not None else run.elements_between_droppers
     nd_per_line = design.catenary.n_spans * len(design.catenary.droppers.positions)
     variants = make_variants(design, nd_per_line, overrides)
