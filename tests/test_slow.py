@@ -134,32 +134,39 @@ def test_formfind_figures_reproduce(design, stored):
 @pytest.mark.parametrize("speed", [250.0, 300.0])
 def test_full_newmark_run_matches_the_scipy_reference(design, speed):
     """The whole run at the defaults, both speeds (the fast tier checks the first 4000 steps).
-    Measured when written: statistics within 5.5e-10 (250 km/h) and 1.2e-9 (300 km/h)
-    relative, the contact-force record within 9.8e-10 and 1.2e-9 of its largest value."""
+    Measured when written: every statistic within 5.5e-10 (250 km/h) and 1.2e-9 (300 km/h) of
+    itself, so within 1.2e-9 of the largest force; the contact-force record within 9.8e-10 and
+    1.2e-9 of its largest value."""
     from warpcat.reference import reference_run
     from warpcat.simulate import run_batch
     w = run_batch(design, {"speed_kmh": [speed]}, integrator="newmark")
     r = reference_run(design, speed_kmh=speed)
-    a, b = en.run_statistics(w, 0), en.run_statistics(r, 0)
-    for q in KEYS:
-        assert a[q] == pytest.approx(b[q], rel=5e-9, abs=0), q
-    n = r.nrec(0)
-    assert np.max(np.abs(w.fc[0, :n] - r.fc[0, :n])) < 5e-9 * np.max(np.abs(r.fc[0, :n]))
     assert w.ok(0) and r.ok(0)
+    _agree(w, r, stats=5e-9, trace=5e-9)
 
 
 @pytest.mark.parametrize("speed", [250.0, 300.0])
 def test_full_explicit_run_matches_its_reference(design, speed):
-    """The whole run at the defaults. Measured when written at 250 km/h: statistics within
-    9.4e-12 relative, the contact-force record within 2.8e-11 of its largest value (over the
-    first 2000 steps the fast tier measures 1.7e-13 at 250 and 8e-14 at 300 km/h)."""
+    """The whole run at the defaults. Measured when written: every force statistic within
+    1e-11 (250 km/h) and 2.9e-12 (300 km/h) of the largest force, the contact-force record within
+    2.8e-11 and 1.8e-11 of it (the fast tier measures 1.7e-13 and 8e-14 over 2000 steps)."""
     from warpcat.reference_explicit import reference_explicit_run
     from warpcat.simulate import run_batch
     w = run_batch(design, {"speed_kmh": [speed]}, integrator="explicit")
     r = reference_explicit_run(design, speed_kmh=speed)
     assert w.dt == r.dt and w.ok(0) and r.ok(0)
+    _agree(w, r, stats=3e-11, trace=1e-10)
+
+
+def _agree(w, r, stats: float, trace: float) -> None:
+    """Kernel run w against reference run r: every force statistic and the contact-force record
+    within the given fraction of the record's largest force (a relative test of Fm - 3 sigma,
+    a small difference of large numbers, would measure its cancellation), the uplift within
+    `stats` of itself."""
     a, b = en.run_statistics(w, 0), en.run_statistics(r, 0)
-    for q in KEYS:
-        assert a[q] == pytest.approx(b[q], rel=9e-11, abs=0), q
     n = r.nrec(0)
-    assert np.max(np.abs(w.fc[0, :n] - r.fc[0, :n])) < 2e-10 * np.max(np.abs(r.fc[0, :n]))
+    scale = np.max(np.abs(r.fc[0, :n]))
+    for q in KEYS:
+        limit = stats * (abs(b[q]) if q == "uplift_mm" else scale)
+        assert abs(a[q] - b[q]) <= limit, (q, a[q], b[q])
+    assert np.max(np.abs(w.fc[0, :n] - r.fc[0, :n])) <= trace * scale
