@@ -52,6 +52,14 @@ def _apply(design, args):
         raise
 
 
+def _save(args, name: str, data: dict) -> None:
+    """With --results DIR: write the results file NAME.json and its tables there."""
+    if args.results:
+        from .results import save
+        for path in save(args.results, name, data):
+            print(f"wrote {path}", file=sys.stderr)
+
+
 def _check_elements(n):
     """The --elements option, refused outside its range."""
     from .spec import check_elements
@@ -69,7 +77,6 @@ def _warn_flagged(result, labels) -> bool:
 
 
 def cmd_validate(args) -> int:
-    from .results import save
     from .simulate import run_batch
     from .validation import SPEEDS, validation_data
     design, source = _load(args)
@@ -102,9 +109,7 @@ def cmd_validate(args) -> int:
               f"total {time.perf_counter() - t0:.1f} s")
         if source == "en50318-2002":
             print("assumed inputs (SPEC §3): " + ", ".join(sorted(ASSUMED)))
-    if args.results:
-        for path in save(args.results, f"validation-{result.integrator}", data):
-            print(f"wrote {path}", file=sys.stderr)
+    _save(args, f"validation-{result.integrator}", data)
     if args.rrd:
         from .rerun_log import log_batch
         log_batch(result, args.rrd, labels=["250_kmh", "300_kmh"], tables=tables)
@@ -241,18 +246,14 @@ def cmd_formfind(args) -> int:
 
 def cmd_bench(args) -> int:
     from .bench import bench
-    from .results import save
     design, _ = _load(args)
     data = bench(design, batches=args.batches, steps=args.steps, device=args.device, reference=not args.no_reference)
-    if args.results:
-        for path in save(args.results, "bench", data):
-            print(f"wrote {path}", file=sys.stderr)
+    _save(args, "bench", data)
     return 0
 
 
 def cmd_convergence(args) -> int:
     from .convergence import convergence_study, derive, render_dt, render_gap, render_mesh, render_uncertainty
-    from .results import save
     if args.rederive:
         import json
         from pathlib import Path
@@ -264,9 +265,7 @@ def cmd_convergence(args) -> int:
         design, _ = _load(args)
         data = convergence_study(design, speeds=args.speeds, integrators=args.integrators, meshes=args.meshes,
                                  newmark_dts=args.dts)
-    if args.results:  # the figures first: a long study is never lost to a table
-        for path in save(args.results, "convergence", data):
-            print(f"wrote {path}", file=sys.stderr)
+    _save(args, "convergence", data)  # the figures first: a long study is never lost to a table
     for render in (render_mesh, render_dt, render_uncertainty, render_gap):
         print(render(data))
         print()
@@ -274,28 +273,22 @@ def cmd_convergence(args) -> int:
 
 
 def cmd_sensitivity(args) -> int:
-    from .results import save
     from .sensitivity import render, sensitivity_study
     design, _ = _load(args)
     data = sensitivity_study(design, elements=_check_elements(args.elements))
+    _save(args, "sensitivity", data)  # the figures first: a long study is never lost to a table
     print(render(data))
-    if args.results:
-        for path in save(args.results, "sensitivity", data):
-            print(f"wrote {path}", file=sys.stderr)
     return 0
 
 
 def cmd_formfind_study(args) -> int:
     from .formfind_study import formfind_study, render_gradient, render_linear, render_runs
-    from .results import save
     design, _ = _load(args)
     data = formfind_study(design, fd=args.fd)
+    _save(args, "formfind", data)
     for render in (render_runs, render_gradient, render_linear):
         print(render(data))
         print()
-    if args.results:
-        for path in save(args.results, "formfind", data):
-            print(f"wrote {path}", file=sys.stderr)
     return 0
 
 

@@ -99,13 +99,18 @@ def _batch_statics(design: Design, found, elements: int, nvar: int = 4, offset_m
             "active_set_passes": [int(p) for p in passes]}
 
 
+RUN_COLUMNS = "BFGS iterations | f / grad evaluations | wall s | largest target error |"
+
+
+def _run_cells(r: dict) -> str:
+    return f"{r['iterations']} | {r['nfev']} / {r['njev']} | {r['wall_s']:.1f} | {r['max_error_mm']:.1e} mm |"
+
+
 @renders("formfind-runs", "formfind")
 def render_runs(data: dict) -> str:
-    lines = ["| case | targets | BFGS iterations | f / grad evaluations | wall s | largest target error |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| case | targets | " + RUN_COLUMNS, "|---|---|---|---|---|---|"]
     for r in data["runs"]:
-        lines.append(f"| pre-sag {1000 * r['presag_m']:g} mm | {r['targets']} | {r['iterations']} | "
-                     f"{r['nfev']} / {r['njev']} | {r['wall_s']:.1f} | {r['max_error_mm']:.1e} mm |")
+        lines.append(f"| pre-sag {1000 * r['presag_m']:g} mm | {r['targets']} | " + _run_cells(r))
     paper = next((r for r in data["runs"] if r["targets"] == "paper"), None)
     lines += ["", f"{data['elements']} elements between droppers."]
     if paper:
@@ -119,11 +124,9 @@ def render_runs(data: dict) -> str:
 
 @renders("formfind-gradient", "formfind")
 def render_gradient(data: dict) -> str:
-    lines = ["| gradient | elements | BFGS iterations | f / grad evaluations | wall s | largest target error |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| gradient | elements | " + RUN_COLUMNS, "|---|---|---|---|---|---|"]
     for r in data["gradient"]:
-        lines.append(f"| {r['gradient']} | {r['elements']} | {r['iterations']} | {r['nfev']} / {r['njev']} | "
-                     f"{r['wall_s']:.1f} | {r['max_error_mm']:.1e} mm |")
+        lines.append(f"| {r['gradient']} | {r['elements']} | " + _run_cells(r))
     g = {r["gradient"]: r for r in data["gradient"]}
     if {"adjoint", "fd"} <= set(g):
         lines += ["", f"The adjoint run takes {g['fd']['wall_s'] / g['adjoint']['wall_s']:.0f}x less wall time."]
