@@ -6,15 +6,18 @@ The float64 NumPy counterparts live in ``warpcat.assembly`` (beam matrices) and
 ``warpcat.laws`` (dropper, steady arm, chain); tests compare them on random inputs.
 """
 
+from typing import Any
+
 import warp as wp
 
 f64 = wp.float64
 
 
 @wp.func
-def beam_apply_stiffness(h: f64, EI: f64, T: f64, u: wp.vec4d) -> wp.vec4d:
+def beam_stiffness_terms(h: f64, EI: f64, T: f64, w1: Any, t1: Any, w2: Any, t2: Any):
     """K_e u for a Hermite beam element of length h [m]: bending EI [N m^2] plus the
-    geometric stiffness of tension T [N]; u = (w1, th1, w2, th2)."""
+    geometric stiffness of tension T [N]; u = (w1, th1, w2, th2), each a float64 or a
+    vector of lanes (one per variant). Returns the four nodal loads."""
     b = EI / (h * h * h)
     g = T / (f64(30.0) * h)
     h2 = h * h
@@ -22,22 +25,38 @@ def beam_apply_stiffness(h: f64, EI: f64, T: f64, u: wp.vec4d) -> wp.vec4d:
     k12 = f64(6.0) * b * h + f64(3.0) * g * h
     k22 = f64(4.0) * b * h2 + f64(4.0) * g * h2
     k24 = f64(2.0) * b * h2 - g * h2
-    f1 = k11 * u[0] + k12 * u[1] - k11 * u[2] + k12 * u[3]
-    m1 = k12 * u[0] + k22 * u[1] - k12 * u[2] + k24 * u[3]
-    f2 = -k11 * u[0] - k12 * u[1] + k11 * u[2] - k12 * u[3]
-    m2 = k12 * u[0] + k24 * u[1] - k12 * u[2] + k22 * u[3]
+    f1 = k11 * w1 + k12 * t1 - k11 * w2 + k12 * t2
+    m1 = k12 * w1 + k22 * t1 - k12 * w2 + k24 * t2
+    f2 = -k11 * w1 - k12 * t1 + k11 * w2 - k12 * t2
+    m2 = k12 * w1 + k24 * t1 - k12 * w2 + k22 * t2
+    return f1, m1, f2, m2
+
+
+@wp.func
+def beam_mass_terms(h: f64, rho: f64, w1: Any, t1: Any, w2: Any, t2: Any):
+    """M_e a for the consistent mass of a Hermite beam element (rho [kg/m]); a = (w1, th1,
+    w2, th2), each a float64 or a vector of lanes. Returns the four nodal loads."""
+    c = rho * h / f64(420.0)
+    ch = c * h
+    ch2 = ch * h
+    f1 = c * f64(156.0) * w1 + ch * f64(22.0) * t1 + c * f64(54.0) * w2 - ch * f64(13.0) * t2
+    m1 = ch * f64(22.0) * w1 + ch2 * f64(4.0) * t1 + ch * f64(13.0) * w2 - ch2 * f64(3.0) * t2
+    f2 = c * f64(54.0) * w1 + ch * f64(13.0) * t1 + c * f64(156.0) * w2 - ch * f64(22.0) * t2
+    m2 = -ch * f64(13.0) * w1 - ch2 * f64(3.0) * t1 - ch * f64(22.0) * w2 + ch2 * f64(4.0) * t2
+    return f1, m1, f2, m2
+
+
+@wp.func
+def beam_apply_stiffness(h: f64, EI: f64, T: f64, u: wp.vec4d) -> wp.vec4d:
+    """beam_stiffness_terms on a vec4d (w1, th1, w2, th2)."""
+    f1, m1, f2, m2 = beam_stiffness_terms(h, EI, T, u[0], u[1], u[2], u[3])
     return wp.vec4d(f1, m1, f2, m2)
 
 
 @wp.func
 def beam_apply_mass(h: f64, rho: f64, a: wp.vec4d) -> wp.vec4d:
-    """M_e a for the consistent mass of a Hermite beam element (rho [kg/m])."""
-    c = rho * h / f64(420.0)
-    h2 = h * h
-    f1 = c * (f64(156.0) * a[0] + f64(22.0) * h * a[1] + f64(54.0) * a[2] - f64(13.0) * h * a[3])
-    m1 = c * (f64(22.0) * h * a[0] + f64(4.0) * h2 * a[1] + f64(13.0) * h * a[2] - f64(3.0) * h2 * a[3])
-    f2 = c * (f64(54.0) * a[0] + f64(13.0) * h * a[1] + f64(156.0) * a[2] - f64(22.0) * h * a[3])
-    m2 = c * (-f64(13.0) * h * a[0] - f64(3.0) * h2 * a[1] - f64(22.0) * h * a[2] + f64(4.0) * h2 * a[3])
+    """beam_mass_terms on a vec4d (w1, th1, w2, th2)."""
+    f1, m1, f2, m2 = beam_mass_terms(h, rho, a[0], a[1], a[2], a[3])
     return wp.vec4d(f1, m1, f2, m2)
 
 
@@ -70,6 +89,19 @@ def dropper_tension_change(k_d: f64, e0: f64, s: f64) -> f64:
     """Change of a dropper's force from its static value [N]: static elongation e0 [m], extra
     elongation s = w_mw - w_cw [m]."""
     return dropper_tension(k_d, e0 + s) - dropper_tension(k_d, e0)
+
+
+@wp.func
+def dropper_correction_solve(k_d: f64, e0: f64, s_rest: f64, g: f64) -> f64:
+    """The Newmark matrix holds every dropper taut (k_d); the correction c [N] is the force the
+    dropper law adds to that, dropper_tension_change(k_d, e0, s) - k_d s, as a load pair (+c on
+    the CW, -c on the MW). With the elongation s = s_rest - g c (g = q^T A^-1 q [m/N], k_d g < 1)
+    it solves c = correction(s) exactly: c = k_d min(e0, 0) when that leaves the dropper taut,
+    else the slack branch c = -k_d max(e0, 0) - k_d s. Static elongation e0 [m]."""
+    c = k_d * wp.min(e0, f64(0.0))
+    if e0 + s_rest - g * c <= f64(0.0):
+        c = (-k_d * wp.max(e0, f64(0.0)) - k_d * s_rest) / (f64(1.0) - k_d * g)
+    return c
 
 
 @wp.func

@@ -1,85 +1,216 @@
-"""Explicit central-difference driver (lumped HRZ mass), one thread per variant.
+"""Explicit central-difference driver (lumped HRZ mass), one thread per pack of `lanes`
+variants of one matrix group.
 
 Leapfrog form: a_n = M^-1 (f(u_n, v_{n-1/2})) - alpha v_{n-1/2}; v_{n+1/2} = v_{n-1/2} + dt a_n;
 u_{n+1} = u_n + dt v_{n+1/2}. Stiffness-proportional damping enters as K (u + beta v).
+
+One pass over the mesh per step, node by node, shared by the lanes of a pack: each element's
+forces are computed once from the old state (the half for the next node carried), the
+droppers' at their nodes, and the node is updated as soon as its force is complete. The
+contact force of each lane (computed from the old state before the pass) acts on the four
+dofs of that lane's element; since the update is linear in the force it is added after the
+pass, lane by lane: v += dt F / m, u += dt^2 F / m.
 """
+
+import functools
 
 import warp as wp
 
-from .elements import beam_apply_stiffness, chain_apply, steady_arm_force
-from .shared import add_contact_load, add_dropper_loads, contact_at, record_step, row
-from .structs import STATUS_DIVERGED, Model, Params, Record, State
+from .elements import beam_stiffness_terms, chain_apply, contact_force, dropper_tension, hermite, locate, \
+    steady_arm_force
+from .structs import DIVERGENCE_LIMIT, STATUS_DIVERGED, Model, Params, Record, State
 
 f64 = wp.float64
 
 
-@wp.func
-def beam_forces(m: Model, s: State, v: int, e: int, wire: int, EI: f64, T: f64, beta: f64):
-    """Subtract K_e (u + beta v) of element e of `wire` from s.f[v]."""
-    i0 = 4 * e + 2 * wire
-    ue = wp.vec4d(s.u[v, i0] + beta * s.v[v, i0], s.u[v, i0 + 1] + beta * s.v[v, i0 + 1],
-                  s.u[v, i0 + 4] + beta * s.v[v, i0 + 4], s.u[v, i0 + 5] + beta * s.v[v, i0 + 5])
-    fe = beam_apply_stiffness(m.x[e + 1] - m.x[e], EI, T, ue)
-    s.f[v, i0] = s.f[v, i0] - fe[0]
-    s.f[v, i0 + 1] = s.f[v, i0 + 1] - fe[1]
-    s.f[v, i0 + 4] = s.f[v, i0 + 4] - fe[2]
-    s.f[v, i0 + 5] = s.f[v, i0 + 5] - fe[3]
+@functools.cache
+def explicit_kernel(lanes: int):
+    """The explicit kernel and its pack-state struct for packs of `lanes` variants."""
+    vec = wp.types.vector(length=lanes, dtype=f64)
 
+    @wp.struct
+    class Pack:
+        """Catenary state of the packs, neighbouring variants side by side in a vector."""
 
-@wp.kernel
-def explicit_steps(m: Model, p: Params, s: State, r: Record, v0: int, step0: int, nsteps: int, dt: f64):
-    """Advance variants v0 + tid by up to `nsteps` steps of size dt [s] from step `step0`."""
-    v = v0 + wp.tid()
-    if s.status[v] & STATUS_DIVERGED != 0:
-        return
-    nel = m.x.shape[0] - 1
-    ndof = 4 * (nel + 1)
-    ns = s.yp.shape[1]
-    it = row(p.tension, v)
-    T_cw = p.tension[it, 0]
-    T_mw = p.tension[it, 1]
-    ib = row(p.bending, v)
-    EI_cw = p.bending[ib, 0]
-    EI_mw = p.bending[ib, 1]
-    im = row(p.lumped_mass, v)
-    ipm = row(p.stage_m, v)
-    ipk = row(p.stage_k, v)
-    ipr = row(p.stage_r, v)
-    speed = p.speed[v % p.speed.shape[0]]
-    uplift = p.uplift[v % p.uplift.shape[0]]
-    last = wp.min(step0 + nsteps, s.nsteps[v])
-    for step in range(step0, last):
-        xp = p.x0 + speed * f64(step) * dt
-        for i in range(ndof):
-            s.f[v, i] = f64(0.0)
-        for e in range(nel):
-            beam_forces(m, s, v, e, 0, EI_cw, T_cw, p.beta)
-            beam_forces(m, s, v, e, 1, EI_mw, T_mw, p.beta)
-        if p.k_sa > f64(0.0):
-            for k in range(m.mast_node.shape[0]):
-                i = 4 * m.mast_node[k]
-                s.f[v, i] = s.f[v, i] + steady_arm_force(p.k_sa, s.u[v, i] + p.beta * s.v[v, i])
-        add_dropper_loads(m, p, v, s.u, s.f, f64(0.0))
-        fc = contact_at(m, p, s, v, s.u, xp)
-        add_contact_load(m, s, v, s.f, xp, fc)
-        # pantograph: the chain's springs and dampers, the contact force on the head, the
-        # uplift on the last stage
-        for k in range(ns):
-            fk = -chain_apply(p.stage_k, ipk, s.yp, f64(1.0), s.vp, f64(0.0), v, k) \
-                - chain_apply(p.stage_r, ipr, s.yp, f64(0.0), s.vp, f64(1.0), v, k)
-            if k == 0:
-                fk = fk - fc
-            if k == ns - 1:
-                fk = fk + uplift
-            s.ap[v, k] = fk / p.stage_m[ipm, k]
-        for k in range(ns):
-            s.vp[v, k] = s.vp[v, k] + dt * s.ap[v, k]
-            s.yp[v, k] = s.yp[v, k] + dt * s.vp[v, k]
-        for i in range(ndof):
-            if m.fixed[i] == 0:
-                acc = s.f[v, i] / p.lumped_mass[im, i] - p.alpha * s.v[v, i]
-                s.v[v, i] = s.v[v, i] + dt * acc
-                s.u[v, i] = s.u[v, i] + dt * s.v[v, i]
-        record_step(m, p, s, r, v, step, xp, fc)
-        if s.status[v] & STATUS_DIVERGED != 0:
-            return
+        u: wp.array2d(dtype=vec)
+        """Displacement from step 1 [m, rad], shape (npack, ndof)."""
+        v: wp.array2d(dtype=vec)
+        """Velocity (at the half step) [m/s, rad/s], shape (npack, ndof)."""
+        e0: wp.array2d(dtype=vec)
+        """Step-1 dropper elongations of the lanes [m], shape (npack, ndropper)."""
+        group: wp.array(dtype=int)
+        """Matrix group of each pack (all its lanes share it), shape (npack,)."""
+        nsteps: wp.array(dtype=int)
+        """Steps of the pack's longest run, shape (npack,)."""
+        fc: wp.array(dtype=f64)
+        """Work: each lane's contact force of the step [N], shape (nv,)."""
+
+    @wp.func
+    def get(x: wp.array2d(dtype=vec), pk: int, i: int, l: int) -> f64:
+        return x[pk, i][l]
+
+    @wp.func
+    def add(x: wp.array2d(dtype=vec), pk: int, i: int, l: int, d: f64):
+        t = x[pk, i]
+        t[l] = t[l] + d
+        x[pk, i] = t
+
+    @wp.func
+    def dropper_change(kd: f64, e0: vec, s: vec) -> vec:
+        """dropper_tension_change lane by lane."""
+        out = vec()
+        for l in range(lanes):
+            out[l] = dropper_tension(kd, e0[l] + s[l]) - dropper_tension(kd, e0[l])
+        return out
+
+    @wp.func
+    def cw_height(m: Model, p: Params, ps: Pack, pk: int, l: int, v: int, e: int, n: wp.vec4d) -> f64:
+        """CW height (step 1 plus displacement) at the shapes n of element e, lane l."""
+        i0 = 4 * e
+        iy = p.s1[v]
+        return n[0] * (p.y1[iy, i0] + get(ps.u, pk, i0, l)) + n[1] * (p.y1[iy, i0 + 1] + get(ps.u, pk, i0 + 1, l)) \
+            + n[2] * (p.y1[iy, i0 + 4] + get(ps.u, pk, i0 + 4, l)) + n[3] * (p.y1[iy, i0 + 5] + get(ps.u, pk, i0 + 5, l))
+
+    @wp.func
+    def record(m: Model, p: Params, s: State, ps: Pack, r: Record, pk: int, l: int, v: int, step: int,
+               xp: f64, fc: f64):
+        """Contact force of a step into the recorder (see shared.record_step)."""
+        s.fc_sum[v] = s.fc_sum[v] + fc
+        if xp >= p.a_start and xp <= p.a_end:
+            s.n_analysis[v] = s.n_analysis[v] + 1
+            if fc <= f64(0.0):
+                s.n_loss[v] = s.n_loss[v] + 1
+        if (step + 1) % r.every == 0:
+            j = (step + 1) // r.every - 1
+            if j < r.fc.shape[1]:
+                r.fc[v, j] = s.fc_sum[v] / f64(r.every)
+                for k in range(s.yp.shape[1]):
+                    r.panto[v, j, k] = wp.float32(s.yp[v, k])
+                for k in range(m.mast_node.shape[0]):
+                    r.mast[v, j, k] = wp.float32(get(ps.u, pk, 4 * m.mast_node[k], l))
+            s.fc_sum[v] = f64(0.0)
+            y = wp.abs(s.yp[v, 0]) + wp.abs(get(ps.u, pk, 4 * s.elem[v], l))
+            if not wp.isfinite(y) or y > f64(DIVERGENCE_LIMIT):
+                s.status[v] = s.status[v] | STATUS_DIVERGED
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def explicit_steps(m: Model, p: Params, s: State, ps: Pack, r: Record, pack0: int, step0: int,
+                       nsteps: int, dt: f64):
+        """Advance packs pack0 + tid by up to `nsteps` steps of size dt [s] from step `step0`."""
+        pk = pack0 + wp.tid()
+        grp = ps.group[pk]
+        nel = m.x.shape[0] - 1
+        ns = s.yp.shape[1]
+        T_cw = p.tension[grp, 0]
+        T_mw = p.tension[grp, 1]
+        EI_cw = p.bending[grp, 0]
+        EI_mw = p.bending[grp, 1]
+        kd = p.k_d[grp]
+        beta = p.beta
+        zero = vec()
+        last = wp.min(step0 + nsteps, ps.nsteps[pk])
+        for step in range(step0, last):
+            # contact force of every lane from the old state
+            for l in range(lanes):
+                v = pk * lanes + l
+                speed = p.speed[v % p.speed.shape[0]]
+                xp = p.x0 + speed * f64(step) * dt
+                e = locate(m.x, s.elem[v], xp)
+                s.elem[v] = e
+                h = m.x[e + 1] - m.x[e]
+                n = hermite((xp - m.x[e]) / h, h)
+                ps.fc[v] = contact_force(p.k_c[v % p.k_c.shape[0]], s.yp[v, 0] - cw_height(m, p, ps, pk, l, v, e, n))
+            # one pass: forces node by node, each node updated once its force is complete
+            c0 = zero
+            c1 = zero
+            c2 = zero
+            c3 = zero
+            nd = int(0)
+            for k in range(nel + 1):
+                i0 = 4 * k
+                f0 = c0
+                f1 = c1
+                f2 = c2
+                f3 = c3
+                if k < nel:
+                    h = m.x[k + 1] - m.x[k]
+                    for wire in range(2):
+                        j = i0 + 2 * wire
+                        EI = EI_cw
+                        T = T_cw
+                        if wire == 1:
+                            EI = EI_mw
+                            T = T_mw
+                        g1, n1, g2, n2 = beam_stiffness_terms(h, EI, T, ps.u[pk, j] + beta * ps.v[pk, j],
+                                                              ps.u[pk, j + 1] + beta * ps.v[pk, j + 1],
+                                                              ps.u[pk, j + 4] + beta * ps.v[pk, j + 4],
+                                                              ps.u[pk, j + 5] + beta * ps.v[pk, j + 5])
+                        if wire == 0:
+                            f0 = f0 - g1
+                            f1 = f1 - n1
+                            c0 = -g2
+                            c1 = -n2
+                        else:
+                            f2 = f2 - g1
+                            f3 = f3 - n1
+                            c2 = -g2
+                            c3 = -n2
+                if p.k_sa > f64(0.0) and m.steady_arm[k] != 0:
+                    f0 = f0 + steady_arm_force(p.k_sa, f64(1.0)) * (ps.u[pk, i0] + beta * ps.v[pk, i0])
+                if nd < m.dropper_node.shape[0]:
+                    if m.dropper_node[nd] == k:
+                        df = dropper_change(kd, ps.e0[pk, nd], ps.u[pk, i0 + 2] - ps.u[pk, i0])
+                        f0 = f0 + df
+                        f2 = f2 - df
+                        nd += 1
+                for jj in range(4):
+                    i = i0 + jj
+                    if m.fixed[i] == 0:
+                        fi = f0
+                        if jj == 1:
+                            fi = f1
+                        elif jj == 2:
+                            fi = f2
+                        elif jj == 3:
+                            fi = f3
+                        mi = p.lumped_mass[grp, i]
+                        vi = ps.v[pk, i]
+                        vi = vi + dt * (fi / mi - p.alpha * vi)
+                        ps.v[pk, i] = vi
+                        ps.u[pk, i] = ps.u[pk, i] + dt * vi
+            # lane by lane: the contact on the catenary and the head, the pantograph, the recorder
+            for l in range(lanes):
+                v = pk * lanes + l
+                fc = ps.fc[v]
+                e = s.elem[v]
+                if fc != f64(0.0):
+                    h = m.x[e + 1] - m.x[e]
+                    speed = p.speed[v % p.speed.shape[0]]
+                    xp = p.x0 + speed * f64(step) * dt
+                    n = hermite((xp - m.x[e]) / h, h)
+                    for j in range(4):
+                        i = 4 * e + j + 2 * (j // 2)
+                        if m.fixed[i] == 0:
+                            dv = dt * fc * n[j] / p.lumped_mass[grp, i]
+                            add(ps.v, pk, i, l, dv)
+                            add(ps.u, pk, i, l, dt * dv)
+                if step < s.nsteps[v] and (s.status[v] & STATUS_DIVERGED) == 0:
+                    ipm = v % p.stage_m.shape[0]
+                    ipk = v % p.stage_k.shape[0]
+                    ipr = v % p.stage_r.shape[0]
+                    uplift = p.uplift[v % p.uplift.shape[0]]
+                    for k in range(ns):
+                        fk = -chain_apply(p.stage_k, ipk, s.yp, f64(1.0), s.vp, f64(0.0), v, k) \
+                            - chain_apply(p.stage_r, ipr, s.yp, f64(0.0), s.vp, f64(1.0), v, k)
+                        if k == 0:
+                            fk = fk - fc
+                        if k == ns - 1:
+                            fk = fk + uplift
+                        s.ap[v, k] = fk / p.stage_m[ipm, k]
+                    for k in range(ns):
+                        s.vp[v, k] = s.vp[v, k] + dt * s.ap[v, k]
+                        s.yp[v, k] = s.yp[v, k] + dt * s.vp[v, k]
+                    speed = p.speed[v % p.speed.shape[0]]
+                    record(m, p, s, ps, r, pk, l, v, step, p.x0 + speed * f64(step) * dt, fc)
+
+    return vec, Pack, explicit_steps

@@ -1,223 +1,478 @@
 """Newmark average-acceleration driver (beta 1/4, gamma 1/2, consistent mass), one thread
-per variant.
+per pack of `lanes` variants of one matrix group.
 
-Each step solves (K + K_d + a0 M + a1 C) u = rhs + c(u) + f_c(u, y_head), where K_d is the
-stiffness of all droppers taut (factored once per variant) and c(u) the correction for the
-droppers that are slack. The pantograph chain is solved alongside with k_c on its head.
-The two nonlinearities are resolved by fixed-point iteration. An iterate is accepted when
-(1) no vertical displacement of the catenary or the pantograph changed by more than
-`tol_w` [m], (2) no rotation by more than `tol_th` [rad] and (3) the residual of the step's
-equations at the iterate, i.e. the out-of-balance force of the droppers and the contact
-(what the nonlinear forces at the iterate differ from those it was solved with), is below
-`tol_f` [N]. A step that reaches `max_iter` keeps its last iterate, sets
+Each step solves (K + K_d + a0 M + a1 C) w = r + sum_j c_j q_j + f_c n together with the
+pantograph chain, where K_d is the stiffness of all droppers taut, c_j the correction of
+dropper j when it is slack (load vector q_j = e_cw - e_mw at its node), f_c the contact
+force and n the CW shape vector at the pantograph. The linear part is one pass over the
+mesh each way, shared by the lanes of a pack:
+
+1. right-hand side r from (u, v, a), fused with the forward substitution y = L^-1 r;
+2. backward substitution w0 = L^-T D^-1 y, fused with the Newmark update as if w = w0.
+
+The nonlinear part lives on a small set of unknowns, resolved lane by lane: the dropper
+corrections c_j and the contact force. Their influence on the wires is local (the matrix is
+dominated by a0 M, so A^-1 decays geometrically away from a load), so each dropper's
+response t_j = A^-1 q_j is stored on a window of nodes per matrix group, with the couplings
+G_ij = q_i^T t_j between droppers, and the contact's response z = A^-1 n is solved on a
+window with the factor each step. Dropper by dropper and then the contact, each unknown is
+solved exactly on its piecewise-linear law given the others (nonsmooth Gauss-Seidel, which
+contracts by k G ~ 1e-3 per sweep). A sweep is accepted when no force changed by more than
+`tol_f` [N] and no displacement it moves at its own dofs by more than `tol_w` [m]. Then
+w = w0 + sum_j c_j t_j + f_c z is applied to (u, v, a) on the windows (the Newmark update is
+linear in w). A step that reaches `max_iter` sweeps keeps its last iterate, sets
 STATUS_NOT_CONVERGED and records its index in s.bad_step.
 """
 
+
+import functools
+
 import warp as wp
 
-from .banded import ldlt_backward_update, ldlt_forward
-from .elements import (beam_apply_mass, beam_apply_stiffness, chain_apply, chain_diagonal, chain_upper,
-                       dropper_tension_change, steady_arm_force)
-from .shared import add_contact_load, add_dropper_loads, contact_at, record_step, row
-from .structs import STATUS_DIVERGED, STATUS_NOT_CONVERGED, Model, Params, Record, State
+from .elements import (beam_mass_terms, beam_stiffness_terms, chain_apply, chain_diagonal, chain_upper,
+                       contact_force, dropper_correction_solve, hermite, locate, steady_arm_force)
+from .structs import DIVERGENCE_LIMIT, STATUS_DIVERGED, STATUS_NOT_CONVERGED, Model, Params, Record, State
 
 f64 = wp.float64
 
 
-@wp.func
-def element_rhs(m: Model, s: State, v: int, e: int, wire: int, rho: f64, EI: f64, T: f64,
-                cm_u: f64, cm_v: f64, ck_u: f64, ck_v: f64):
-    """Add M_e (cm_u u + cm_v v + a) + K_e (ck_u u + ck_v v) of element e of `wire` to s.f[v]."""
-    i0 = 4 * e + 2 * wire
-    h = m.x[e + 1] - m.x[e]
-    xm = wp.vec4d(cm_u * s.u[v, i0] + cm_v * s.v[v, i0] + s.a[v, i0],
-                  cm_u * s.u[v, i0 + 1] + cm_v * s.v[v, i0 + 1] + s.a[v, i0 + 1],
-                  cm_u * s.u[v, i0 + 4] + cm_v * s.v[v, i0 + 4] + s.a[v, i0 + 4],
-                  cm_u * s.u[v, i0 + 5] + cm_v * s.v[v, i0 + 5] + s.a[v, i0 + 5])
-    fe = beam_apply_mass(h, rho, xm)
-    if ck_u != f64(0.0) or ck_v != f64(0.0):
-        xk = wp.vec4d(ck_u * s.u[v, i0] + ck_v * s.v[v, i0], ck_u * s.u[v, i0 + 1] + ck_v * s.v[v, i0 + 1],
-                      ck_u * s.u[v, i0 + 4] + ck_v * s.v[v, i0 + 4], ck_u * s.u[v, i0 + 5] + ck_v * s.v[v, i0 + 5])
-        fe = fe + beam_apply_stiffness(h, EI, T, xk)
-    s.f[v, i0] = s.f[v, i0] + fe[0]
-    s.f[v, i0 + 1] = s.f[v, i0 + 1] + fe[1]
-    s.f[v, i0 + 4] = s.f[v, i0 + 4] + fe[2]
-    s.f[v, i0 + 5] = s.f[v, i0 + 5] + fe[3]
+@wp.struct
+class Influence:
+    """Per matrix group: the factor and the local responses of the droppers."""
+
+    band: wp.array3d(dtype=f64)
+    """LDL^T factor of K + K_d + a0 M + a1 C: band[g, i, 0] = 1/D_i, band[g, i, j] = L[i, i - j];
+    shape (ngroup, ndof, 6)."""
+    window: wp.array(dtype=int)
+    """Half-width W of the group's response windows [nodes], shape (ngroup,)."""
+    t: wp.array3d(dtype=f64)
+    """t_j = A^-1 q_j on nodes node_j - W .. node_j + W (4 dofs each) [m/N],
+    shape (ngroup, ndropper, >= 4 (2 W + 1))."""
+    reach: wp.array(dtype=int)
+    """Droppers i with |i - j| <= R can couple: G has 2 R + 1 diagonals, shape (ngroup,)."""
+    g: wp.array3d(dtype=f64)
+    """G[g, j, k] = q_(j - R + k)^T t_j [m/N], shape (ngroup, ndropper, >= 2 R + 1)."""
 
 
-@wp.func
-def pantograph_solve(p: Params, s: State, v: int, a0: f64, a1: f64, a2: f64, kc: f64, fc: f64,
-                     uplift: f64) -> f64:
-    """New pantograph positions for contact force fc (evaluated at the current head position):
-    tridiagonal Newmark system (a0 M + K + a1 C of the chain, kc on the head). Writes
-    s.pw[v, 3 ns + k]; returns the largest change of position [m]."""
-    ns = s.yp.shape[1]
-    im = row(p.stage_m, v)
-    ik = row(p.stage_k, v)
-    ir = row(p.stage_r, v)
-    # pw layout: [0, ns) diagonal, [ns, 2ns) super-diagonal, [2ns, 3ns) rhs, [3ns, 4ns) result
-    for k in range(ns):
-        d = a0 * p.stage_m[im, k] + chain_diagonal(p.stage_k, ik, k) + a1 * chain_diagonal(p.stage_r, ir, k)
-        rhs = p.stage_m[im, k] * (a0 * s.yp[v, k] + a2 * s.vp[v, k] + s.ap[v, k]) \
-            + chain_apply(p.stage_r, ir, s.yp, a1, s.vp, f64(1.0), v, k)
-        if k == 0:
-            d = d + kc
-            rhs = rhs + kc * s.pw[v, 3 * ns] - fc
-        if k == ns - 1:
-            rhs = rhs + uplift
-        s.pw[v, k] = d
-        if k + 1 < ns:
-            s.pw[v, ns + k] = chain_upper(p.stage_k, ik, k) + a1 * chain_upper(p.stage_r, ir, k)
-        s.pw[v, 2 * ns + k] = rhs
-    # Thomas algorithm (symmetric tridiagonal), result into [3ns, 4ns)
-    for k in range(1, ns):
-        w = s.pw[v, ns + k - 1] / s.pw[v, k - 1]
-        s.pw[v, k] = s.pw[v, k] - w * s.pw[v, ns + k - 1]
-        s.pw[v, 2 * ns + k] = s.pw[v, 2 * ns + k] - w * s.pw[v, 2 * ns + k - 1]
-    change = f64(0.0)
-    nxt = f64(0.0)
-    for kk in range(ns):
-        k = ns - 1 - kk
-        y = s.pw[v, 2 * ns + k]
-        if k + 1 < ns:
-            y = y - s.pw[v, ns + k] * nxt
-        y = y / s.pw[v, k]
-        change = wp.max(change, wp.abs(y - s.pw[v, 3 * ns + k]))
-        s.pw[v, 3 * ns + k] = y
-        nxt = y
-    return change
+@functools.cache
+def newmark_kernel(lanes: int):
+    """The Newmark kernel and its pack-state struct for packs of `lanes` variants."""
+    vec = wp.types.vector(length=lanes, dtype=f64)
 
+    @wp.struct
+    class Pack:
+        """Catenary state of the packs, neighbouring variants side by side in a vector."""
 
-@wp.func
-def dropper_residual(m: Model, p: Params, v: int, x: wp.array2d(dtype=f64), q: wp.array2d(dtype=f64),
-                     k_lin: f64) -> f64:
-    """Largest difference [N] between the droppers' nonlinear load at displacement x and the
-    one in q (written by add_dropper_loads for the previous iterate): the droppers' part of the
-    residual. Read at the MW dofs, which the contact load never touches."""
-    kd = p.k_d[v % p.k_d.shape[0]]
-    ie = row(p.e0, v)
-    worst = f64(0.0)
-    for d in range(m.dropper_node.shape[0]):
-        i = 4 * m.dropper_node[d]
-        el = x[v, i + 2] - x[v, i]
-        df = dropper_tension_change(kd, p.e0[ie, d], el) - k_lin * el
-        worst = wp.max(worst, wp.abs(df + q[v, i + 2]))
-    return worst
+        u: wp.array2d(dtype=vec)
+        """Displacement from step 1 [m, rad], shape (npack, ndof)."""
+        v: wp.array2d(dtype=vec)
+        """Velocity [m/s, rad/s], shape (npack, ndof)."""
+        a: wp.array2d(dtype=vec)
+        """Acceleration [m/s^2, rad/s^2], shape (npack, ndof)."""
+        y: wp.array2d(dtype=vec)
+        """Work: forward-substituted right-hand side, shape (npack, ndof)."""
+        group: wp.array(dtype=int)
+        """Matrix group of each pack (all its lanes share it), shape (npack,)."""
+        nsteps: wp.array(dtype=int)
+        """Steps of the pack's longest run, shape (npack,)."""
+        s0: wp.array2d(dtype=f64)
+        """Work: dropper elongations at w0 [m], shape (nv, ndropper)."""
+        c: wp.array2d(dtype=f64)
+        """Work: dropper corrections [N], shape (nv, ndropper)."""
+        h: wp.array2d(dtype=f64)
+        """Work: n^T t_j, the CW under the pantograph per unit c_j [m/N], shape (nv, ndropper)."""
+        z: wp.array2d(dtype=f64)
+        """Work: the contact window, forward then final values, shape (nv, 2 nz)."""
 
+    @wp.func
+    def get(x: wp.array2d(dtype=vec), pk: int, i: int, l: int) -> f64:
+        return x[pk, i][l]
 
-@wp.func
-def clear_loads(m: Model, s: State, v: int, q: wp.array2d(dtype=f64)):
-    """Zero the dofs that add_dropper_loads and add_contact_load wrote to."""
-    for d in range(m.dropper_node.shape[0]):
-        i = 4 * m.dropper_node[d]
-        q[v, i] = f64(0.0)
-        q[v, i + 2] = f64(0.0)
-    i0 = 4 * s.elem[v]
-    q[v, i0] = f64(0.0)
-    q[v, i0 + 1] = f64(0.0)
-    q[v, i0 + 4] = f64(0.0)
-    q[v, i0 + 5] = f64(0.0)
+    @wp.func
+    def add(x: wp.array2d(dtype=vec), pk: int, i: int, l: int, d: f64):
+        t = x[pk, i]
+        t[l] = t[l] + d
+        x[pk, i] = t
 
+    @wp.func
+    def splat(x: f64) -> vec:
+        out = vec()
+        for l in range(lanes):
+            out[l] = x
+        return out
 
-@wp.func
-def contact_at_iterate(m: Model, p: Params, s: State, v: int, xp: f64) -> f64:
-    """Contact force [N] of the current iterate: catenary s.w, head position s.pw[v, 3 ns]."""
-    ns = s.yp.shape[1]
-    y_head = s.yp[v, 0]
-    s.yp[v, 0] = s.pw[v, 3 * ns]
-    fc = contact_at(m, p, s, v, s.w, xp)
-    s.yp[v, 0] = y_head
-    return fc
+    @wp.func
+    def contact_shape(m: Model, e: int, xp: f64) -> wp.vec4d:
+        """Hermite shapes of the CW at xp in element e, zero on held dofs."""
+        h = m.x[e + 1] - m.x[e]
+        n = hermite((xp - m.x[e]) / h, h)
+        for j in range(4):
+            if m.fixed[4 * e + j + 2 * (j // 2)] != 0:
+                n[j] = f64(0.0)
+        return n
 
+    @wp.func
+    def cw_at(m: Model, p: Params, ps: Pack, pk: int, l: int, v: int, e: int, n: wp.vec4d,
+              step1: int) -> f64:
+        """n^T (u [+ y1 when step1 = 1]) at element e of lane l."""
+        i0 = 4 * e
+        out = n[0] * get(ps.u, pk, i0, l) + n[1] * get(ps.u, pk, i0 + 1, l) \
+            + n[2] * get(ps.u, pk, i0 + 4, l) + n[3] * get(ps.u, pk, i0 + 5, l)
+        if step1 == 1:
+            iy = p.s1[v]
+            out = out + n[0] * p.y1[iy, i0] + n[1] * p.y1[iy, i0 + 1] + n[2] * p.y1[iy, i0 + 4] \
+                + n[3] * p.y1[iy, i0 + 5]
+        return out
 
-@wp.kernel
-def newmark_steps(m: Model, p: Params, s: State, r: Record, band: wp.array3d(dtype=f64),
-                  g: wp.array2d(dtype=f64), q: wp.array2d(dtype=f64), v0: int, step0: int, nsteps: int,
-                  dt: f64, tol_w: f64, tol_th: f64, tol_f: f64, max_iter: int):
-    """Advance variants v0 + tid by up to `nsteps` Newmark steps of size dt [s].
-
-    Work arrays: g holds L^-1 of the right-hand side, q the iteration's dropper and contact
-    loads (zero elsewhere, cleared after use). Tolerances: tol_w [m], tol_th [rad], tol_f [N]."""
-    v = v0 + wp.tid()
-    if s.status[v] & STATUS_DIVERGED != 0:
-        return
-    nel = m.x.shape[0] - 1
-    ndof = 4 * (nel + 1)
-    ns = s.yp.shape[1]
-    it = row(p.tension, v)
-    ir = row(p.density, v)
-    ib = row(p.bending, v)
-    ipm = row(p.point_mass, v)
-    fb = v % band.shape[0]
-    speed = p.speed[v % p.speed.shape[0]]
-    uplift = p.uplift[v % p.uplift.shape[0]]
-    kc = p.k_c[v % p.k_c.shape[0]]
-    kd = p.k_d[v % p.k_d.shape[0]]
-    a0 = f64(4.0) / (dt * dt)
-    a1 = f64(2.0) / dt
-    a2 = f64(4.0) / dt
-    # rhs = M (a0 u + a2 v + a) + C (a1 u + v), C = alpha M + beta K
-    cm_u = a0 + p.alpha * a1
-    cm_v = a2 + p.alpha
-    ck_u = p.beta * a1
-    ck_v = p.beta
-    last = wp.min(step0 + nsteps, s.nsteps[v])
-    for step in range(step0, last):
-        xp = p.x0 + speed * f64(step + 1) * dt
-        for i in range(ndof):
-            s.f[v, i] = p.point_mass[ipm, i] * (cm_u * s.u[v, i] + cm_v * s.v[v, i] + s.a[v, i])
-            s.w[v, i] = s.u[v, i] + dt * s.v[v, i] + f64(0.25) * dt * dt * s.a[v, i]
-        for e in range(nel):
-            element_rhs(m, s, v, e, 0, p.density[ir, 0], p.bending[ib, 0], p.tension[it, 0], cm_u, cm_v, ck_u, ck_v)
-            element_rhs(m, s, v, e, 1, p.density[ir, 1], p.bending[ib, 1], p.tension[it, 1], cm_u, cm_v, ck_u, ck_v)
-        if p.k_sa > f64(0.0) and p.beta > f64(0.0):  # the restraint's share of C = beta K
-            for k in range(m.mast_node.shape[0]):
-                i = 4 * m.mast_node[k]
-                s.f[v, i] = s.f[v, i] - steady_arm_force(p.k_sa, ck_u * s.u[v, i] + ck_v * s.v[v, i])
-        for k in range(m.fixed_dof.shape[0]):
-            s.f[v, m.fixed_dof[k]] = f64(0.0)
+    @wp.func
+    def pantograph_free(p: Params, s: State, v: int, a0: f64, a1: f64, a2: f64, uplift: f64):
+        """Tridiagonal Newmark system of the chain (a0 M + K + a1 C): the positions with no
+        contact force into s.pw[v, 2 ns + k], the response to a unit downward force on the
+        head into s.pw[v, 3 ns + k] (so y = free - f_c response). [0, 2 ns): factor."""
+        ns = s.yp.shape[1]
+        im = v % p.stage_m.shape[0]
+        ik = v % p.stage_k.shape[0]
+        ir = v % p.stage_r.shape[0]
         for k in range(ns):
-            s.pw[v, 3 * ns + k] = s.yp[v, k] + dt * s.vp[v, k] + f64(0.25) * dt * dt * s.ap[v, k]
-        niter = int(0)
-        converged = int(0)
-        while niter < max_iter and converged == 0:
-            niter += 1
-            fc_cat = contact_at_iterate(m, p, s, v, xp)
-            add_dropper_loads(m, p, v, s.w, q, kd)
-            add_contact_load(m, s, v, q, xp, fc_cat)
-            ldlt_forward(band, fb, s.f, q, g, v)
-            change = ldlt_backward_update(band, fb, g, s.w, v)
-            # pantograph with the contact force of the updated catenary
-            fc_pan = contact_at_iterate(m, p, s, v, xp)
-            head_old = s.pw[v, 3 * ns]
-            change_p = pantograph_solve(p, s, v, a0, a1, a2, kc, fc_pan, uplift)
-            # residual at the new iterate: its nonlinear forces against those it was solved with
-            # (the catenary with fc_cat, the head with fc_pan linearised by kc about head_old)
-            fc_new = contact_at_iterate(m, p, s, v, xp)
-            res_head = fc_new - fc_pan - kc * (s.pw[v, 3 * ns] - head_old)
-            res = wp.max(dropper_residual(m, p, v, s.w, q, kd),
-                         wp.max(wp.abs(fc_new - fc_cat), wp.abs(res_head)))
-            clear_loads(m, s, v, q)
-            if wp.max(change[0], change_p) <= tol_w and change[1] <= tol_th and res <= tol_f:
-                converged = 1
-        if converged == 0:
-            s.status[v] = s.status[v] | STATUS_NOT_CONVERGED
-            if s.bad_step[v] < 0:
-                s.bad_step[v] = step
-        s.max_iter[v] = wp.max(s.max_iter[v], niter)
-        for i in range(ndof):
-            du = s.w[v, i] - s.u[v, i]
-            an = a0 * (du - dt * s.v[v, i]) - s.a[v, i]
-            s.v[v, i] = a1 * du - s.v[v, i]
-            s.a[v, i] = an
-            s.u[v, i] = s.w[v, i]
+            d = a0 * p.stage_m[im, k] + chain_diagonal(p.stage_k, ik, k) + a1 * chain_diagonal(p.stage_r, ir, k)
+            rhs = p.stage_m[im, k] * (a0 * s.yp[v, k] + a2 * s.vp[v, k] + s.ap[v, k]) \
+                + chain_apply(p.stage_r, ir, s.yp, a1, s.vp, f64(1.0), v, k)
+            if k == ns - 1:
+                rhs = rhs + uplift
+            s.pw[v, k] = d
+            if k + 1 < ns:
+                s.pw[v, ns + k] = chain_upper(p.stage_k, ik, k) + a1 * chain_upper(p.stage_r, ir, k)
+            s.pw[v, 2 * ns + k] = rhs
+            s.pw[v, 3 * ns + k] = f64(0.0)
+        s.pw[v, 3 * ns] = f64(1.0)
+        for k in range(1, ns):
+            w = s.pw[v, ns + k - 1] / s.pw[v, k - 1]
+            s.pw[v, k] = s.pw[v, k] - w * s.pw[v, ns + k - 1]
+            s.pw[v, 2 * ns + k] = s.pw[v, 2 * ns + k] - w * s.pw[v, 2 * ns + k - 1]
+            s.pw[v, 3 * ns + k] = s.pw[v, 3 * ns + k] - w * s.pw[v, 3 * ns + k - 1]
+        for kk in range(ns):
+            k = ns - 1 - kk
+            y = s.pw[v, 2 * ns + k]
+            r = s.pw[v, 3 * ns + k]
+            if k + 1 < ns:
+                y = y - s.pw[v, ns + k] * s.pw[v, 2 * ns + k + 1]
+                r = r - s.pw[v, ns + k] * s.pw[v, 3 * ns + k + 1]
+            s.pw[v, 2 * ns + k] = y / s.pw[v, k]
+            s.pw[v, 3 * ns + k] = r / s.pw[v, k]
+
+    @wp.func
+    def contact_window(m: Model, f: Influence, ps: Pack, grp: int, v: int, e: int, n: wp.vec4d) -> int:
+        """z = A^-1 n on dofs [rb, rt] into ps.z[v, nz + r - rb] (forward values in [0, nz));
+        returns rb."""
+        ndof = f.band.shape[1]
+        nz = 8 * f.window[grp] + 16
+        rb = wp.max(0, 4 * (e - f.window[grp] - 1))
+        rt = wp.min(ndof - 1, rb + nz - 1)
+        r0 = 4 * e
+        for r in range(rb, rt + 1):
+            acc = f64(0.0)
+            if r >= r0:
+                k = r - r0
+                if k == 0:
+                    acc = n[0]
+                elif k == 1:
+                    acc = n[1]
+                elif k == 4:
+                    acc = n[2]
+                elif k == 5:
+                    acc = n[3]
+                for mm in range(1, 6):
+                    if r - mm >= r0:
+                        acc = acc - f.band[grp, r, mm] * ps.z[v, r - mm - rb]
+            ps.z[v, r - rb] = acc
+        for rr in range(rt - rb + 1):
+            r = rt - rr
+            acc = ps.z[v, r - rb] * f.band[grp, r, 0]
+            for mm in range(1, 6):
+                if r + mm <= rt:
+                    acc = acc - f.band[grp, r + mm, mm] * ps.z[v, nz + r + mm - rb]
+            ps.z[v, nz + r - rb] = acc
+        return rb
+
+    @wp.func
+    def resolve(m: Model, p: Params, f: Influence, s: State, ps: Pack, pk: int, l: int, v: int, grp: int,
+                xp: f64, a0: f64, a1: f64, a2: f64, tol_w: f64, tol_f: f64, max_iter: int) -> int:
+        """Droppers and contact of lane l at the step's end (see the module docstring);
+        applies the corrections to (u, v, a) and the pantograph update. Returns the sweeps
+        (negative when not converged)."""
+        ns = s.yp.shape[1]
+        nd = m.dropper_node.shape[0]
+        ndof = f.band.shape[1]
+        W = f.window[grp]
+        reach = f.reach[grp]
+        nwin = 4 * (2 * W + 1)
+        kc = p.k_c[v % p.k_c.shape[0]]
+        kd = p.k_d[grp]
+        ie = p.s1[v]
+        uplift = p.uplift[v % p.uplift.shape[0]]
+        pantograph_free(p, s, v, a0, a1, a2, uplift)
+        e = locate(m.x, s.elem[v], xp)
+        s.elem[v] = e
+        n = contact_shape(m, e, xp)
+        rb = contact_window(m, f, ps, grp, v, e, n)
+        nz = 8 * W + 16
+        i0 = 4 * e
+        g_nn = n[0] * ps.z[v, nz + i0 - rb] + n[1] * ps.z[v, nz + i0 + 1 - rb] \
+            + n[2] * ps.z[v, nz + i0 + 4 - rb] + n[3] * ps.z[v, nz + i0 + 5 - rb]
+        cw_free = cw_at(m, p, ps, pk, l, v, e, n, 1)
+        head_free = s.pw[v, 2 * ns]
+        head_resp = s.pw[v, 3 * ns]
+        for d in range(nd):
+            node = m.dropper_node[d]
+            ps.s0[v, d] = get(ps.u, pk, 4 * node + 2, l) - get(ps.u, pk, 4 * node, l)
+            ps.c[v, d] = f64(0.0)
+            hd = f64(0.0)
+            off = 4 * (e - node + W)
+            if off >= 0 and off + 5 < nwin:
+                hd = n[0] * f.t[grp, d, off] + n[1] * f.t[grp, d, off + 1] + n[2] * f.t[grp, d, off + 4] \
+                    + n[3] * f.t[grp, d, off + 5]
+            ps.h[v, d] = hd
+        fc = f64(0.0)
+        sweeps = int(0)
+        done = int(0)
+        while sweeps < max_iter and done == 0:
+            sweeps += 1
+            worst_f = f64(0.0)
+            worst_w = f64(0.0)
+            for d in range(nd):
+                s_rest = ps.s0[v, d] - ps.h[v, d] * fc
+                for k in range(2 * reach + 1):
+                    i = d - reach + k
+                    if i >= 0 and i < nd and i != d:
+                        s_rest = s_rest - f.g[grp, d, k] * ps.c[v, i]
+                gdd = f.g[grp, d, reach]
+                c_new = dropper_correction_solve(kd, p.e0[ie, d], s_rest, gdd)
+                dc = wp.abs(c_new - ps.c[v, d])
+                worst_f = wp.max(worst_f, dc)
+                worst_w = wp.max(worst_w, gdd * dc)
+                ps.c[v, d] = c_new
+            cw = cw_free
+            for d in range(nd):
+                cw = cw + ps.h[v, d] * ps.c[v, d]
+            fc_new = contact_force(kc, head_free - cw) / (f64(1.0) + kc * (head_resp + g_nn))
+            dfc = wp.abs(fc_new - fc)
+            worst_f = wp.max(worst_f, dfc)
+            worst_w = wp.max(worst_w, (head_resp + g_nn) * dfc)
+            fc = fc_new
+            if worst_f <= tol_f and worst_w <= tol_w:
+                done = 1
+        # w = w0 + sum_j c_j t_j + fc z, on (u, v, a) through the linear Newmark update
+        for d in range(nd):
+            cd = ps.c[v, d]
+            if cd != f64(0.0):
+                base = 4 * (m.dropper_node[d] - W)
+                for k in range(nwin):
+                    r = base + k
+                    if r >= 0 and r < ndof:
+                        dw = cd * f.t[grp, d, k]
+                        add(ps.u, pk, r, l, dw)
+                        add(ps.v, pk, r, l, a1 * dw)
+                        add(ps.a, pk, r, l, a0 * dw)
+        if fc != f64(0.0):
+            rt = wp.min(ndof - 1, rb + nz - 1)
+            for r in range(rb, rt + 1):
+                dw = fc * ps.z[v, nz + r - rb]
+                add(ps.u, pk, r, l, dw)
+                add(ps.v, pk, r, l, a1 * dw)
+                add(ps.a, pk, r, l, a0 * dw)
+        dt = f64(2.0) / a1
         for k in range(ns):
-            dy = s.pw[v, 3 * ns + k] - s.yp[v, k]
+            y = s.pw[v, 2 * ns + k] - fc * s.pw[v, 3 * ns + k]
+            dy = y - s.yp[v, k]
             an = a0 * (dy - dt * s.vp[v, k]) - s.ap[v, k]
             s.vp[v, k] = a1 * dy - s.vp[v, k]
             s.ap[v, k] = an
-            s.yp[v, k] = s.pw[v, 3 * ns + k]
-        fc = contact_at(m, p, s, v, s.u, xp)
-        record_step(m, p, s, r, v, step, xp, fc)
-        if s.status[v] & STATUS_DIVERGED != 0:
-            return
+            s.yp[v, k] = y
+        if done == 0:
+            return -sweeps
+        return sweeps
+
+    @wp.func
+    def record(m: Model, p: Params, s: State, ps: Pack, r: Record, pk: int, l: int, v: int, step: int,
+               xp: f64):
+        """Contact force at the step's end into the recorder (see shared.record_step)."""
+        e = s.elem[v]
+        n = contact_shape(m, e, xp)
+        fc = contact_force(p.k_c[v % p.k_c.shape[0]], s.yp[v, 0] - cw_at(m, p, ps, pk, l, v, e, n, 1))
+        s.fc_sum[v] = s.fc_sum[v] + fc
+        if xp >= p.a_start and xp <= p.a_end:
+            s.n_analysis[v] = s.n_analysis[v] + 1
+            if fc <= f64(0.0):
+                s.n_loss[v] = s.n_loss[v] + 1
+        if (step + 1) % r.every == 0:
+            j = (step + 1) // r.every - 1
+            if j < r.fc.shape[1]:
+                r.fc[v, j] = s.fc_sum[v] / f64(r.every)
+                for k in range(s.yp.shape[1]):
+                    r.panto[v, j, k] = wp.float32(s.yp[v, k])
+                for k in range(m.mast_node.shape[0]):
+                    r.mast[v, j, k] = wp.float32(get(ps.u, pk, 4 * m.mast_node[k], l))
+            s.fc_sum[v] = f64(0.0)
+            y = wp.abs(s.yp[v, 0]) + wp.abs(get(ps.u, pk, 4 * e, l))
+            if not wp.isfinite(y) or y > f64(DIVERGENCE_LIMIT):
+                s.status[v] = s.status[v] | STATUS_DIVERGED
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def newmark_steps(m: Model, p: Params, f: Influence, s: State, ps: Pack, r: Record, pack0: int,
+                      step0: int, nsteps: int, dt: f64, tol_w: f64, tol_f: f64, max_iter: int):
+        """Advance packs pack0 + tid by up to `nsteps` Newmark steps of size dt [s]."""
+        pk = pack0 + wp.tid()
+        grp = ps.group[pk]
+        nel = m.x.shape[0] - 1
+        ndof = 4 * (nel + 1)
+        T_cw = p.tension[grp, 0]
+        T_mw = p.tension[grp, 1]
+        rho_cw = p.density[grp, 0]
+        rho_mw = p.density[grp, 1]
+        EI_cw = p.bending[grp, 0]
+        EI_mw = p.bending[grp, 1]
+        a0 = f64(4.0) / (dt * dt)
+        a1 = f64(2.0) / dt
+        a2 = f64(4.0) / dt
+        # rhs = M (a0 u + a2 v + a) + C (a1 u + v), C = alpha M + beta K
+        cm_u = a0 + p.alpha * a1
+        cm_v = a2 + p.alpha
+        ck_u = p.beta * a1
+        ck_v = p.beta
+        stiff = p.beta != f64(0.0)
+        zero = vec()
+        last = wp.min(step0 + nsteps, ps.nsteps[pk])
+        for step in range(step0, last):
+            # pass 1: right-hand side node by node, fused with y = L^-1 rhs
+            carry0 = zero
+            carry1 = zero
+            carry2 = zero
+            carry3 = zero
+            y1 = zero
+            y2 = zero
+            y3 = zero
+            y4 = zero
+            y5 = zero
+            for k in range(nel + 1):
+                i0 = 4 * k
+                r0 = carry0
+                r1 = carry1
+                r2 = carry2
+                r3 = carry3
+                if k < nel:
+                    h = m.x[k + 1] - m.x[k]
+                    for wire in range(2):
+                        j = i0 + 2 * wire
+                        rho = rho_cw
+                        EI = EI_cw
+                        T = T_cw
+                        if wire == 1:
+                            rho = rho_mw
+                            EI = EI_mw
+                            T = T_mw
+                        uw1 = ps.u[pk, j]
+                        ut1 = ps.u[pk, j + 1]
+                        uw2 = ps.u[pk, j + 4]
+                        ut2 = ps.u[pk, j + 5]
+                        vw1 = ps.v[pk, j]
+                        vt1 = ps.v[pk, j + 1]
+                        vw2 = ps.v[pk, j + 4]
+                        vt2 = ps.v[pk, j + 5]
+                        f1, m1, f2, m2 = beam_mass_terms(h, rho, cm_u * uw1 + cm_v * vw1 + ps.a[pk, j],
+                                                         cm_u * ut1 + cm_v * vt1 + ps.a[pk, j + 1],
+                                                         cm_u * uw2 + cm_v * vw2 + ps.a[pk, j + 4],
+                                                         cm_u * ut2 + cm_v * vt2 + ps.a[pk, j + 5])
+                        if stiff:
+                            g1, n1, g2, n2 = beam_stiffness_terms(h, EI, T, ck_u * uw1 + ck_v * vw1,
+                                                                  ck_u * ut1 + ck_v * vt1,
+                                                                  ck_u * uw2 + ck_v * vw2,
+                                                                  ck_u * ut2 + ck_v * vt2)
+                            f1 = f1 + g1
+                            m1 = m1 + n1
+                            f2 = f2 + g2
+                            m2 = m2 + n2
+                        if wire == 0:
+                            r0 = r0 + f1
+                            r1 = r1 + m1
+                            carry0 = f2
+                            carry1 = m2
+                        else:
+                            r2 = r2 + f1
+                            r3 = r3 + m1
+                            carry2 = f2
+                            carry3 = m2
+                pm = p.point_mass[grp, i0]
+                r0 = r0 + pm * (cm_u * ps.u[pk, i0] + cm_v * ps.v[pk, i0] + ps.a[pk, i0])
+                pm = p.point_mass[grp, i0 + 2]
+                r2 = r2 + pm * (cm_u * ps.u[pk, i0 + 2] + cm_v * ps.v[pk, i0 + 2] + ps.a[pk, i0 + 2])
+                if stiff and m.steady_arm[k] != 0:  # the restraint's share of C = beta K
+                    r0 = r0 - steady_arm_force(p.k_sa, f64(1.0)) * (ck_u * ps.u[pk, i0] + ck_v * ps.v[pk, i0])
+                for jj in range(4):
+                    i = i0 + jj
+                    rr = r0
+                    if jj == 1:
+                        rr = r1
+                    elif jj == 2:
+                        rr = r2
+                    elif jj == 3:
+                        rr = r3
+                    if m.fixed[i] != 0:
+                        rr = zero
+                    yi = rr - f.band[grp, i, 5] * y5 - f.band[grp, i, 4] * y4 - f.band[grp, i, 3] * y3 \
+                        - f.band[grp, i, 2] * y2 - f.band[grp, i, 1] * y1
+                    ps.y[pk, i] = yi
+                    y5 = y4
+                    y4 = y3
+                    y3 = y2
+                    y2 = y1
+                    y1 = yi
+            # pass 2: w0 = L^-T D^-1 y, fused with the Newmark update
+            w1 = zero
+            w2 = zero
+            w3 = zero
+            w4 = zero
+            w5 = zero
+            for ii in range(ndof):
+                i = ndof - 1 - ii
+                wi = ps.y[pk, i] * f.band[grp, i, 0]
+                if i + 5 < ndof:
+                    wi = wi - f.band[grp, i + 5, 5] * w5 - f.band[grp, i + 4, 4] * w4 \
+                        - f.band[grp, i + 3, 3] * w3 - f.band[grp, i + 2, 2] * w2 - f.band[grp, i + 1, 1] * w1
+                else:
+                    for mm in range(1, 5):
+                        if i + mm < ndof:
+                            wm = w1
+                            if mm == 2:
+                                wm = w2
+                            elif mm == 3:
+                                wm = w3
+                            elif mm == 4:
+                                wm = w4
+                            wi = wi - f.band[grp, i + mm, mm] * wm
+                ui = ps.u[pk, i]
+                vi = ps.v[pk, i]
+                du = wi - ui
+                ps.a[pk, i] = a0 * (du - dt * vi) - ps.a[pk, i]
+                ps.v[pk, i] = a1 * du - vi
+                ps.u[pk, i] = wi
+                w5 = w4
+                w4 = w3
+                w3 = w2
+                w2 = w1
+                w1 = wi
+            # lane by lane: droppers, contact, pantograph, recorder
+            for l in range(lanes):
+                v = pk * lanes + l
+                if step < s.nsteps[v] and (s.status[v] & STATUS_DIVERGED) == 0:
+                    speed = p.speed[v % p.speed.shape[0]]
+                    xp = p.x0 + speed * f64(step + 1) * dt
+                    sweeps = resolve(m, p, f, s, ps, pk, l, v, grp, xp, a0, a1, a2, tol_w, tol_f, max_iter)
+                    if sweeps < 0:
+                        s.status[v] = s.status[v] | STATUS_NOT_CONVERGED
+                        if s.bad_step[v] < 0:
+                            s.bad_step[v] = step
+                        sweeps = -sweeps
+                    s.max_iter[v] = wp.max(s.max_iter[v], sweeps)
+                    record(m, p, s, ps, r, pk, l, v, step, xp)
+
+    return vec, Pack, newmark_steps

@@ -22,7 +22,7 @@ def contact_at(m: Model, p: Params, s: State, v: int, x: wp.array2d(dtype=f64), 
     s.elem[v] = e
     h = m.x[e + 1] - m.x[e]
     n = hermite((xp - m.x[e]) / h, h)
-    iy = row(p.y1, v)
+    iy = p.s1[v]
     i0 = 4 * e
     y_cw = n[0] * (p.y1[iy, i0] + x[v, i0]) + n[1] * (p.y1[iy, i0 + 1] + x[v, i0 + 1]) \
         + n[2] * (p.y1[iy, i0 + 4] + x[v, i0 + 4]) + n[3] * (p.y1[iy, i0 + 5] + x[v, i0 + 5])
@@ -48,8 +48,8 @@ def add_dropper_loads(m: Model, p: Params, v: int, x: wp.array2d(dtype=f64),
                       out: wp.array2d(dtype=f64), k_lin: f64):
     """Add dropper forces for displacement x to out[v]: the tension change minus k_lin times
     the elongation (k_lin = 0: the full force; k_lin = k_d: the part not in the Newmark matrix)."""
-    kd = p.k_d[v % p.k_d.shape[0]]
-    ie = row(p.e0, v)
+    kd = p.k_d[p.group[v]]
+    ie = p.s1[v]
     for d in range(m.dropper_node.shape[0]):
         i = 4 * m.dropper_node[d]
         el = x[v, i + 2] - x[v, i]

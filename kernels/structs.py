@@ -1,6 +1,12 @@
 """Device-side data of a batch: the shared mesh, per-variant parameters, the state and
-the recorder. Per-variant parameters have a leading dimension of 1 or nvariant and are
-read as ``p[v % p.shape[0]]``."""
+the recorder.
+
+What variants share comes from tables indexed per variant, by what it depends on: matrix
+groups (``Params.group[v]``: tensions, densities, dropper stiffness, masses, damping, dt)
+hold the wire data, the point masses and the Newmark factor; step-1 states
+(``Params.s1[v]``: a matrix group plus the dropper lengths) hold the geometry and the
+dropper elongations. The remaining per-variant parameters (speed, pantograph, contact) have
+a leading dimension of 1 (shared) or nvariant and are read as ``p[v % p.shape[0]]``."""
 
 import warp as wp
 
@@ -30,30 +36,36 @@ class Model:
     """1 for dofs held at their static value, shape (ndof,)."""
     fixed_dof: wp.array(dtype=int)
     """Indices of the held dofs, shape (nfixed,)."""
+    steady_arm: wp.array(dtype=int)
+    """1 for nodes whose CW has a steady-arm restraint, shape (nnode,)."""
 
 
 @wp.struct
 class Params:
+    group: wp.array(dtype=int)
+    """Matrix group of each variant, shape (nv,)."""
+    s1: wp.array(dtype=int)
+    """Step-1 state of each variant, shape (nv,)."""
     speed: wp.array(dtype=f64)
     """Pantograph speed [m/s], shape (1 or nv,)."""
     tension: wp.array2d(dtype=f64)
-    """Wire tensions (CW, MW) [N], shape (1 or nv, 2)."""
+    """Wire tensions (CW, MW) [N], shape (ngroup, 2)."""
     density: wp.array2d(dtype=f64)
-    """Wire linear densities (CW, MW) [kg/m], shape (1 or nv, 2)."""
+    """Wire linear densities (CW, MW) [kg/m], shape (ngroup, 2)."""
     bending: wp.array2d(dtype=f64)
-    """Wire bending stiffness (CW, MW) [N m^2], shape (1 or nv, 2)."""
+    """Wire bending stiffness (CW, MW) [N m^2], shape (ngroup, 2)."""
     k_d: wp.array(dtype=f64)
-    """Dropper stiffness [N/m], shape (1 or nv,)."""
+    """Dropper stiffness [N/m], shape (ngroup,)."""
     k_sa: f64
     """Steady-arm vertical stiffness [N/m]."""
     e0: wp.array2d(dtype=f64)
-    """Step-1 dropper elongation [m] (< 0: slack), shape (1 or nv, ndropper)."""
+    """Step-1 dropper elongation [m] (< 0: slack), shape (nstep1, ndropper)."""
     y1: wp.array2d(dtype=f64)
-    """Step-1 geometry [m, rad], shape (1 or nv, ndof)."""
+    """Step-1 geometry [m, rad], shape (nstep1, ndof)."""
     point_mass: wp.array2d(dtype=f64)
-    """Point masses on dofs (steady arms, clamps) [kg], shape (1 or nv, ndof)."""
+    """Point masses on dofs (steady arms, clamps) [kg], shape (ngroup, ndof)."""
     lumped_mass: wp.array2d(dtype=f64)
-    """Explicit: HRZ-lumped diagonal mass incl. point masses [kg, kg m^2], shape (1 or nv, ndof)."""
+    """Explicit: HRZ-lumped diagonal mass incl. point masses [kg, kg m^2], shape (ngroup, ndof)."""
     stage_m: wp.array2d(dtype=f64)
     """Pantograph stage masses [kg], head first, shape (1 or nv, nstage)."""
     stage_k: wp.array2d(dtype=f64)

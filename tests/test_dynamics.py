@@ -33,19 +33,21 @@ def test_newmark_kernel_matches_scipy_reference_step_by_step(design, speed, meas
     # the traces are recorded in float32: one unit in the last place of the largest value
     for a, b in ((w.panto[0, :n], r.panto[0, :n]), (w.mast[0, :n], r.mast[0, :n])):
         assert np.max(np.abs(a - b)) <= np.spacing(np.max(np.abs(b)).astype(np.float32))
-    assert w.max_iterations[0] == r.max_iterations[0]
+    assert 1 <= w.max_iterations[0] <= 4 and 1 <= r.max_iterations[0] <= 4  # sweeps / active-set passes
 
 
 def test_non_converged_newmark_step_flags_the_variant(design):
-    """One iteration per step cannot meet the tolerances: the variant is not ok, and the
-    message names the first step that failed (the kernel and the reference agree on it)."""
+    """One sweep per step cannot meet the tolerances (the contact force starts each step from
+    zero): the variant is not ok, and the message names the first step that failed. The
+    reference, allowed one active-set pass, fails at the first step whose slack droppers or
+    contact differ from the last step's."""
     d = copy.deepcopy(design)
     d.run.max_iterations = 1
     w = run_batch(d, integrator="newmark", elements=4, dt=1e-3, max_steps=300)
     r = reference_run(d, elements=4, dt=1e-3, max_steps=300)
     assert w.status[0] & STATUS_NOT_CONVERGED and r.status[0] & STATUS_NOT_CONVERGED
     assert not w.ok(0) and w.ran(0)
-    assert w.bad_step[0] == r.bad_step[0] == 0
+    assert w.bad_step[0] == 0 and r.bad_step[0] > 0
     assert "not converged at step 0" in w.messages[0] and "run.max_iterations" in w.messages[0]
     with pytest.raises(SolveError, match="variant 0"):
         w.require_ok("a study")
@@ -155,7 +157,7 @@ def test_explicit_stable_step_estimate_is_sharp(design, monkeypatch):
     prep = mdl.prepare(design, make_variants(design, 90), "explicit", 30)
     limit = mdl.stable_dt(prep, 0)
     estimate = mdl.stable_dt
-    monkeypatch.setattr(mdl, "stable_dt", lambda p, g: 10 * estimate(p, g))  # let larger steps through
+    monkeypatch.setattr(mdl, "stable_dt", lambda p, v=None: 10 * estimate(p, v))  # let larger steps through
     below = run_batch(design, integrator="explicit", elements=30, dt=0.99 * limit, max_steps=20000)
     above = run_batch(design, integrator="explicit", elements=30, dt=1.03 * limit, max_steps=20000)
     assert below.status[0] == 0

@@ -1,5 +1,6 @@
-"""Step-1 states of many variants that differ only in their installed dropper lengths
-(Monte Carlo tolerance studies), solved in one Warp launch (``kernels/statics.py``)."""
+"""Step-1 states of many variants at once (``kernels/statics.py``): each row its own
+unstressed dropper lengths (Monte Carlo tolerance studies) on its matrix group's stiffness,
+all rows in one Warp launch."""
 
 from __future__ import annotations
 
@@ -8,45 +9,73 @@ import warp as wp
 
 from . import assembly as asm
 from . import statics as lin
-from .mesh import HALF_BANDWIDTH, build_mesh
-from .model import hold_fixed, to_band
+from .mesh import HALF_BANDWIDTH, Mesh, build_mesh
 from .params import make_variants
 from .spec import Design
 
 
+def step1_rows(mesh: Mesh, design: Design, groups: list, row_group: np.ndarray, lengths: np.ndarray,
+               device: str = "cpu") -> tuple[np.ndarray, np.ndarray, list[str | None], np.ndarray]:
+    """Linear step-1 equilibria of rows with unstressed lengths `lengths` (nrow, ndropper) [m]
+    on the matrix groups `groups` (warpcat.model.Group; row r uses groups[row_group[r]]).
+    Returns y1 (nrow, ndof), e0 (nrow, ndropper), why each row failed (None: solved) and the
+    active-set passes of each row (-1: did not settle, 0: not run)."""
+    from .kernels.statics import static_lengths
+    from .model import hold_fixed, to_band
+    from .simulate import get_device
+
+    nrow, nd = lengths.shape
+    y1 = np.zeros((nrow, mesh.ndof))
+    e0 = np.zeros((nrow, nd))
+    errors: list[str | None] = [None] * nrow
+    passes = np.zeros(nrow, dtype=int)
+    dev = get_device(device)
+    fixed, fvals = mesh.fixed_dofs, lin._fixed_values(mesh, design)
+    B = asm.dropper_incidence(mesh)
+    for g in np.unique(row_group):
+        rows = np.flatnonzero(row_group == g)
+        grp = groups[g]
+        if grp.error:
+            for r in rows:
+                errors[r] = grp.error
+            continue
+        f0 = grp.gravity - grp.K[:, fixed] @ fvals
+        f0[fixed] = fvals
+        band0 = wp.array(to_band(hold_fixed(mesh, grp.K), HALF_BANDWIDTH)[None], dtype=wp.float64, device=dev)
+        n = len(rows)
+        band = wp.zeros((n, mesh.ndof, HALF_BANDWIDTH + 1), dtype=wp.float64, device=dev)
+        y = wp.zeros((n, mesh.ndof), dtype=wp.float64, device=dev)
+        active = wp.zeros((n, nd), dtype=int, device=dev)
+        status = wp.zeros(n, dtype=int, device=dev)
+        wp.launch(static_lengths, dim=n, device=dev,
+                  inputs=[band0, wp.array(f0, dtype=wp.float64, device=dev),
+                          wp.array(mesh.dropper_nodes.astype(np.int32), dtype=int, device=dev),
+                          wp.float64(grp.data.k_d), wp.array(lengths[rows], dtype=wp.float64, device=dev),
+                          band, y, active, status])
+        yr = y.numpy()
+        y1[rows] = yr
+        e0[rows] = (B @ yr.T).T - lengths[rows]
+        passes[rows] = status.numpy()
+        for r, st in zip(rows, status.numpy()):
+            if st < 0 or not np.all(np.isfinite(y1[r])):
+                errors[r] = ("static solve failed: step 1 (gravity and tension): active set did not "
+                             "settle" if st < 0 else "static solve failed: step 1 solution is not finite")
+    return y1, e0, errors, passes
+
+
 def static_states(design: Design, lengths: np.ndarray, elements: int = 30,
                   device: str = "cpu") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Linear step-1 equilibria for unstressed dropper lengths `lengths`, shape
-    (nvariant, ndropper) [m]. Returns heights/slopes y1 (nvariant, ndof), dropper elongations
-    e0 (nvariant, ndropper) (< 0: slack) and the active-set passes per variant (-1: did
-    not settle)."""
-    from .kernels.statics import static_lengths
-    from .simulate import get_device
+    """Linear step-1 equilibria of the design's matrices for unstressed dropper lengths
+    `lengths`, shape (nvariant, ndropper) [m]. Returns heights/slopes y1 (nvariant, ndof),
+    dropper elongations e0 (nvariant, ndropper) (< 0: slack) and the active-set passes per
+    variant (-1: did not settle)."""
+    from .model import make_group
 
     mesh = build_mesh(design.catenary, elements)
     lengths = np.atleast_2d(np.asarray(lengths, dtype=np.float64))
     nv, nd = lengths.shape
     if nd != len(mesh.dropper_nodes):
         raise ValueError(f"lengths has {nd} droppers per variant, the line has {len(mesh.dropper_nodes)}")
-    vd = asm.variant_data(design, make_variants(design, nd), 0)
-    K = asm.stiffness(mesh, vd)
-    f = asm.gravity(mesh, design, vd)
-    fixed, fvals = mesh.fixed_dofs, lin._fixed_values(mesh, design)
-    f0 = f - K[:, fixed] @ fvals
-    f0[fixed] = fvals
-    Kb = hold_fixed(mesh, K)
-    dev = get_device(device)
-    band0 = wp.array(to_band(Kb, HALF_BANDWIDTH)[None], dtype=wp.float64, device=dev)
-    band = wp.zeros((nv, mesh.ndof, HALF_BANDWIDTH + 1), dtype=wp.float64, device=dev)
-    y = wp.zeros((nv, mesh.ndof), dtype=wp.float64, device=dev)
-    active = wp.zeros((nv, nd), dtype=int, device=dev)
-    status = wp.zeros(nv, dtype=int, device=dev)
-    wp.launch(static_lengths, dim=nv, device=dev,
-              inputs=[band0, wp.array(f0, dtype=wp.float64, device=dev),
-                      wp.array(mesh.dropper_nodes.astype(np.int32), dtype=int, device=dev),
-                      wp.float64(vd.k_d), wp.array(lengths, dtype=wp.float64, device=dev),
-                      band, y, active, status])
-    y1 = y.numpy()
-    B = asm.dropper_incidence(mesh)
-    e0 = (B @ y1.T).T - lengths
-    return y1, e0, status.numpy()
+    grp = make_group(mesh, design, asm.variant_data(design, make_variants(design, nd), 0))
+    y1, e0, _, passes = step1_rows(mesh, design, [grp], np.zeros(nv, dtype=int), lengths, device)
+    return y1, e0, passes

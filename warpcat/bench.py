@@ -1,70 +1,220 @@
 """``warpcat bench``: throughput of the Warp drivers by batch size, next to the SciPy reference.
 
-Each measurement runs `steps` time steps of the reference case (speeds spread over the
-batch) after a warm-up that compiles the kernels; rates are ratios within one run, so a
-noisy machine shifts all of them together.
+Each measurement runs `steps` time steps of a batch after a warm-up that compiles the
+kernels; rates are ratios within one run, so a noisy machine shifts all of them together.
+Two cases per integrator:
+
+- ``speed-spread``: the design with the speeds spread over the batch (200..300 km/h);
+- ``monte-carlo``: the design at 250 km/h with every dropper's unstressed length off by a
+  N(0, 5 mm) error, every variant its own draw (fixed seed), so every variant has its own
+  static state. Its full-run time for MONTE_CARLO_BATCH variants is projected from the
+  measured setup time and throughput.
 """
 
 from __future__ import annotations
 
-import sys
+import math
+import os
 
 import numpy as np
 
 from .presets import preset
 from .results import renders
 
-MEMORY_BATCH = 1024
-"""Batch size whose device memory the benchmark states."""
+CASES = ("speed-spread", "monte-carlo")
+"""The benchmark cases, in the order they are measured."""
+
+INTEGRATORS = ("newmark", "explicit")
+
+SPEED_SPREAD_KMH = (200.0, 300.0)
+"""Speed range of the speed-spread case (one variant: 250 km/h)."""
+
+MONTE_CARLO_SPEED_KMH = 250.0
+MONTE_CARLO_SIGMA_M = 0.005
+"""Standard deviation of the dropper-length errors of the Monte Carlo case [m]."""
+MONTE_CARLO_SEED = 50318
+MONTE_CARLO_BATCH = 1024
+"""Batch size whose full Monte Carlo run time the benchmark projects."""
+
+FORMAT = 2
+"""Version of the results file (1: the first, without cases; still rendered)."""
+
+
+def default_batches(is_cuda: bool) -> list[int]:
+    """Batch sizes measured when none are given."""
+    return [1, 16, 256, 1024] + ([10_000] if is_cuda else [])
+
+
+def monte_carlo_overrides(design, nv: int, seed: int = MONTE_CARLO_SEED) -> dict:
+    """The Monte Carlo case: N(0, 5 mm) dropper-length errors, one draw per dropper and
+    variant, at 250 km/h. The same seed gives the same first variants at every batch size."""
+    nd = design.catenary.n_spans * len(design.catenary.droppers.positions)
+    rng = np.random.default_rng(seed)
+    return {"dropper_offset": rng.normal(0.0, MONTE_CARLO_SIGMA_M, (nv, nd)),
+            "speed_kmh": [MONTE_CARLO_SPEED_KMH]}
+
+
+def speed_spread_overrides(nv: int) -> dict:
+    """The speed-spread case: speeds evenly over SPEED_SPREAD_KMH (one variant: 250 km/h)."""
+    return {"speed_kmh": list(np.linspace(*SPEED_SPREAD_KMH, nv)) if nv > 1 else [250.0]}
+
+
+def full_run_steps(design, speed_kmh: float, dt: float) -> int:
+    """Time steps of one variant's whole run (pantograph from x0 to x1)."""
+    x0, x1 = design.run.span_range(design.catenary)
+    return int(math.ceil((x1 - x0) / (speed_kmh / 3.6 * dt)))
+
+
+def check_options(batches, steps, threads, cases, integrators) -> None:
+    """DesignError naming the option, the value and what is allowed."""
+    from .errors import DesignError
+    if not (isinstance(steps, int) and not isinstance(steps, bool) and steps >= 1):
+        raise DesignError("--steps", steps, "must be an integer >= 1")
+    for nv in batches or []:
+        if not (isinstance(nv, int) and not isinstance(nv, bool) and nv >= 1):
+            raise DesignError("--batches", nv, "each must be an integer >= 1")
+    if not (isinstance(threads, int) and not isinstance(threads, bool) and threads >= 1):
+        raise DesignError("--threads", threads, "must be an integer >= 1")
+    for option, given, allowed in (("--cases", cases, CASES), ("--integrators", integrators, INTEGRATORS)):
+        if given is not None and len(given) == 0:
+            raise DesignError(option, [], f"must name at least one of {', '.join(allowed)}")
+        for x in given or []:
+            if x not in allowed:
+                raise DesignError(option, x, f"each must be one of {', '.join(allowed)}")
+
+
+def _finite(x):
+    """x as a float, or None where it is not a finite number (strict JSON)."""
+    x = float(x)
+    return x if math.isfinite(x) else None
 
 
 def bench(design=None, batches: list[int] | None = None, steps: int = 200, device: str = "cpu",
-          reference: bool = True, out=sys.stdout) -> dict:
-    """Print the table and return the results-file content (one row per integrator and batch)."""
-    from .errors import DesignError
+          reference: bool = True, threads: int | None = None, cases: list[str] | None = None,
+          integrators: list[str] | None = None, log=None) -> dict:
+    """Measure and return the results-file content: one row per integrator, case and batch,
+    the SciPy reference and the projected Monte Carlo run. `log(str)` gets a line per
+    measurement (progress)."""
     from .reference import reference_run
     from .simulate import get_device, run_batch
 
-    if not (isinstance(steps, int) and steps >= 1):
-        raise DesignError("--steps", steps, "must be an integer >= 1")
-    for nv in batches or []:
-        if not (isinstance(nv, int) and nv >= 1):
-            raise DesignError("--batches", nv, "each must be an integer >= 1")
+    threads = (os.cpu_count() or 1) if threads is None else threads
+    check_options(batches, steps, threads, cases, integrators)
+    cases = [c for c in CASES if c in (cases or CASES)]
+    integrators = [i for i in INTEGRATORS if i in (integrators or INTEGRATORS)]
+    batches = list(dict.fromkeys(batches)) if batches else None
+    log = log or (lambda s: None)
     dev = get_device(device)
     if batches is None:
-        batches = [1, 16, 256] + ([1024] if dev.is_cuda else [])
+        batches = default_batches(dev.is_cuda)
     design = design or preset("en50318-2002")
-    rows = []
-    base = None
+
+    ref = None
     if reference:
         r = reference_run(design, max_steps=steps)
-        base = steps / r.wall_s
-        rows.append({"integrator": "scipy-reference (newmark)", "batch": 1, "dt_s": r.dt,
-                     "elements": r.mesh.elements_between_droppers, "variant_steps_per_s": base,
-                     "sim_s_per_wall_s": base * r.dt, "memory_MiB": float("nan")})
-    for integ in ("newmark", "explicit"):
-        run_batch(design, integrator=integ, max_steps=2, device=device)  # compile / load kernels
-        for nv in batches:
-            speeds = list(np.linspace(200.0, 300.0, nv)) if nv > 1 else [250.0]
-            r = run_batch(design, {"speed_kmh": speeds}, integrator=integ, max_steps=steps, device=device)
-            rate = nv * steps / r.wall_s
-            rows.append({"integrator": integ, "batch": nv, "dt_s": r.dt,
-                         "elements": r.mesh.elements_between_droppers, "variant_steps_per_s": rate,
-                         "sim_s_per_wall_s": rate * r.dt, "memory_MiB": r.device_bytes / 2**20})
-    memory = {}
-    for integ in ("newmark", "explicit"):
-        r = run_batch(design, {"speed_kmh": [250.0] * MEMORY_BATCH}, integrator=integ, max_steps=1, device=device)
-        memory[integ] = r.device_bytes / 2**30
-    for row in rows:
-        row["vs_scipy"] = row["variant_steps_per_s"] * row["dt_s"] / (base * rows[0]["dt_s"]) if base else None
-    data = {"device": f"{dev.alias} ({dev.name})", "steps": steps, "rows": rows,
-            "memory_GiB": {"batch": MEMORY_BATCH, **memory}}
-    print(render(data), file=out)
-    return data
+        n = int(np.sum(r.nsteps))
+        rate = n / r.wall_s
+        ref = {"integrator": "scipy-reference (newmark)", "case": "reference", "batch": 1,
+               "speed_kmh": float(r.speed_kmh[0]), "elements": r.mesh.elements_between_droppers,
+               "dt_s": r.dt, "steps": n, "wall_s": r.wall_s, "variant_steps_per_s": rate,
+               "sim_s_per_wall_s": rate * r.dt, "setup_s": r.prepare_s, "threads": 1}
+        log(f"bench: scipy reference: {n} steps in {r.wall_s:.2f} s")
+
+    rows = []
+    for integ in integrators:
+        run_batch(design, integrator=integ, max_steps=2, device=device, threads=threads)  # compile / load kernels
+        for case in cases:
+            for nv in batches:
+                ov = speed_spread_overrides(nv) if case == "speed-spread" else monte_carlo_overrides(design, nv)
+                r = run_batch(design, ov, integrator=integ, max_steps=steps, device=device, threads=threads)
+                n = int(np.sum(r.nsteps))  # variants refused by the checks run no steps
+                rate = n / r.wall_s if r.wall_s > 0 else float("inf")
+                rows.append({
+                    "integrator": integ, "case": case, "batch": nv, "elements": r.mesh.elements_between_droppers,
+                    "dt_s": r.dt, "steps": steps, "variants_run": int(np.count_nonzero(r.nsteps)),
+                    "wall_s": r.wall_s, "variant_steps_per_s": _finite(rate), "sim_s_per_wall_s": _finite(rate * r.dt),
+                    "setup_s": r.prepare_s, "setup_per_variant_ms": 1e3 * r.prepare_s / nv,
+                    "memory_per_variant_KiB": r.device_bytes / nv / 1024,
+                    "vs_scipy": _finite(rate * r.dt / ref["sim_s_per_wall_s"]) if ref else None,
+                    # host threads the batch is split over (a GPU runs it from one)
+                    "threads": min(threads, nv) if dev.is_cpu else None})
+                log(f"bench: {integ} {case} batch {nv}: setup {r.prepare_s:.2f} s, time loop {r.wall_s:.2f} s")
+
+    projection = []
+    for integ in integrators:
+        mc = [r for r in rows if r["integrator"] == integ and r["case"] == "monte-carlo"
+              and r["variant_steps_per_s"]]
+        if not mc:
+            continue
+        # the measured batch nearest MONTE_CARLO_BATCH from below (else the smallest above)
+        below = [r for r in mc if r["batch"] <= MONTE_CARLO_BATCH]
+        src = max(below, key=lambda r: r["batch"]) if below else min(mc, key=lambda r: r["batch"])
+        full = full_run_steps(design, MONTE_CARLO_SPEED_KMH, src["dt_s"])
+        setup = src["setup_s"] if src["batch"] == MONTE_CARLO_BATCH else \
+            src["setup_per_variant_ms"] * 1e-3 * MONTE_CARLO_BATCH
+        loop = full / src["variant_steps_per_s"] * MONTE_CARLO_BATCH
+        projection.append({"integrator": integ, "case": "monte-carlo", "batch": MONTE_CARLO_BATCH,
+                           "from_batch": src["batch"], "speed_kmh": MONTE_CARLO_SPEED_KMH,
+                           "dt_s": src["dt_s"], "full_run_steps": full, "setup_s": setup,
+                           "time_loop_s": loop, "total_s": setup + loop, "projected": True})
+
+    return {"format": FORMAT, "device": f"{dev.alias} ({dev.name})", "steps": steps, "threads": threads,
+            "cpu_count": os.cpu_count(), "batches": batches, "cases": cases, "integrators": integrators,
+            "monte_carlo": {"sigma_m": MONTE_CARLO_SIGMA_M, "seed": MONTE_CARLO_SEED,
+                            "speed_kmh": MONTE_CARLO_SPEED_KMH},
+            "reference": ref, "rows": rows, "projection": projection}
+
+
+def _num(x, spec: str) -> str:
+    return "–" if x is None or x != x else format(x, spec)
 
 
 @renders("bench", "bench")
 def render(data: dict) -> str:
+    """The throughput table and the projected Monte Carlo run."""
+    if data.get("format", 1) < 2:
+        return _render_v1(data)
+    mc = data["monte_carlo"]
+    head = ["integrator", "case", "batch", "threads", "elements", "dt [s]", "wall s", "variant-steps/s",
+            "sim s / wall s", "vs scipy", "setup s", "setup ms / variant", "memory KiB / variant"]
+    lines = [f"`warpcat bench` on {data['device']}, {data['steps']} steps per measurement, "
+             f"up to {data['threads']} threads:", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    ref = data.get("reference")
+    if ref:
+        lines.append(f"| {ref['integrator']} | {ref['case']} | 1 | 1 | {ref['elements']} | {ref['dt_s']:.2e} | "
+                     f"{ref['wall_s']:.3g} | {ref['variant_steps_per_s']:.0f} | {ref['sim_s_per_wall_s']:.3f} | "
+                     f"1.0 | {ref['setup_s']:.3g} | {1e3 * ref['setup_s']:.0f} | – |")
+    for r in data["rows"]:
+        lines.append(f"| {r['integrator']} | {r['case']} | {r['batch']} | {_num(r['threads'], 'd')} | "
+                     f"{r['elements']} | {r['dt_s']:.2e} | {r['wall_s']:.3g} | "
+                     f"{_num(r['variant_steps_per_s'], '.0f')} | {_num(r['sim_s_per_wall_s'], '.3f')} | "
+                     f"{_num(r['vs_scipy'], '.1f')} | {r['setup_s']:.3g} | {r['setup_per_variant_ms']:.1f} | "
+                     f"{r['memory_per_variant_KiB']:.0f} |")
+    lines += ["", "wall s: the time loop; setup s: statics, matrices and device arrays (`prepare_s`); "
+                  "vs scipy: simulated seconds per wall second relative to the SciPy reference (each "
+                  "integrator on its own default mesh and step); speed-spread: speeds "
+                  f"{SPEED_SPREAD_KMH[0]:.0f}..{SPEED_SPREAD_KMH[1]:.0f} km/h over the batch; monte-carlo: "
+                  f"{mc['speed_kmh']:.0f} km/h, every dropper length off by N(0, {1e3 * mc['sigma_m']:.0f} mm), "
+                  f"every variant its own draw (seed {mc['seed']})."]
+    if data.get("projection"):
+        ph = ["integrator", "variants", "from batch", "steps per variant", "setup s", "time loop s",
+              "total (projected)"]
+        lines += ["", "Projected full Monte Carlo run (whole line, from the measured setup time per variant "
+                      "and throughput of the batch named):", "",
+                  "| " + " | ".join(ph) + " |", "|" + "---|" * len(ph)]
+        for p in data["projection"]:
+            lines.append(f"| {p['integrator']} | {p['batch']} | {p['from_batch']} | {p['full_run_steps']} | "
+                         f"{p['setup_s']:.0f} | {p['time_loop_s']:.0f} | {_duration(p['total_s'])} |")
+    return "\n".join(lines)
+
+
+def _duration(s: float) -> str:
+    return f"{s:.0f} s" if s < 120 else f"{s / 60:.1f} min" if s < 7200 else f"{s / 3600:.1f} h"
+
+
+def _render_v1(data: dict) -> str:
+    """A results file of the first format (speed spread only, memory of 1024 variants)."""
     head = ["integrator", "batch", "elements", "dt [s]", "variant-steps/s", "sim s / wall s", "vs scipy",
             "memory MiB"]
     lines = [f"`warpcat bench` on {data['device']}, {data['steps']} steps per measurement:", "",
@@ -80,3 +230,4 @@ def render(data: dict) -> str:
                   f"{m['batch']} variants of the reference run at 250 km/h: Newmark {m['newmark']:.2f} GiB, "
                   f"explicit {m['explicit']:.2f} GiB (the host copies made while setting up come on top)."]
     return "\n".join(lines)
+

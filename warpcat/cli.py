@@ -245,10 +245,18 @@ def cmd_formfind(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .bench import bench
+    from .bench import bench, check_options, render
+    check_options(args.batches, args.steps, args.threads, args.cases, args.integrators)  # before loading
     design, _ = _load(args)
-    data = bench(design, batches=args.batches, steps=args.steps, device=args.device, reference=not args.no_reference)
-    _save(args, "bench", data)
+    data = bench(design, batches=args.batches, steps=args.steps, device=args.device, reference=not args.no_reference,
+                 threads=args.threads, cases=args.cases, integrators=args.integrators,
+                 log=lambda line: print(line, file=sys.stderr))
+    _save(args, "bench", data)  # the figures first: a long study is never lost to a table
+    if args.json:
+        from .results import command_line, provenance
+        print(json.dumps({"provenance": provenance(command_line()), **data}, indent=1, allow_nan=False))
+    else:
+        print(render(data))
     return 0
 
 
@@ -350,12 +358,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="design.toml", help="write the design with the form-found lengths")
     p.set_defaults(func=cmd_formfind)
 
-    p = sub.add_parser("bench", help="variant-steps per second for batch sizes and integrators")
+    import os
+    p = sub.add_parser("bench", help="variant-steps per second, setup time and memory for batch sizes, "
+                                     "integrators and cases")
     p.add_argument("--design", metavar="FILE.toml", help="a design file (default: the preset)")
-    p.add_argument("--batches", type=int, nargs="+", default=None, help="batch sizes (default 1 16 256, +1024 on a GPU)")
-    p.add_argument("--steps", type=int, default=200, help="time steps per measurement")
+    p.add_argument("--batches", type=int, nargs="+", default=None,
+                   help="batch sizes (default 1 16 256 1024, +10000 on a GPU)")
+    p.add_argument("--steps", type=int, default=200, help="time steps per measurement (default 200)")
+    p.add_argument("--integrators", nargs="+", default=None, metavar="NAME",
+                   help="newmark and/or explicit (default both)")
+    p.add_argument("--cases", nargs="+", default=None, metavar="CASE",
+                   help="speed-spread (speeds 200..300 km/h over the batch) and/or monte-carlo (dropper-length "
+                        "errors N(0, 5 mm), 250 km/h) (default both)")
+    p.add_argument("--threads", type=int, default=os.cpu_count() or 1,
+                   help=f"CPU threads a batch is split over (default all cores: {os.cpu_count() or 1})")
     p.add_argument("--device", default="cpu")
     p.add_argument("--no-reference", action="store_true", help="skip the SciPy reference")
+    p.add_argument("--json", action="store_true", help="print the results file (JSON) instead of the tables")
     _results(p)
     p.set_defaults(func=cmd_bench)
 

@@ -31,10 +31,12 @@ PARAMETERS: dict[str, tuple[str, str, str]] = {
     "contact_stiffness": ("", "N/m", "penalty contact stiffness"),
 }
 
-STATIC_KEYS = ("cw_tension", "mw_tension", "cw_density", "mw_density", "dropper_stiffness",
-               "dropper_offset", "steady_arm_mass", "stage_stiffness", "uplift_force",
-               "contact_stiffness")
-"""Parameters that change the static state (steps 1 and 2)."""
+MATRIX_KEYS = ("cw_tension", "mw_tension", "cw_density", "mw_density", "dropper_stiffness", "steady_arm_mass")
+"""Parameters that change the matrices (with the design's damping and the batch's dt)."""
+STEP1_KEYS = MATRIX_KEYS + ("dropper_offset",)
+"""Parameters that change step 1 (gravity and tension)."""
+STEP2_KEYS = STEP1_KEYS + ("stage_stiffness", "uplift_force", "contact_stiffness")
+"""Parameters that change step 2 (the pantograph pressed on)."""
 
 
 def nominal(design: Design, ndropper: int) -> dict[str, np.ndarray]:
@@ -76,9 +78,9 @@ class Variants:
         x = a[v % a.shape[0]]
         return float(x) if x.ndim == 0 else x
 
-    def static_key(self, v: int) -> bytes:
-        """Bytes identifying variant v's static problem (variants with equal keys share it)."""
-        return b"".join(np.ascontiguousarray(self.get(k, v), dtype=np.float64).tobytes() for k in STATIC_KEYS)
+    def key(self, v: int, names: tuple[str, ...]) -> bytes:
+        """Bytes identifying variant v's values of `names` (equal keys: equal values)."""
+        return b"".join(np.ascontiguousarray(self.get(k, v), dtype=np.float64).tobytes() for k in names)
 
 
 def make_variants(design: Design, ndropper: int, overrides: dict | None = None) -> Variants:

@@ -1,5 +1,8 @@
 """Float64 SciPy reference of the linearised model: Newmark average acceleration with the
 consistent mass, assembled sparse matrices and LAPACK's banded Cholesky, one variant at a time.
+Each step's piecewise-linear equations (tension-only droppers, unilateral contact) are solved
+exactly by an active set: for a guess of the slack droppers and the contact, a Schur
+complement with full solves for each of them; the guess is the set the last solution implies.
 
 Slow and plain on purpose: it shares with the Warp drivers only the model (the element
 matrices of ``warpcat.assembly`` and the statics), not the kernels, the band solver or the
@@ -15,6 +18,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from . import assembly as asm
+from . import laws
 from .kernels import structs as ks
 from .mesh import CW, build_mesh, dof
 from .model import DEFAULT_ELEMENTS, DEFAULT_NEWMARK_DT
@@ -67,22 +71,51 @@ def reference_run(design: Design, *, speed_kmh: float | None = None, elements: i
     ns = len(vd.stage_m)
     head = np.zeros(ns)
     head[0] = 1.0
-    Ap = Kp + a0 * Mp + a1 * Cp + vd.k_c * np.outer(head, head)
+    Ap = Kp + a0 * Mp + a1 * Cp
+    head_resp = np.linalg.solve(Ap, head)  # stage positions per unit downward force on the head
     fup = np.zeros(ns)
     fup[-1] = vd.uplift
     y1_cw = st.y1  # full dof vector; the fixed dofs carry the step-1 heights
+    kd, e0 = vd.k_d, st.e0
 
     def contact_row(xp: float) -> tuple[np.ndarray, float]:
         nvec = asm.contact_vector(mesh, xp)
         return nvec[free], float(nvec @ y1_cw)
 
-    def dropper_change(u: np.ndarray) -> np.ndarray:
-        """Change of each dropper's tension from step 1 [N]."""
-        s = B @ u
-        return vd.k_d * np.maximum(st.e0 + s, 0.0) - vd.k_d * np.maximum(st.e0, 0.0)
-
     def contact(z_head: float, u: np.ndarray, nrow: np.ndarray, ycw0: float) -> float:
         return vd.k_c * max(0.0, z_head - (ycw0 + nrow @ u))
+
+    def solve(x):
+        return sla.cho_solve_banded((chol, False), x)
+
+    def step_solution(b, bp, nrow, ycw0, slack, touching):
+        """The step's equations with the droppers in `slack` slack and the contact on or off
+        (`touching`), exactly: the matrix holds every dropper taut, a slack dropper's
+        correction c_j = -k_d max(e0, 0) - k_d s_j and the contact force are the unknowns of
+        a small dense system (the Schur complement of the full one)."""
+        taut_c = np.where(slack, 0.0, kd * np.minimum(e0, 0.0))  # statically slack, taut now
+        w_b = solve(b - B.T @ taut_c)
+        y_b = np.linalg.solve(Ap, bp)
+        S = np.flatnonzero(slack)
+        cols = [-B[j].toarray().ravel() for j in S] + ([nrow] if touching else [])
+        Z = solve(np.array(cols).T) if cols else np.zeros((len(free), 0))
+        m = len(S)
+        # unknowns x = (c_S, fc): rows c_j + k_d s_j(x) = -k_d max(e0_j, 0) and
+        # fc / k_c + (n^T w(x) + ycw0) - y_head(x) = 0
+        Mx = np.eye(len(cols))
+        rhs = np.zeros(len(cols))
+        BS = B[S]
+        if m:
+            Mx[:m] += kd * (BS @ Z)
+            rhs[:m] = -kd * np.maximum(e0[S], 0.0) - kd * (BS @ w_b)
+        if touching:
+            Mx[m] = nrow @ Z
+            Mx[m, m] += 1.0 / vd.k_c + head_resp[0]
+            rhs[m] = y_b[0] - ycw0 - nrow @ w_b
+        x = np.linalg.solve(Mx, rhs) if cols else np.zeros(0)
+        w = w_b + Z @ x
+        fc = x[m] if touching else 0.0
+        return w, y_b - fc * head_resp
 
     rotation = (free % 2) == 1  # dof order per node: w_cw, theta_cw, w_mw, theta_mw
     u, v, a = st.u2[free].copy(), np.zeros(len(free)), np.zeros(len(free))
@@ -97,33 +130,23 @@ def reference_run(design: Design, *, speed_kmh: float | None = None, elements: i
     pan_rec = np.zeros((1, nrec, ns), dtype=np.float32)
     mast_rec = np.zeros((1, nrec, len(mesh.mast_nodes)), dtype=np.float32)
     fsum, n_an, n_loss, worst_iter, status, bad_step = 0.0, 0, 0, 0, 0, -1
+    slack = ~laws.dropper_is_taut(e0 + B @ u)
+    touching = True
     t_loop = time.perf_counter()
     for step in range(nsteps):
         xp = x0 + speed * (step + 1) * dt
         nrow, ycw0 = contact_row(xp)
         b = M @ (a0 * u + a2 * v + a) + C @ (a1 * u + v)
         bp = Mp @ (a0 * y + a2 * yv + ya) + Cp @ (a1 * y + yv) + fup
-        w = u + dt * v + 0.25 * dt * dt * a
-        z = y + dt * yv + 0.25 * dt * dt * ya
+        # active set: solve with a guess of the slack droppers and the contact, take the set
+        # the solution implies, until it stops changing
         for it in range(1, run.max_iterations + 1):
-            # droppers and contact at the iterate, beyond the all-taut part in the matrix
-            fc_cat = contact(z[0], w, nrow, ycw0)
-            nonlinear = dropper_change(w) - vd.k_d * (B @ w)
-            w_new = sla.cho_solve_banded((chol, False), b - B.T @ nonlinear + fc_cat * nrow)
-            fc_pan = contact(z[0], w_new, nrow, ycw0)
-            z_new = np.linalg.solve(Ap, bp + head * (vd.k_c * z[0] - fc_pan))
-            fc_new = contact(z_new[0], w_new, nrow, ycw0)
-            # out-of-balance forces: droppers and the contact on the catenary (solved with
-            # fc_cat), the contact on the head (solved with fc_pan and k_c about z[0])
-            residual = max(np.max(np.abs(dropper_change(w_new) - vd.k_d * (B @ w_new) - nonlinear), initial=0.0),
-                           abs(fc_new - fc_cat), abs(fc_new - fc_pan - vd.k_c * (z_new[0] - z[0])))
-            dw = np.abs(w_new - w)
-            moved = max(np.max(dw[~rotation]), np.max(np.abs(z_new - z)))
-            turned = np.max(dw[rotation])
-            w, z = w_new, z_new
-            if (moved <= run.displacement_tolerance and turned <= run.rotation_tolerance
-                    and residual <= run.force_tolerance):
+            w, z = step_solution(b, bp, nrow, ycw0, slack, touching)
+            new_slack = ~laws.dropper_is_taut(e0 + B @ w)
+            new_touching = z[0] - (ycw0 + nrow @ w) > 0.0
+            if np.array_equal(new_slack, slack) and new_touching == touching:
                 break
+            slack, touching = new_slack, new_touching
         else:
             status |= ks.STATUS_NOT_CONVERGED
             bad_step = step if bad_step < 0 else bad_step

@@ -70,14 +70,12 @@ class _System:
 
 def _system(prep: mdl.Prepared, variant: int) -> _System:
     """Assemble the matrices of `variant` and look up its static state (steps 1 and 2)."""
-    g = int(prep.groups[variant])
-    if g < 0:
-        raise DesignError(f"variants[{variant}]", "<variant>", prep.variants.invalid[variant])
-    if prep.statics[g] is None:
-        raise DesignError(f"variants[{variant}]", "<variant>", prep.group_error[g])
+    why = prep.error(variant)
+    if why:
+        raise DesignError(f"variants[{variant}]", "<variant>", why)
     mesh = prep.mesh
     vd = asm.variant_data(prep.design, prep.variants, variant)
-    return _System(mesh=mesh, vd=vd, st=prep.statics[g], K=asm.stiffness(mesh, vd),
+    return _System(mesh=mesh, vd=vd, st=prep.state(variant), K=asm.stiffness(mesh, vd),
                    B=asm.dropper_incidence(mesh),
                    m=asm.mass(mesh, prep.design, vd, lumped=True).diagonal(),
                    free=np.setdiff1d(np.arange(mesh.ndof), mesh.fixed_dofs),
@@ -123,7 +121,9 @@ def reference_explicit_run(design: Design, *, speed_kmh: float | None = None,
         ov["speed_kmh"] = [speed_kmh]
     var = make_variants(design, cat.n_spans * len(cat.droppers.positions), ov)
     prep = mdl.prepare(design, var, "explicit", elements)
-    dt = choose_dt(prep, dt if dt is not None else run.dt)
+    dt, too_fast = choose_dt(prep, dt if dt is not None else run.dt)
+    if variant in too_fast:
+        raise DesignError(f"variants[{variant}]", "<variant>", too_fast[variant])
     s = _system(prep, variant)
     mesh, vd, st = s.mesh, s.vd, s.st
     x0, x1 = run.span_range(cat)

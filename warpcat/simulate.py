@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import sys
 import threading
 import time
@@ -19,6 +20,8 @@ from .params import make_variants
 from .spec import INTEGRATORS, Design, check_elements
 
 _WARP_READY = False
+LANES = 8
+"""Newmark variants per pack: one AVX-512 register of float64."""
 
 
 def init_warp(quiet: bool = True) -> None:
@@ -118,22 +121,31 @@ def get_device(name: str):
     return wp.get_device(name)
 
 
-def choose_dt(prep: mdl.Prepared, requested: float | None) -> float:
-    """Time step of the batch [s]. Explicit: stable step times the safety factor, refused when
-    a requested step is above the limit. Newmark: requested or DEFAULT_NEWMARK_DT."""
+def choose_dt(prep: mdl.Prepared, requested: float | None) -> tuple[float, dict[int, str]]:
+    """Time step of the batch [s] and the variants it cannot run. Newmark: requested or
+    DEFAULT_NEWMARK_DT. Explicit: the design's own stable step (never the batch's other
+    members) times the safety factor, refused when a requested step is above it; a variant
+    whose own limit is below the step is flagged."""
     run = prep.design.run
     if prep.integrator == "newmark":
-        return requested or mdl.DEFAULT_NEWMARK_DT
-    limits = [mdl.stable_dt(prep, g) for g, s in enumerate(prep.statics) if s is not None]
-    limit = min(limits) if limits else 1e-4
+        return requested or mdl.DEFAULT_NEWMARK_DT, {}
+    limit = mdl.stable_dt(prep)
     if requested is not None:
         if requested > limit:
             raise DesignError("run.dt", requested,
                               f"above the explicit stability limit {limit:.3e} s of this mesh "
                               f"(use <= {limit:.3e} s, or omit dt for {run.safety_factor} x the limit)")
-        return requested
-    dt = run.safety_factor * limit
-    return run.record_dt / math.ceil(run.record_dt / dt)
+        dt = requested
+    else:
+        dt = run.safety_factor * limit
+        dt = run.record_dt / math.ceil(run.record_dt / dt)
+    flagged = {}
+    for v in prep.runnable():
+        own = mdl.stable_dt(prep, int(v))
+        if own < dt:
+            flagged[int(v)] = (f"explicit step {dt:.3e} s (set by the design) is above this variant's "
+                               f"stability limit {own:.3e} s; set run.dt <= {own:.3e} s")
+    return dt, flagged
 
 
 def _progress_printer(enabled: bool):
@@ -157,16 +169,22 @@ def _progress_printer(enabled: bool):
 
 def run_batch(design: Design, overrides: dict | None = None, *, integrator: str | None = None,
               dt: float | None = None, elements: int | None = None, device: str = "cpu",
-              threads: int = 2, progress: bool = False, max_steps: int | None = None) -> BatchResult:
+              threads: int | None = None, progress: bool = False, max_steps: int | None = None,
+              lanes: int | None = None) -> BatchResult:
     """Run all variants of a batch through steps 1-3 and return the recorded traces.
 
     `overrides` maps parameter names of warpcat.params.PARAMETERS to one value per variant.
-    `max_steps` caps the steps of every variant (benchmarks).
+    `max_steps` caps the steps of every variant (benchmarks). `threads`: CPU threads (default
+    all cores). `lanes`: Newmark variants per pack (default LANES, 1 for a single variant);
+    results do not depend on it.
     """
     init_warp()
     t_prep = time.perf_counter()
     design.validate()
     check_elements("elements", elements)
+    threads = (os.cpu_count() or 1) if threads is None else threads
+    if lanes is not None and not (isinstance(lanes, int) and lanes >= 1):
+        raise DesignError("lanes", lanes, "must be an integer >= 1")
     if not (isinstance(threads, int) and threads >= 1):
         raise DesignError("threads", threads, "must be an integer >= 1")
     if max_steps is not None and not (isinstance(max_steps, int) and max_steps >= 1):
@@ -180,12 +198,12 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     mesh_n = elements if elements is not None else run.elements_between_droppers
     nd_per_line = design.catenary.n_spans * len(design.catenary.droppers.positions)
     variants = make_variants(design, nd_per_line, overrides)
-    prep = mdl.prepare(design, variants, integrator, mesh_n)
-    if not any(st is not None for st in prep.statics):
-        why = next(iter(variants.invalid.values()), None) or next(e for e in prep.group_error if e)
+    prep = mdl.prepare(design, variants, integrator, mesh_n, device)
+    if len(prep.runnable()) == 0:
+        why = prep.error(0)
         raise DesignError("variants", f"<all {variants.nvariant}>", f"no variant can run; first reason: {why}")
     mesh = prep.mesh
-    dt = choose_dt(prep, dt if dt is not None else run.dt)
+    dt, too_fast = choose_dt(prep, dt if dt is not None else run.dt)
     every = max(1, int(round(run.record_dt / dt)))
     record_dt = every * dt
     nv, ndof = variants.nvariant, mesh.ndof
@@ -195,88 +213,105 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
 
     status = np.zeros(nv, dtype=np.int32)
     messages: dict[int, str] = {}
-    for v, why in variants.invalid.items():
-        status[v] |= ks.STATUS_INVALID
-        messages[v] = why
-    speeds = np.array([variants.get("speed_kmh", v) for v in range(nv)])
-    nsteps = np.zeros(nv, dtype=np.int32)
-    u0 = np.zeros((nv, ndof))
-    yp0 = np.zeros((nv, ns))
-    fc_static = np.full(nv, np.nan)
     for v in range(nv):
-        g = prep.groups[v]
-        if g < 0:
-            continue
-        st = prep.statics[g]
-        if st is None:
+        why = prep.error(v) or too_fast.get(v)
+        if why:
             status[v] |= ks.STATUS_INVALID
-            messages[v] = prep.group_error[g]
-            continue
-        u0[v], yp0[v], fc_static[v] = st.u2, st.y_panto, st.contact_force
-        nsteps[v] = int(math.ceil((x1 - x0) / (speeds[v] / 3.6 * dt)))
+            messages[v] = why
+    speeds = np.array([variants.get("speed_kmh", v) for v in range(nv)])
+    run_ok = status == 0
+    nsteps = np.where(run_ok, np.ceil((x1 - x0) / (speeds / 3.6 * dt)), 0).astype(np.int32)
+    fc_static = np.array([prep.state(v).contact_force if run_ok[v] else np.nan for v in range(nv)])
     # the recorder is sized for the whole run even when max_steps cuts it short (benchmarks)
     nrec = max(1, int(nsteps.max()) // every)
     if max_steps is not None:
         nsteps = np.minimum(nsteps, max_steps).astype(np.int32)
 
+    newmark = integrator == "newmark"
+    if lanes is None:
+        lanes = LANES if np.count_nonzero(run_ok) > 1 else 1
+    order, npack = _layout(prep, run_ok, lanes)
+    nslot = len(order)
     dev = get_device(device)
     dm = mdl.device_model(mesh, dev)
-    params = mdl.device_params(prep, dev)
+    params = mdl.device_params(prep, order, dev)
+    u0 = np.zeros((nslot, ndof))
+    yp0 = np.zeros((nslot, ns))
+    for k, v in enumerate(order):
+        if run_ok[v]:
+            st0 = prep.state(v)
+            u0[k], yp0[k] = st0.u2, st0.y_panto
     st = ks.State()
-    st.u = wp.array(u0, dtype=wp.float64, device=dev)
-    st.v = wp.zeros((nv, ndof), dtype=wp.float64, device=dev)
-    st.a = wp.zeros((nv, ndof), dtype=wp.float64, device=dev)
-    st.f = wp.zeros((nv, ndof), dtype=wp.float64, device=dev)
-    st.w = wp.zeros((nv, ndof) if integrator == "newmark" else (1, 1), dtype=wp.float64, device=dev)
+    st.u = st.v = st.a = st.f = st.w = wp.zeros((1, 1), dtype=wp.float64, device=dev)  # packed below
     st.yp = wp.array(yp0, dtype=wp.float64, device=dev)
-    st.vp = wp.zeros((nv, ns), dtype=wp.float64, device=dev)
-    st.ap = wp.zeros((nv, ns), dtype=wp.float64, device=dev)
-    st.pw = wp.zeros((nv, 4 * ns), dtype=wp.float64, device=dev)
-    st.nsteps = wp.array(nsteps, dtype=int, device=dev)
-    st.elem = wp.array(np.full(nv, mesh.element_at(x0), dtype=np.int32), dtype=int, device=dev)
-    st.status = wp.array(status, dtype=int, device=dev)
-    st.fc_sum = wp.zeros(nv, dtype=wp.float64, device=dev)
-    st.n_analysis = wp.zeros(nv, dtype=int, device=dev)
-    st.n_loss = wp.zeros(nv, dtype=int, device=dev)
-    st.max_iter = wp.zeros(nv, dtype=int, device=dev)
-    st.bad_step = wp.array(np.full(nv, -1, dtype=np.int32), dtype=int, device=dev)
+    st.vp = wp.zeros((nslot, ns), dtype=wp.float64, device=dev)
+    st.ap = wp.zeros((nslot, ns), dtype=wp.float64, device=dev)
+    st.pw = wp.zeros((nslot, 4 * ns), dtype=wp.float64, device=dev)
+    st.nsteps = wp.array(nsteps[order], dtype=int, device=dev)
+    st.elem = wp.array(np.full(nslot, mesh.element_at(x0), dtype=np.int32), dtype=int, device=dev)
+    st.status = wp.array(status[order], dtype=int, device=dev)
+    st.fc_sum = wp.zeros(nslot, dtype=wp.float64, device=dev)
+    st.n_analysis = wp.zeros(nslot, dtype=int, device=dev)
+    st.n_loss = wp.zeros(nslot, dtype=int, device=dev)
+    st.max_iter = wp.zeros(nslot, dtype=int, device=dev)
+    st.bad_step = wp.array(np.full(nslot, -1, dtype=np.int32), dtype=int, device=dev)
     rec = ks.Record()
     rec.every = every
-    rec.fc = wp.zeros((nv, nrec), dtype=wp.float64, device=dev)
-    rec.panto = wp.zeros((nv, nrec, ns), dtype=wp.float32, device=dev)
-    rec.mast = wp.zeros((nv, nrec, nmast), dtype=wp.float32, device=dev)
+    rec.fc = wp.zeros((nslot, nrec), dtype=wp.float64, device=dev)
+    rec.panto = wp.zeros((nslot, nrec, ns), dtype=wp.float32, device=dev)
+    rec.mast = wp.zeros((nslot, nrec, nmast), dtype=wp.float32, device=dev)
+    packed = np.ascontiguousarray(u0.reshape(npack, lanes, ndof).transpose(0, 2, 1))
+    pack_group = wp.array(np.maximum(prep.groups[order[::lanes]], 0).astype(np.int32), dtype=int, device=dev)
+    pack_steps = wp.array(nsteps[order].reshape(npack, lanes).max(axis=1).astype(np.int32), dtype=int, device=dev)
 
-    if integrator == "newmark":
-        from .kernels.banded import ldlt_factor
-        from .kernels.newmark import newmark_steps
-        bands = [mdl.to_band(mdl.newmark_matrix(prep, g, dt)) for g in range(len(prep.statics))]
-        band = wp.array(mdl.per_variant_rows(prep, bands), dtype=wp.float64, device=dev)
-        wp.launch(ldlt_factor, dim=band.shape[0], inputs=[band], device=dev)
-        work = wp.zeros((nv, ndof), dtype=wp.float64, device=dev)
-        loads = wp.zeros((nv, ndof), dtype=wp.float64, device=dev)
+    if newmark:
+        from .influence import device_influence
+        from .kernels.newmark import newmark_kernel
+        vec, Pack, newmark_steps = newmark_kernel(lanes)
+        infl, wmax = device_influence(mesh, [mdl.newmark_matrix(prep, g, dt) for g in range(len(prep.group))], dev)
+        nd = len(mesh.dropper_nodes)
+        ps = Pack()
+        ps.u = wp.array(packed, dtype=vec, device=dev)
+        ps.v = wp.zeros((npack, ndof), dtype=vec, device=dev)
+        ps.a = wp.zeros((npack, ndof), dtype=vec, device=dev)
+        ps.y = wp.zeros((npack, ndof), dtype=vec, device=dev)
+        ps.group, ps.nsteps = pack_group, pack_steps
+        ps.s0 = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
+        ps.c = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
+        ps.h = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
+        ps.z = wp.zeros((nslot, 2 * (8 * wmax + 16)), dtype=wp.float64, device=dev)
+        extra = [infl, ps]
 
-        def launch(v0, count, step0, n):
+        def launch(k0, count, step0, n):
             wp.launch(newmark_steps, dim=count, device=dev,
-                      inputs=[dm, params, st, rec, band, work, loads, v0, step0, n, wp.float64(dt),
-                              wp.float64(run.displacement_tolerance), wp.float64(run.rotation_tolerance),
-                              wp.float64(run.force_tolerance), run.max_iterations])
+                      inputs=[dm, params, infl, st, ps, rec, k0, step0, n, wp.float64(dt),
+                              wp.float64(run.displacement_tolerance), wp.float64(run.force_tolerance),
+                              run.max_iterations])
     else:
-        from .kernels.explicit import explicit_steps
+        from .kernels.explicit import explicit_kernel
+        vec, Pack, explicit_steps = explicit_kernel(lanes)
+        ps = Pack()
+        ps.u = wp.array(packed, dtype=vec, device=dev)
+        ps.v = wp.zeros((npack, ndof), dtype=vec, device=dev)
+        e0 = prep.e0[np.maximum(prep.step1[order], 0)]
+        ps.e0 = wp.array(np.ascontiguousarray(e0.reshape(npack, lanes, -1).transpose(0, 2, 1)), dtype=vec, device=dev)
+        ps.group, ps.nsteps = pack_group, pack_steps
+        ps.fc = wp.zeros(nslot, dtype=wp.float64, device=dev)
+        extra = [ps]
 
-        def launch(v0, count, step0, n):
+        def launch(k0, count, step0, n):
             wp.launch(explicit_steps, dim=count, device=dev,
-                      inputs=[dm, params, st, rec, v0, step0, n, wp.float64(dt)])
+                      inputs=[dm, params, st, ps, rec, k0, step0, n, wp.float64(dt)])
+    units = npack
     prepare_s = time.perf_counter() - t_prep
-    device_bytes = _bytes(dm) + _bytes(params) + _bytes(st) + _bytes(rec)
-    if integrator == "newmark":
-        device_bytes += band.capacity + work.capacity + loads.capacity
+    device_bytes = sum(_bytes(x) for x in [dm, params, st, rec] + extra)
 
     total = int(nsteps.max())
     chunk = max(1, min(total, max(200, total // 40)))
     report = _progress_printer(progress)
     t0 = time.perf_counter()
-    if dev.is_cpu and threads > 1 and nv > 1:
-        bounds = np.linspace(0, nv, min(threads, nv) + 1).astype(int)
+    if dev.is_cpu and threads > 1 and units > 1:
+        bounds = np.linspace(0, units, min(threads, units) + 1).astype(int)
         errors: list[BaseException] = []
 
         def worker(k):
@@ -297,25 +332,58 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
             raise errors[0]
     else:
         for s0 in range(0, total, chunk):
-            launch(0, nv, s0, chunk)
+            launch(0, units, s0, chunk)
             wp.synchronize_device(dev)
             report(min(1.0, (s0 + chunk) / total))
     wp.synchronize_device(dev)
     wall = time.perf_counter() - t0
 
-    status = st.status.numpy()
-    bad_step = st.bad_step.numpy()
+    slot = _slot_of(order, nv)
+    status = np.where(slot >= 0, st.status.numpy()[np.maximum(slot, 0)], status).astype(np.int32)
+    bad_step = np.where(slot >= 0, st.bad_step.numpy()[np.maximum(slot, 0)], -1)
+    take = np.maximum(slot, 0)
+    blank = slot < 0
+
+    def gather(a):
+        out = a[take]
+        out[blank] = 0
+        return out
+
     for v in np.flatnonzero(status & ks.STATUS_DIVERGED):
         messages.setdefault(int(v), "diverged (NaN or displacement above "
                                     f"{ks.DIVERGENCE_LIMIT} m)")
     for v in np.flatnonzero(status & ks.STATUS_NOT_CONVERGED):
         messages.setdefault(int(v), not_converged_message(run, int(bad_step[v]), dt, x0, speeds[v]))
     return BatchResult(design=design, mesh=mesh, integrator=integrator, dt=dt, record_dt=record_dt,
-                       speed_kmh=speeds, nsteps=nsteps, fc=rec.fc.numpy(), panto=rec.panto.numpy(),
-                       mast=rec.mast.numpy(), n_analysis=st.n_analysis.numpy(), n_loss=st.n_loss.numpy(),
-                       max_iterations=st.max_iter.numpy(), status=status, messages=messages,
-                       static_contact_force=fc_static, wall_s=wall, prepare_s=prepare_s,
-                       device_bytes=device_bytes, bad_step=bad_step)
+                       speed_kmh=speeds, nsteps=nsteps, fc=gather(rec.fc.numpy()), panto=gather(rec.panto.numpy()),
+                       mast=gather(rec.mast.numpy()), n_analysis=gather(st.n_analysis.numpy()),
+                       n_loss=gather(st.n_loss.numpy()), max_iterations=gather(st.max_iter.numpy()),
+                       status=status, messages=messages, static_contact_force=fc_static, wall_s=wall,
+                       prepare_s=prepare_s, device_bytes=device_bytes, bad_step=bad_step)
+
+
+def _layout(prep: mdl.Prepared, run_ok: np.ndarray, lanes: int) -> tuple[np.ndarray, int]:
+    """Device slots: the runnable variants sorted by matrix group, in packs of `lanes` of one
+    group (a short pack filled with copies of its last variant, whose results are dropped).
+    Returns the batch index of every slot and the number of packs. Variants that cannot run
+    get no slot."""
+    order: list[int] = []
+    ok = np.flatnonzero(run_ok)
+    for g in np.unique(prep.groups[ok]):
+        members = [int(v) for v in ok if prep.groups[v] == g]
+        pad = (-len(members)) % lanes
+        order += members + [members[-1]] * pad
+    if not order:  # nothing runs: one idle slot keeps the arrays non-empty
+        order = [0] * lanes
+    return np.asarray(order, dtype=int), len(order) // lanes
+
+
+def _slot_of(order: np.ndarray, nv: int) -> np.ndarray:
+    """First device slot of each batch variant (-1: none)."""
+    slot = np.full(nv, -1, dtype=int)
+    for k in range(len(order) - 1, -1, -1):
+        slot[order[k]] = k
+    return slot
 
 
 def not_converged_message(run, step: int, dt: float, x0: float, speed_kmh: float) -> str:

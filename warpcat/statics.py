@@ -88,10 +88,12 @@ def _fixed_values(mesh: Mesh, design: Design) -> np.ndarray:
     return np.where(mw, design.catenary.encumbrance, 0.0)
 
 
-def design_lengths(mesh: Mesh, design: Design, vd: asm.VariantData) -> np.ndarray:
-    """Unstressed dropper lengths [m] that put the CW on the pre-sag targets at step 1."""
-    K = asm.stiffness(mesh, vd)
-    f = asm.gravity(mesh, design, vd)
+def design_lengths(mesh: Mesh, design: Design, vd: asm.VariantData, K: sp.csr_matrix | None = None,
+                   f: np.ndarray | None = None) -> np.ndarray:
+    """Unstressed dropper lengths [m] that put the CW on the pre-sag targets at step 1 (K and
+    f: the variant's asm.stiffness and asm.gravity, when already assembled)."""
+    K = asm.stiffness(mesh, vd) if K is None else K
+    f = asm.gravity(mesh, design, vd) if f is None else f
     fixed, fvals = mesh.fixed_dofs, _fixed_values(mesh, design)
     nd = len(mesh.dropper_nodes)
     cw_drop = dof(mesh.dropper_nodes, CW)
@@ -151,9 +153,10 @@ def step1(mesh: Mesh, design: Design, vd: asm.VariantData, lengths: np.ndarray,
 
 
 def step2(mesh: Mesh, design: Design, vd: asm.VariantData, y1: np.ndarray, e0: np.ndarray,
-          x0: float) -> tuple[np.ndarray, np.ndarray, float]:
-    """Pantograph pressed on at x0: returns (u2, y_panto, contact force)."""
-    K = asm.stiffness(mesh, vd)
+          x0: float, K: sp.csr_matrix | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+    """Pantograph pressed on at x0: returns (u2, y_panto, contact force). K: the variant's
+    asm.stiffness, when already assembled."""
+    K = asm.stiffness(mesh, vd) if K is None else K
     B = asm.dropper_incidence(mesh)
     n = asm.contact_vector(mesh, x0)
     y_cw0 = float(n @ y1)
