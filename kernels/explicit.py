@@ -18,7 +18,7 @@ import warp as wp
 
 from .elements import beam_stiffness_terms, chain_apply, contact_force, dropper_tension, hermite, locate, \
     steady_arm_force
-from .structs import DIVERGENCE_LIMIT, STATUS_DIVERGED, Model, Params, Record, State
+from .structs import CPU_OPTIONS_UNFUSED, DIVERGENCE_LIMIT, STATUS_DIVERGED, Model, Params, Record, State
 
 f64 = wp.float64
 
@@ -93,7 +93,7 @@ def explicit_kernel(lanes: int):
             if not wp.isfinite(y) or y > f64(DIVERGENCE_LIMIT):
                 s.status[v] = s.status[v] | STATUS_DIVERGED
 
-    @wp.kernel(module="unique", enable_backward=False)
+    @wp.kernel(module="unique", enable_backward=False, module_options=CPU_OPTIONS_UNFUSED)
     def explicit_steps(m: Model, p: Params, s: State, ps: Pack, r: Record, pack0: int, step0: int,
                        nsteps: int, dt: f64):
         """Advance packs pack0 + tid by up to `nsteps` steps of size dt [s] from step `step0`."""

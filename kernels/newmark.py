@@ -31,7 +31,7 @@ import warp as wp
 
 from .elements import (beam_mass_terms, beam_stiffness_terms, chain_apply, chain_diagonal, chain_upper,
                        contact_force, dropper_correction_solve, hermite, locate, steady_arm_force)
-from .structs import DIVERGENCE_LIMIT, STATUS_DIVERGED, STATUS_NOT_CONVERGED, Model, Params, Record, State
+from .structs import CPU_OPTIONS, DIVERGENCE_LIMIT, STATUS_DIVERGED, STATUS_NOT_CONVERGED, Model, Params, Record, State
 
 f64 = wp.float64
 
@@ -317,7 +317,7 @@ def newmark_kernel(lanes: int):
             if not wp.isfinite(y) or y > f64(DIVERGENCE_LIMIT):
                 s.status[v] = s.status[v] | STATUS_DIVERGED
 
-    @wp.kernel(module="unique", enable_backward=False)
+    @wp.kernel(module="unique", enable_backward=False, module_options=CPU_OPTIONS)
     def newmark_steps(m: Model, p: Params, f: Influence, s: State, ps: Pack, r: Record, pack0: int,
                       step0: int, nsteps: int, dt: f64, tol_w: f64, tol_f: f64, max_iter: int):
         """Advance packs pack0 + tid by up to `nsteps` Newmark steps of size dt [s]."""

@@ -12,6 +12,16 @@ import warp as wp
 
 f64 = wp.float64
 
+_CPU_FLAGS = ("-march=native -mprefer-vector-width=512 -mllvm=-inline-threshold=9000 "
+              "-mllvm=-inline-cold-callsite-threshold=3000")
+CPU_OPTIONS = {"optimization_level": 3, "cpu_compiler_flags": _CPU_FLAGS + " -ffp-contract=fast"}
+"""Module options of the Newmark kernel: -O3, 512-bit vectors (a pack of 8 float64 lanes) and
+multiply-adds fused; a test checks that every lane and the scalar kernel still do the same
+arithmetic, so a variant's result does not depend on its pack."""
+CPU_OPTIONS_UNFUSED = {"optimization_level": 3, "cpu_compiler_flags": _CPU_FLAGS}
+"""The same without fused multiply-adds: the explicit kernel's (with them, the vectoriser
+fused one lane of eight differently, and a variant's result depended on its lane)."""
+
 STATUS_DIVERGED = 1
 """A displacement became NaN or exceeded DIVERGENCE_LIMIT."""
 STATUS_NOT_CONVERGED = 2

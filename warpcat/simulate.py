@@ -228,8 +228,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         nsteps = np.minimum(nsteps, max_steps).astype(np.int32)
 
     newmark = integrator == "newmark"
-    if lanes is None:
-        lanes = LANES if np.count_nonzero(run_ok) > 1 else 1
+    if lanes is None:  # a lone Newmark variant runs scalar (the same arithmetic lane by lane)
+        lanes = LANES if (np.count_nonzero(run_ok) > 1 or not newmark) else 1
     order, npack = _layout(prep, run_ok, lanes)
     nslot = len(order)
     dev = get_device(device)

@@ -1,0 +1,67 @@
+"""Batch invariance and sharing: a variant's result does not depend on the batch around it,
+and what variants share is computed once."""
+
+import numpy as np
+import pytest
+
+from warpcat import model as mdl
+from warpcat.en50318 import force_statistics
+from warpcat.params import make_variants
+from warpcat.presets import preset
+from warpcat.simulate import run_batch
+
+
+def mixed_batch(nv: int = 64, seed: int = 3) -> dict:
+    """Speeds, tensions, dropper errors and pantograph data all varying, so the batch holds
+    several matrix groups, packs of different speeds and slack droppers."""
+    rng = np.random.default_rng(seed)
+    return {
+        "speed_kmh": rng.uniform(200.0, 300.0, nv),
+        "cw_tension": rng.choice([19000.0, 20000.0, 21000.0], nv),
+        "dropper_offset": rng.normal(0.0, 0.005, (nv, 90)),
+        "stage_stiffness": np.stack([rng.uniform(3800.0, 4600.0, nv), np.full(nv, 50.0)], axis=1),
+        "contact_stiffness": rng.uniform(4e4, 6e4, nv),
+    }
+
+
+@pytest.mark.parametrize("integrator", ["newmark", "explicit"])
+def test_a_variant_alone_and_in_a_mixed_batch_gives_the_same_result(integrator):
+    design = preset("en50318-2002")
+    ov = mixed_batch()
+    steps = 1500
+    batch = run_batch(design, ov, integrator=integrator, max_steps=steps)
+    assert all(batch.ran(v) for v in range(64))
+    for v in (0, 37, 63):
+        alone = run_batch(design, {k: a[v:v + 1] for k, a in ov.items()}, integrator=integrator, max_steps=steps)
+        n = alone.nrec(0)
+        assert alone.dt == batch.dt and n == batch.nrec(v) > 0
+        assert np.array_equal(alone.fc[0, :n], batch.fc[v, :n])
+        assert np.array_equal(alone.panto[0, :n], batch.panto[v, :n])
+        assert np.array_equal(alone.mast[0, :n], batch.mast[v, :n])
+        assert alone.n_loss[0] == batch.n_loss[v] and alone.max_iterations[0] == batch.max_iterations[v]
+        assert force_statistics(alone.fc[0, :n]) == force_statistics(batch.fc[v, :n])
+
+
+def test_dropper_variants_share_one_matrix_group_and_step2_comes_per_variant():
+    design = preset("en50318-2002")
+    rng = np.random.default_rng(1)
+    var = make_variants(design, 90, {"dropper_offset": rng.normal(0.0, 0.005, (12, 90)),
+                                     "speed_kmh": np.linspace(200, 300, 12)})
+    prep = mdl.prepare(design, var, "newmark", 8)
+    assert len(prep.group) == 1 and np.all(prep.groups == 0)
+    assert len(prep.y1) == 12 and len(prep.statics) == 12
+    # a speed change alone shares every table
+    var = make_variants(design, 90, {"speed_kmh": np.linspace(200, 300, 12)})
+    prep = mdl.prepare(design, var, "newmark", 8)
+    assert len(prep.group) == len(prep.y1) == len(prep.statics) == 1
+
+
+def test_explicit_step_comes_from_the_design_not_the_batch():
+    """A stiffer variant in the batch does not shrink the others' step; it is flagged when the
+    design's step is above its own limit, and the rest of the batch runs."""
+    design = preset("en50318-2002")
+    alone = run_batch(design, integrator="explicit", max_steps=5)
+    batch = run_batch(design, {"contact_stiffness": [5.0e4, 5.0e7]}, integrator="explicit", max_steps=5)
+    assert batch.dt == alone.dt
+    assert batch.ran(0) and not batch.ran(1)
+    assert "stability limit" in batch.messages[1] and "run.dt" in batch.messages[1]
