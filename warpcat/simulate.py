@@ -175,8 +175,9 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
 
     `overrides` maps parameter names of warpcat.params.PARAMETERS to one value per variant.
     `max_steps` caps the steps of every variant (benchmarks). `threads`: CPU threads (default
-    all cores). `lanes`: Newmark variants per pack (default LANES, 1 for a single variant);
-    results do not depend on it.
+    all cores). `lanes`: variants per pack (default LANES; Newmark batches under 2 LANES
+    variants run scalar, one variant a thread: that code does the same arithmetic, so a
+    variant's result does not depend on its batch).
     """
     init_warp()
     t_prep = time.perf_counter()
@@ -228,8 +229,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         nsteps = np.minimum(nsteps, max_steps).astype(np.int32)
 
     newmark = integrator == "newmark"
-    if lanes is None:  # a lone Newmark variant runs scalar (the same arithmetic lane by lane)
-        lanes = LANES if (np.count_nonzero(run_ok) > 1 or not newmark) else 1
+    if lanes is None:  # small Newmark batches run scalar, a variant a thread (the same arithmetic)
+        lanes = LANES if (np.count_nonzero(run_ok) >= 2 * LANES or not newmark) else 1
     order, npack = _layout(prep, run_ok, lanes)
     nslot = len(order)
     dev = get_device(device)
