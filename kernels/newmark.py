@@ -7,7 +7,8 @@ dropper j when it is slack (load vector q_j = e_cw - e_mw at its node), f_c the 
 force and n the CW shape vector at the pantograph. The linear part is one pass over the
 mesh each way, shared by the lanes of a pack:
 
-1. right-hand side r from (u, v, a), fused with the forward substitution y = L^-1 r;
+1. right-hand side r = M (a0 u + a2 v + a) + C (a1 u + v) from the assembled band rows of M
+   and K, fused with the forward substitution y = L^-1 r;
 2. backward substitution w0 = L^-T D^-1 y, fused with the Newmark update as if w = w0.
 
 The nonlinear part lives on a small set of unknowns, resolved lane by lane: the dropper
@@ -29,8 +30,8 @@ import functools
 
 import warp as wp
 
-from .elements import (beam_mass_terms, beam_stiffness_terms, chain_apply, chain_diagonal, chain_upper,
-                       contact_force, dropper_correction_solve, hermite, locate, steady_arm_force)
+from .elements import (chain_apply, chain_diagonal, chain_upper, contact_force, dropper_correction_solve,
+                       hermite, locate)
 from .structs import CPU_OPTIONS, DIVERGENCE_LIMIT, STATUS_DIVERGED, STATUS_NOT_CONVERGED, Model, Params, Record, State
 
 f64 = wp.float64
@@ -52,11 +53,18 @@ class Influence:
     """Droppers i with |i - j| <= R can couple: G has 2 R + 1 diagonals, shape (ngroup,)."""
     g: wp.array3d(dtype=f64)
     """G[g, j, k] = q_(j - R + k)^T t_j [m/N], shape (ngroup, ndropper, >= 2 R + 1)."""
+    mass: wp.array3d(dtype=f64)
+    """Consistent mass with the point masses, mass[g, i, k] = M[i, i - 5 + k], zero rows on the
+    held dofs [kg, kg m, kg m^2], shape (ngroup, ndof, 11)."""
+    stiffness: wp.array3d(dtype=f64)
+    """The same for K (beam and steady arm, for C = alpha M + beta K) [N/m, N, N m], shape
+    (ngroup, ndof, 11), or (1, 1, 11) when beta = 0."""
 
 
 @functools.cache
-def newmark_kernel(lanes: int):
-    """The Newmark kernel and its pack-state struct for packs of `lanes` variants."""
+def newmark_kernel(lanes: int, damped: bool = False):
+    """The Newmark kernel and its pack-state struct for packs of `lanes` variants; `damped`:
+    with the stiffness-proportional damping term (beta > 0) in the right-hand side."""
     vec = wp.types.vector(length=lanes, dtype=f64)
 
     @wp.struct
@@ -83,6 +91,17 @@ def newmark_kernel(lanes: int):
         """Work: n^T t_j, the CW under the pantograph per unit c_j [m/N], shape (nv, ndropper)."""
         z: wp.array2d(dtype=f64)
         """Work: the contact window, forward then final values, shape (nv, 2 nz)."""
+
+    @wp.func
+    def band_row(b: wp.array3d(dtype=f64), g: int, i: int, x0: vec, x1: vec, x2: vec, x3: vec, x4: vec,
+                 x5: vec, x6: vec, x7: vec, x8: vec, x9: vec, x10: vec) -> vec:
+        """sum_k b[g, i, k] x_k, summed as a tree (a short dependency chain)."""
+        s01 = b[g, i, 0] * x0 + b[g, i, 1] * x1
+        s23 = b[g, i, 2] * x2 + b[g, i, 3] * x3
+        s45 = b[g, i, 4] * x4 + b[g, i, 5] * x5
+        s67 = b[g, i, 6] * x6 + b[g, i, 7] * x7
+        s89 = b[g, i, 8] * x8 + b[g, i, 9] * x9
+        return ((s01 + s23) + (s45 + s67)) + (s89 + b[g, i, 10] * x10)
 
     @wp.func
     def get(x: wp.array2d(dtype=vec), pk: int, i: int, l: int) -> f64:
@@ -325,12 +344,6 @@ def newmark_kernel(lanes: int):
         grp = ps.group[pk]
         nel = m.x.shape[0] - 1
         ndof = 4 * (nel + 1)
-        T_cw = p.tension[grp, 0]
-        T_mw = p.tension[grp, 1]
-        rho_cw = p.density[grp, 0]
-        rho_mw = p.density[grp, 1]
-        EI_cw = p.bending[grp, 0]
-        EI_mw = p.bending[grp, 1]
         a0 = f64(4.0) / (dt * dt)
         a1 = f64(2.0) / dt
         a2 = f64(4.0) / dt
@@ -339,93 +352,84 @@ def newmark_kernel(lanes: int):
         cm_v = a2 + p.alpha
         ck_u = p.beta * a1
         ck_v = p.beta
-        stiff = p.beta != f64(0.0)
         zero = vec()
         last = wp.min(step0 + nsteps, ps.nsteps[pk])
         for step in range(step0, last):
-            # pass 1: right-hand side node by node, fused with y = L^-1 rhs
-            carry0 = zero
-            carry1 = zero
-            carry2 = zero
-            carry3 = zero
+            # pass 1: rhs_i = sum_k M[i, i-5+k] z_(i-5+k) (+ K zk when beta > 0), z = cm_u u + cm_v v + a,
+            # zk = ck_u u + ck_v v, row by row on a sliding window of 11 rows, fused with y = L^-1 rhs
+            z0 = zero
+            z1 = zero
+            z2 = zero
+            z3 = zero
+            z4 = zero
+            z5 = zero
+            z6 = cm_u * ps.u[pk, 0] + cm_v * ps.v[pk, 0] + ps.a[pk, 0]
+            z7 = cm_u * ps.u[pk, 1] + cm_v * ps.v[pk, 1] + ps.a[pk, 1]
+            z8 = cm_u * ps.u[pk, 2] + cm_v * ps.v[pk, 2] + ps.a[pk, 2]
+            z9 = cm_u * ps.u[pk, 3] + cm_v * ps.v[pk, 3] + ps.a[pk, 3]
+            z10 = cm_u * ps.u[pk, 4] + cm_v * ps.v[pk, 4] + ps.a[pk, 4]
+            k0 = zero
+            k1 = zero
+            k2 = zero
+            k3 = zero
+            k4 = zero
+            k5 = zero
+            k6 = zero
+            k7 = zero
+            k8 = zero
+            k9 = zero
+            k10 = zero
+            if wp.static(damped):
+                k6 = ck_u * ps.u[pk, 0] + ck_v * ps.v[pk, 0]
+                k7 = ck_u * ps.u[pk, 1] + ck_v * ps.v[pk, 1]
+                k8 = ck_u * ps.u[pk, 2] + ck_v * ps.v[pk, 2]
+                k9 = ck_u * ps.u[pk, 3] + ck_v * ps.v[pk, 3]
+                k10 = ck_u * ps.u[pk, 4] + ck_v * ps.v[pk, 4]
             y1 = zero
             y2 = zero
             y3 = zero
             y4 = zero
             y5 = zero
-            for k in range(nel + 1):
-                i0 = 4 * k
-                r0 = carry0
-                r1 = carry1
-                r2 = carry2
-                r3 = carry3
-                if k < nel:
-                    h = m.x[k + 1] - m.x[k]
-                    for wire in range(2):
-                        j = i0 + 2 * wire
-                        rho = rho_cw
-                        EI = EI_cw
-                        T = T_cw
-                        if wire == 1:
-                            rho = rho_mw
-                            EI = EI_mw
-                            T = T_mw
-                        uw1 = ps.u[pk, j]
-                        ut1 = ps.u[pk, j + 1]
-                        uw2 = ps.u[pk, j + 4]
-                        ut2 = ps.u[pk, j + 5]
-                        vw1 = ps.v[pk, j]
-                        vt1 = ps.v[pk, j + 1]
-                        vw2 = ps.v[pk, j + 4]
-                        vt2 = ps.v[pk, j + 5]
-                        f1, m1, f2, m2 = beam_mass_terms(h, rho, cm_u * uw1 + cm_v * vw1 + ps.a[pk, j],
-                                                         cm_u * ut1 + cm_v * vt1 + ps.a[pk, j + 1],
-                                                         cm_u * uw2 + cm_v * vw2 + ps.a[pk, j + 4],
-                                                         cm_u * ut2 + cm_v * vt2 + ps.a[pk, j + 5])
-                        if stiff:
-                            g1, n1, g2, n2 = beam_stiffness_terms(h, EI, T, ck_u * uw1 + ck_v * vw1,
-                                                                  ck_u * ut1 + ck_v * vt1,
-                                                                  ck_u * uw2 + ck_v * vw2,
-                                                                  ck_u * ut2 + ck_v * vt2)
-                            f1 = f1 + g1
-                            m1 = m1 + n1
-                            f2 = f2 + g2
-                            m2 = m2 + n2
-                        if wire == 0:
-                            r0 = r0 + f1
-                            r1 = r1 + m1
-                            carry0 = f2
-                            carry1 = m2
-                        else:
-                            r2 = r2 + f1
-                            r3 = r3 + m1
-                            carry2 = f2
-                            carry3 = m2
-                pm = p.point_mass[grp, i0]
-                r0 = r0 + pm * (cm_u * ps.u[pk, i0] + cm_v * ps.v[pk, i0] + ps.a[pk, i0])
-                pm = p.point_mass[grp, i0 + 2]
-                r2 = r2 + pm * (cm_u * ps.u[pk, i0 + 2] + cm_v * ps.v[pk, i0 + 2] + ps.a[pk, i0 + 2])
-                if stiff and m.steady_arm[k] != 0:  # the restraint's share of C = beta K
-                    r0 = r0 - steady_arm_force(p.k_sa, f64(1.0)) * (ck_u * ps.u[pk, i0] + ck_v * ps.v[pk, i0])
-                for jj in range(4):
-                    i = i0 + jj
-                    rr = r0
-                    if jj == 1:
-                        rr = r1
-                    elif jj == 2:
-                        rr = r2
-                    elif jj == 3:
-                        rr = r3
-                    if m.fixed[i] != 0:
-                        rr = zero
-                    yi = rr - f.band[grp, i, 5] * y5 - f.band[grp, i, 4] * y4 - f.band[grp, i, 3] * y3 \
-                        - f.band[grp, i, 2] * y2 - f.band[grp, i, 1] * y1
-                    ps.y[pk, i] = yi
-                    y5 = y4
-                    y4 = y3
-                    y3 = y2
-                    y2 = y1
-                    y1 = yi
+            for i in range(ndof):
+                z0 = z1
+                z1 = z2
+                z2 = z3
+                z3 = z4
+                z4 = z5
+                z5 = z6
+                z6 = z7
+                z7 = z8
+                z8 = z9
+                z9 = z10
+                z10 = zero
+                if i + 5 < ndof:
+                    z10 = cm_u * ps.u[pk, i + 5] + cm_v * ps.v[pk, i + 5] + ps.a[pk, i + 5]
+                # summed as a tree: the rows' chains overlap instead of queueing on one accumulator
+                ri = band_row(f.mass, grp, i, z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
+                if wp.static(damped):
+                    k0 = k1
+                    k1 = k2
+                    k2 = k3
+                    k3 = k4
+                    k4 = k5
+                    k5 = k6
+                    k6 = k7
+                    k7 = k8
+                    k8 = k9
+                    k9 = k10
+                    k10 = zero
+                    if i + 5 < ndof:
+                        k10 = ck_u * ps.u[pk, i + 5] + ck_v * ps.v[pk, i + 5]
+                    ri = ri + band_row(f.stiffness, grp, i, k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10)
+                older = (f.band[grp, i, 5] * y5 + f.band[grp, i, 4] * y4) \
+                    + (f.band[grp, i, 3] * y3 + f.band[grp, i, 2] * y2)
+                yi = (ri - older) - f.band[grp, i, 1] * y1
+                ps.y[pk, i] = yi
+                y5 = y4
+                y4 = y3
+                y3 = y2
+                y2 = y1
+                y1 = yi
             # pass 2: w0 = L^-T D^-1 y, fused with the Newmark update
             w1 = zero
             w2 = zero
@@ -436,8 +440,9 @@ def newmark_kernel(lanes: int):
                 i = ndof - 1 - ii
                 wi = ps.y[pk, i] * f.band[grp, i, 0]
                 if i + 5 < ndof:
-                    wi = wi - f.band[grp, i + 5, 5] * w5 - f.band[grp, i + 4, 4] * w4 \
-                        - f.band[grp, i + 3, 3] * w3 - f.band[grp, i + 2, 2] * w2 - f.band[grp, i + 1, 1] * w1
+                    older = (f.band[grp, i + 5, 5] * w5 + f.band[grp, i + 4, 4] * w4) \
+                        + (f.band[grp, i + 3, 3] * w3 + f.band[grp, i + 2, 2] * w2)
+                    wi = (wi - older) - f.band[grp, i + 1, 1] * w1
                 else:
                     for mm in range(1, 5):
                         if i + mm < ndof:

@@ -158,11 +158,40 @@ def bench(design=None, batches: list[int] | None = None, steps: int = 200, devic
                            "dt_s": src["dt_s"], "full_run_steps": full, "setup_s": setup,
                            "time_loop_s": loop, "total_s": setup + loop, "projected": True})
 
+    ceiling = _ceiling(design, rows, log) if (dev.is_cpu and "newmark" in integrators) else None
     return {"format": FORMAT, "device": f"{dev.alias} ({dev.name})", "steps": steps, "threads": threads,
+            "ceiling": ceiling,
             "cpu_count": os.cpu_count(), "batches": batches, "cases": cases, "integrators": integrators,
             "monte_carlo": {"sigma_m": MONTE_CARLO_SIGMA_M, "seed": MONTE_CARLO_SEED,
                             "speed_kmh": MONTE_CARLO_SPEED_KMH},
             "reference": ref, "rows": rows, "projection": projection}
+
+
+def _ceiling(design, rows: list[dict], log) -> dict | None:
+    """The plain-C Newmark step (warpcat.ceiling, gcc -O3 -march=native) on one core, scalar and
+    in packs of 8, next to the Warp kernel's per-core time in the same run (a batch's wall time
+    times its threads, over its variant-steps): the largest speed-spread batch and one variant."""
+    from . import ceiling
+    from .model import DEFAULT_ELEMENTS, DEFAULT_NEWMARK_DT
+    if ceiling.unavailable() is not None:
+        return None
+    nm = [r for r in rows if r["integrator"] == "newmark" and r["case"] == "speed-spread" and r["variant_steps_per_s"]]
+    if not nm:
+        return None
+    out = {}
+    for lanes, row in ((8, max(nm, key=lambda r: r["batch"])), (1, min(nm, key=lambda r: r["batch"]))):
+        c = ceiling.measure(design, elements=DEFAULT_ELEMENTS["newmark"], dt=DEFAULT_NEWMARK_DT, lanes=lanes)
+        warp_ns = 1e9 * (row["threads"] or 1) / row["variant_steps_per_s"]
+        out[f"lanes_{lanes}"] = {
+            "c_ns_per_variant_step": c["ns_per_variant_step"], "warp_ns_per_variant_step": warp_ns,
+            "warp_batch": row["batch"], "warp_share_of_c": c["ns_per_variant_step"] / warp_ns,
+            "flops_per_variant_step": c["flops_per_variant_step"],
+            "bytes_per_variant_step": c["bytes_per_variant_step"],
+            "c_share_of_peak": c["share_of_peak"],
+            "warp_share_of_peak": c["flops_per_variant_step"] / warp_ns / c["fma_peak_gflops"],
+            "fma_peak_gflops": c["fma_peak_gflops"], "compiler": c["compiler"], "flags": c["flags"]}
+        log(f"bench: C ceiling, {lanes} lanes: {c['ns_per_variant_step']:.0f} ns per variant-step")
+    return out
 
 
 def _num(x, spec: str) -> str:
@@ -206,6 +235,20 @@ def render(data: dict) -> str:
         for p in data["projection"]:
             lines.append(f"| {p['integrator']} | {p['batch']} | {p['from_batch']} | {p['full_run_steps']} | "
                          f"{p['setup_s']:.0f} | {p['time_loop_s']:.0f} | {_duration(p['total_s'])} |")
+    if data.get("ceiling"):
+        ch = ["lanes", "flops / variant-step", "bytes / variant-step", "C ns / variant-step",
+              "Warp ns / variant-step (batch)", "Warp / C", "C / peak", "Warp / peak"]
+        c0 = next(iter(data["ceiling"].values()))
+        lines += ["", f"Ceiling: the same Newmark step in plain C ({c0['compiler']}, `{c0['flags']}`) on one "
+                      f"core; fp64 FMA peak measured {c0['fma_peak_gflops']:.1f} GFLOP/s per core. Warp: "
+                      "wall time x threads / variant-steps of the batch named. Flops and bytes are the C "
+                      "step's (rhs + forward pass, backward pass + update, contact window); the Warp kernel "
+                      "also resolves droppers and contact lane by lane.", "",
+                  "| " + " | ".join(ch) + " |", "|" + "---|" * len(ch)]
+        for k, c in data["ceiling"].items():
+            lines.append(f"| {k.split('_')[1]} | {c['flops_per_variant_step']:.3g} | {c['bytes_per_variant_step']:.3g} | "
+                         f"{c['c_ns_per_variant_step']:.0f} | {c['warp_ns_per_variant_step']:.0f} ({c['warp_batch']}) | "
+                         f"{c['warp_share_of_c']:.2f} | {c['c_share_of_peak']:.2f} | {c['warp_share_of_peak']:.2f} |")
     return "\n".join(lines)
 
 

@@ -78,9 +78,24 @@ def group_influence(mesh: Mesh, A: sp.csr_matrix) -> GroupInfluence:
     return GroupInfluence(window=W, t=t, reach=reach, g=g)
 
 
-def device_influence(mesh: Mesh, matrices: list[sp.csr_matrix], device):
+def band_rows(mesh: Mesh, A: sp.spmatrix, p: int = HALF_BANDWIDTH) -> np.ndarray:
+    """Rows of a banded matrix: out[i, k] = A[i, i - p + k], zero outside the matrix and on the
+    rows of the held dofs (their right-hand side is zero), shape (ndof, 2 p + 1)."""
+    C = A.tocoo()
+    off = C.col - C.row + p
+    if np.any(np.abs(C.col - C.row) > p):
+        raise ValueError(f"matrix bandwidth exceeds {p}")
+    out = np.zeros((A.shape[0], 2 * p + 1))
+    np.add.at(out, (C.row, off), C.data)
+    out[mesh.fixed_dofs] = 0.0
+    return out
+
+
+def device_influence(mesh: Mesh, matrices: list[sp.csr_matrix], masses: list[sp.spmatrix],
+                     stiffnesses: list[sp.spmatrix] | None, device):
     """The kernel's Influence struct for the step matrices of the matrix groups: the band
-    factor (1/D on the diagonal) and the responses, padded to the widest group."""
+    factor (1/D on the diagonal), the responses (padded to the widest group) and the band
+    rows of M and K (K only when stiffness-proportional damping needs it)."""
     from .kernels.banded import ldlt_factor
     from .kernels.newmark import Influence
     from .model import to_band
@@ -104,4 +119,7 @@ def device_influence(mesh: Mesh, matrices: list[sp.csr_matrix], device):
     f.t = wp.array(t, dtype=wp.float64, device=device)
     f.reach = wp.array(np.array([i.reach for i in infl], dtype=np.int32), dtype=int, device=device)
     f.g = wp.array(g, dtype=wp.float64, device=device)
+    f.mass = wp.array(np.stack([band_rows(mesh, M) for M in masses]), dtype=wp.float64, device=device)
+    f.stiffness = wp.array(np.stack([band_rows(mesh, K) for K in stiffnesses]) if stiffnesses
+                           else np.zeros((1, 1, 2 * HALF_BANDWIDTH + 1)), dtype=wp.float64, device=device)
     return f, max(i.window for i in infl)

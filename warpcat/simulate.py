@@ -268,8 +268,10 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     if newmark:
         from .influence import device_influence
         from .kernels.newmark import newmark_kernel
-        vec, Pack, newmark_steps = newmark_kernel(lanes)
-        infl, wmax = device_influence(mesh, [mdl.newmark_matrix(prep, g, dt) for g in range(len(prep.group))], dev)
+        vec, Pack, newmark_steps = newmark_kernel(lanes, design.catenary.damping.beta != 0)
+        infl, wmax = device_influence(mesh, [mdl.newmark_matrix(prep, g, dt) for g in range(len(prep.group))],
+                                      [g.M for g in prep.group],
+                                      [g.K for g in prep.group] if design.catenary.damping.beta != 0 else None, dev)
         nd = len(mesh.dropper_nodes)
         ps = Pack()
         ps.u = wp.array(packed, dtype=vec, device=dev)
