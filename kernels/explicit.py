@@ -4,9 +4,9 @@ variants of one matrix group.
 Leapfrog form: a_n = M^-1 (f(u_n, v_{n-1/2})) - alpha v_{n-1/2}; v_{n+1/2} = v_{n-1/2} + dt a_n;
 u_{n+1} = u_n + dt v_{n+1/2}. Stiffness-proportional damping enters as K (u + beta v).
 
-One pass over the mesh per step, node by node, shared by the lanes of a pack: each element's
-forces are computed once from the old state (the half for the next node carried), the
-droppers' at their nodes, and the node is updated as soon as its force is complete. The
+One pass over the mesh per step, row by row, shared by the lanes of a pack: the beam and
+steady-arm forces from the assembled band rows of K on a sliding window of the old state,
+the droppers' at their rows, and each row updated as soon as its force is complete. The
 contact force of each lane (computed from the old state before the pass) acts on the four
 dofs of that lane's element; since the update is linear in the force it is added after the
 pass, lane by lane: v += dt F / m, u += dt^2 F / m.
@@ -16,8 +16,7 @@ import functools
 
 import warp as wp
 
-from .elements import beam_stiffness_terms, chain_apply, contact_force, dropper_tension, hermite, locate, \
-    steady_arm_force
+from .elements import chain_apply, contact_force, dropper_tension, hermite, locate
 from .structs import CPU_OPTIONS_UNFUSED, DIVERGENCE_LIMIT, STATUS_DIVERGED, Model, Params, Record, State
 
 f64 = wp.float64
@@ -54,6 +53,17 @@ def explicit_kernel(lanes: int):
         t = x[pk, i]
         t[l] = t[l] + d
         x[pk, i] = t
+
+    @wp.func
+    def band_row(b: wp.array3d(dtype=f64), g: int, i: int, x0: vec, x1: vec, x2: vec, x3: vec, x4: vec,
+                 x5: vec, x6: vec, x7: vec, x8: vec, x9: vec, x10: vec) -> vec:
+        """sum_k b[g, i, k] x_k, summed as a tree (a short dependency chain)."""
+        s01 = b[g, i, 0] * x0 + b[g, i, 1] * x1
+        s23 = b[g, i, 2] * x2 + b[g, i, 3] * x3
+        s45 = b[g, i, 4] * x4 + b[g, i, 5] * x5
+        s67 = b[g, i, 6] * x6 + b[g, i, 7] * x7
+        s89 = b[g, i, 8] * x8 + b[g, i, 9] * x9
+        return ((s01 + s23) + (s45 + s67)) + (s89 + b[g, i, 10] * x10)
 
     @wp.func
     def dropper_change(kd: f64, e0: vec, s: vec) -> vec:
@@ -99,12 +109,8 @@ def explicit_kernel(lanes: int):
         """Advance packs pack0 + tid by up to `nsteps` steps of size dt [s] from step `step0`."""
         pk = pack0 + wp.tid()
         grp = ps.group[pk]
-        nel = m.x.shape[0] - 1
+        ndof = 4 * m.x.shape[0]
         ns = s.yp.shape[1]
-        T_cw = p.tension[grp, 0]
-        T_mw = p.tension[grp, 1]
-        EI_cw = p.bending[grp, 0]
-        EI_mw = p.bending[grp, 1]
         kd = p.k_d[grp]
         beta = p.beta
         zero = vec()
@@ -120,64 +126,53 @@ def explicit_kernel(lanes: int):
                 h = m.x[e + 1] - m.x[e]
                 n = hermite((xp - m.x[e]) / h, h)
                 ps.fc[v] = contact_force(p.k_c[v % p.k_c.shape[0]], s.yp[v, 0] - cw_height(m, p, ps, pk, l, v, e, n))
-            # one pass: forces node by node, each node updated once its force is complete
-            c0 = zero
-            c1 = zero
-            c2 = zero
-            c3 = zero
+            # one pass, row by row: f_i = -sum_k K[i, i-5+k] z_(i-5+k) (z = u + beta v, old values on a
+            # sliding window of 11 rows) plus the droppers; each row updated as soon as its force is complete
+            w0 = zero
+            w1 = zero
+            w2 = zero
+            w3 = zero
+            w4 = zero
+            w5 = zero
+            w6 = ps.u[pk, 0] + beta * ps.v[pk, 0]
+            w7 = ps.u[pk, 1] + beta * ps.v[pk, 1]
+            w8 = ps.u[pk, 2] + beta * ps.v[pk, 2]
+            w9 = ps.u[pk, 3] + beta * ps.v[pk, 3]
+            w10 = ps.u[pk, 4] + beta * ps.v[pk, 4]
             nd = int(0)
-            for k in range(nel + 1):
-                i0 = 4 * k
-                f0 = c0
-                f1 = c1
-                f2 = c2
-                f3 = c3
-                if k < nel:
-                    h = m.x[k + 1] - m.x[k]
-                    for wire in range(2):
-                        j = i0 + 2 * wire
-                        EI = EI_cw
-                        T = T_cw
-                        if wire == 1:
-                            EI = EI_mw
-                            T = T_mw
-                        g1, n1, g2, n2 = beam_stiffness_terms(h, EI, T, ps.u[pk, j] + beta * ps.v[pk, j],
-                                                              ps.u[pk, j + 1] + beta * ps.v[pk, j + 1],
-                                                              ps.u[pk, j + 4] + beta * ps.v[pk, j + 4],
-                                                              ps.u[pk, j + 5] + beta * ps.v[pk, j + 5])
-                        if wire == 0:
-                            f0 = f0 - g1
-                            f1 = f1 - n1
-                            c0 = -g2
-                            c1 = -n2
-                        else:
-                            f2 = f2 - g1
-                            f3 = f3 - n1
-                            c2 = -g2
-                            c3 = -n2
-                if p.k_sa > f64(0.0) and m.steady_arm[k] != 0:
-                    f0 = f0 + steady_arm_force(p.k_sa, f64(1.0)) * (ps.u[pk, i0] + beta * ps.v[pk, i0])
-                if nd < m.dropper_node.shape[0]:
-                    if m.dropper_node[nd] == k:
-                        df = dropper_change(kd, ps.e0[pk, nd], ps.u[pk, i0 + 2] - ps.u[pk, i0])
-                        f0 = f0 + df
-                        f2 = f2 - df
-                        nd += 1
-                for jj in range(4):
-                    i = i0 + jj
-                    if m.fixed[i] == 0:
-                        fi = f0
-                        if jj == 1:
-                            fi = f1
-                        elif jj == 2:
-                            fi = f2
-                        elif jj == 3:
-                            fi = f3
-                        mi = p.lumped_mass[grp, i]
-                        vi = ps.v[pk, i]
-                        vi = vi + dt * (fi / mi - p.alpha * vi)
-                        ps.v[pk, i] = vi
-                        ps.u[pk, i] = ps.u[pk, i] + dt * vi
+            nd_all = m.dropper_node.shape[0]
+            next_cw = int(-1)
+            if nd_all > 0:
+                next_cw = 4 * m.dropper_node[0]
+            pending = zero
+            for i in range(ndof):
+                w0 = w1
+                w1 = w2
+                w2 = w3
+                w3 = w4
+                w4 = w5
+                w5 = w6
+                w6 = w7
+                w7 = w8
+                w8 = w9
+                w9 = w10
+                w10 = zero
+                if i + 5 < ndof:
+                    w10 = ps.u[pk, i + 5] + beta * ps.v[pk, i + 5]
+                fi = -band_row(p.stiffness, grp, i, w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10)
+                if i == next_cw:  # a dropper's CW dof; its MW dof is two rows on
+                    pending = dropper_change(kd, ps.e0[pk, nd], ps.u[pk, i + 2] - ps.u[pk, i])
+                    fi = fi + pending
+                elif i == next_cw + 2:
+                    fi = fi - pending
+                    nd += 1
+                    next_cw = -1
+                    if nd < nd_all:
+                        next_cw = 4 * m.dropper_node[nd]
+                vi = ps.v[pk, i]
+                vi = vi + p.moving[i] * dt * (fi / p.lumped_mass[grp, i] - p.alpha * vi)
+                ps.v[pk, i] = vi
+                ps.u[pk, i] = ps.u[pk, i] + p.moving[i] * dt * vi
             # lane by lane: the contact on the catenary and the head, the pantograph, the recorder
             for l in range(lanes):
                 v = pk * lanes + l

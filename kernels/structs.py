@@ -76,6 +76,11 @@ class Params:
     """Point masses on dofs (steady arms, clamps) [kg], shape (ngroup, ndof)."""
     lumped_mass: wp.array2d(dtype=f64)
     """Explicit: HRZ-lumped diagonal mass incl. point masses [kg, kg m^2], shape (ngroup, ndof)."""
+    stiffness: wp.array3d(dtype=f64)
+    """Explicit: band rows of K (beam and steady arm), stiffness[g, i, k] = K[i, i - 5 + k]
+    [N/m, N, N m], shape (ngroup, ndof, 11) (Newmark: (1, 1, 11))."""
+    moving: wp.array(dtype=f64)
+    """1 for dofs that move, 0 for the held ones, shape (ndof,)."""
     stage_m: wp.array2d(dtype=f64)
     """Pantograph stage masses [kg], head first, shape (1 or nv, nstage)."""
     stage_k: wp.array2d(dtype=f64)

@@ -78,16 +78,17 @@ def group_influence(mesh: Mesh, A: sp.csr_matrix) -> GroupInfluence:
     return GroupInfluence(window=W, t=t, reach=reach, g=g)
 
 
-def band_rows(mesh: Mesh, A: sp.spmatrix, p: int = HALF_BANDWIDTH) -> np.ndarray:
-    """Rows of a banded matrix: out[i, k] = A[i, i - p + k], zero outside the matrix and on the
-    rows of the held dofs (their right-hand side is zero), shape (ndof, 2 p + 1)."""
+def band_rows(mesh: Mesh, A: sp.spmatrix, p: int = HALF_BANDWIDTH, keep_fixed: bool = False) -> np.ndarray:
+    """Rows of a banded matrix: out[i, k] = A[i, i - p + k], zero outside the matrix and (unless
+    keep_fixed) on the rows of the held dofs (their right-hand side is zero), shape (ndof, 2 p + 1)."""
     C = A.tocoo()
     off = C.col - C.row + p
     if np.any(np.abs(C.col - C.row) > p):
         raise ValueError(f"matrix bandwidth exceeds {p}")
     out = np.zeros((A.shape[0], 2 * p + 1))
     np.add.at(out, (C.row, off), C.data)
-    out[mesh.fixed_dofs] = 0.0
+    if not keep_fixed:
+        out[mesh.fixed_dofs] = 0.0
     return out
 
 

@@ -19,6 +19,7 @@ from . import assembly as asm
 from . import laws
 from .kernels import structs as ks
 from .errors import DesignError, SolveError
+from .influence import band_rows
 from .mesh import CW, HALF_BANDWIDTH, Mesh, build_mesh, dof
 from .params import Variants
 from .spec import Design
@@ -311,7 +312,13 @@ def device_params(prep: Prepared, order: np.ndarray, device) -> ks.Params:
     p.e0 = arr(prep.e0)
     p.y1 = arr(prep.y1)
     p.point_mass = arr(np.stack([g.point_mass for g in grp]))
-    p.lumped_mass = arr(np.stack([g.lumped for g in grp]) if prep.integrator == "explicit" else np.ones((1, 1)))
+    explicit = prep.integrator == "explicit"
+    p.lumped_mass = arr(np.stack([g.lumped for g in grp]) if explicit else np.ones((1, 1)))
+    p.stiffness = arr(np.stack([band_rows(prep.mesh, g.K, keep_fixed=True) for g in grp]) if explicit
+                      else np.zeros((1, 1, 11)))
+    moving = np.ones(prep.mesh.ndof)
+    moving[prep.mesh.fixed_dofs] = 0.0
+    p.moving = arr(moving)
     p.stage_m = arr(per_variant("stage_mass"))
     p.stage_k = arr(per_variant("stage_stiffness"))
     p.stage_r = arr(per_variant("stage_damping"))
