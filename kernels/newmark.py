@@ -72,13 +72,13 @@ def newmark_kernel(lanes: int, damped: bool = False):
         """Catenary state of the packs, neighbouring variants side by side in a vector."""
 
         u: wp.array2d(dtype=vec)
-        """Displacement from step 1 [m, rad], shape (npack, ndof)."""
+        """Displacement from step 1 [m, rad], shape (npack, ndof); during a step's passes the
+        forward-substituted right-hand side y."""
         v: wp.array2d(dtype=vec)
-        """Velocity [m/s, rad/s], shape (npack, ndof)."""
+        """Velocity [m/s, rad/s], shape (npack, ndof); during the passes P = a1 u + v."""
         a: wp.array2d(dtype=vec)
-        """Acceleration [m/s^2, rad/s^2], shape (npack, ndof)."""
-        y: wp.array2d(dtype=vec)
-        """Work: forward-substituted right-hand side, shape (npack, ndof)."""
+        """Acceleration [m/s^2, rad/s^2], shape (npack, ndof); during the passes
+        Q = a0 (u + dt v) + a, so that the update is v = a1 w - P, a = a0 w - Q."""
         group: wp.array(dtype=int)
         """Matrix group of each pack (all its lanes share it), shape (npack,)."""
         nsteps: wp.array(dtype=int)
@@ -102,6 +102,17 @@ def newmark_kernel(lanes: int, damped: bool = False):
         s67 = b[g, i, 6] * x6 + b[g, i, 7] * x7
         s89 = b[g, i, 8] * x8 + b[g, i, 9] * x9
         return ((s01 + s23) + (s45 + s67)) + (s89 + b[g, i, 10] * x10)
+
+    @wp.func
+    def take_row(ps: Pack, pk: int, i: int, cm_u: f64, cm_v: f64, a0: f64, a1: f64, dt: f64) -> vec:
+        """z_i = cm_u u + cm_v v + a of row i, leaving P = a1 u + v and Q = a0 (u + dt v) + a in
+        its v and a (all the update needs of the old state)."""
+        u = ps.u[pk, i]
+        v = ps.v[pk, i]
+        a = ps.a[pk, i]
+        ps.v[pk, i] = a1 * u + v
+        ps.a[pk, i] = a0 * (u + dt * v) + a
+        return cm_u * u + cm_v * v + a
 
     @wp.func
     def get(x: wp.array2d(dtype=vec), pk: int, i: int, l: int) -> f64:
@@ -356,18 +367,8 @@ def newmark_kernel(lanes: int, damped: bool = False):
         last = wp.min(step0 + nsteps, ps.nsteps[pk])
         for step in range(step0, last):
             # pass 1: rhs_i = sum_k M[i, i-5+k] z_(i-5+k) (+ K zk when beta > 0), z = cm_u u + cm_v v + a,
-            # zk = ck_u u + ck_v v, row by row on a sliding window of 11 rows, fused with y = L^-1 rhs
-            z0 = zero
-            z1 = zero
-            z2 = zero
-            z3 = zero
-            z4 = zero
-            z5 = zero
-            z6 = cm_u * ps.u[pk, 0] + cm_v * ps.v[pk, 0] + ps.a[pk, 0]
-            z7 = cm_u * ps.u[pk, 1] + cm_v * ps.v[pk, 1] + ps.a[pk, 1]
-            z8 = cm_u * ps.u[pk, 2] + cm_v * ps.v[pk, 2] + ps.a[pk, 2]
-            z9 = cm_u * ps.u[pk, 3] + cm_v * ps.v[pk, 3] + ps.a[pk, 3]
-            z10 = cm_u * ps.u[pk, 4] + cm_v * ps.v[pk, 4] + ps.a[pk, 4]
+            # zk = ck_u u + ck_v v, row by row on a sliding window of 11 rows, fused with y = L^-1 rhs.
+            # In place: a row's (u, v, a) become (y, P, Q) once taken (take_row)
             k0 = zero
             k1 = zero
             k2 = zero
@@ -385,27 +386,23 @@ def newmark_kernel(lanes: int, damped: bool = False):
                 k8 = ck_u * ps.u[pk, 2] + ck_v * ps.v[pk, 2]
                 k9 = ck_u * ps.u[pk, 3] + ck_v * ps.v[pk, 3]
                 k10 = ck_u * ps.u[pk, 4] + ck_v * ps.v[pk, 4]
+            z0 = zero
+            z1 = zero
+            z2 = zero
+            z3 = zero
+            z4 = zero
+            z5 = zero
+            z6 = take_row(ps, pk, 0, cm_u, cm_v, a0, a1, dt)
+            z7 = take_row(ps, pk, 1, cm_u, cm_v, a0, a1, dt)
+            z8 = take_row(ps, pk, 2, cm_u, cm_v, a0, a1, dt)
+            z9 = take_row(ps, pk, 3, cm_u, cm_v, a0, a1, dt)
+            z10 = take_row(ps, pk, 4, cm_u, cm_v, a0, a1, dt)
             y1 = zero
             y2 = zero
             y3 = zero
             y4 = zero
             y5 = zero
             for i in range(ndof):
-                z0 = z1
-                z1 = z2
-                z2 = z3
-                z3 = z4
-                z4 = z5
-                z5 = z6
-                z6 = z7
-                z7 = z8
-                z8 = z9
-                z9 = z10
-                z10 = zero
-                if i + 5 < ndof:
-                    z10 = cm_u * ps.u[pk, i + 5] + cm_v * ps.v[pk, i + 5] + ps.a[pk, i + 5]
-                # summed as a tree: the rows' chains overlap instead of queueing on one accumulator
-                ri = band_row(f.mass, grp, i, z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
                 if wp.static(damped):
                     k0 = k1
                     k1 = k2
@@ -420,17 +417,33 @@ def newmark_kernel(lanes: int, damped: bool = False):
                     k10 = zero
                     if i + 5 < ndof:
                         k10 = ck_u * ps.u[pk, i + 5] + ck_v * ps.v[pk, i + 5]
+                z0 = z1
+                z1 = z2
+                z2 = z3
+                z3 = z4
+                z4 = z5
+                z5 = z6
+                z6 = z7
+                z7 = z8
+                z8 = z9
+                z9 = z10
+                z10 = zero
+                if i + 5 < ndof:
+                    z10 = take_row(ps, pk, i + 5, cm_u, cm_v, a0, a1, dt)
+                # summed as a tree: the rows' chains overlap instead of queueing on one accumulator
+                ri = band_row(f.mass, grp, i, z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
+                if wp.static(damped):
                     ri = ri + band_row(f.stiffness, grp, i, k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10)
                 older = (f.band[grp, i, 5] * y5 + f.band[grp, i, 4] * y4) \
                     + (f.band[grp, i, 3] * y3 + f.band[grp, i, 2] * y2)
                 yi = (ri - older) - f.band[grp, i, 1] * y1
-                ps.y[pk, i] = yi
+                ps.u[pk, i] = yi  # row i's u was taken five rows ago
                 y5 = y4
                 y4 = y3
                 y3 = y2
                 y2 = y1
                 y1 = yi
-            # pass 2: w0 = L^-T D^-1 y, fused with the Newmark update
+            # pass 2: w0 = L^-T D^-1 y, fused with the Newmark update v = a1 w - P, a = a0 w - Q
             w1 = zero
             w2 = zero
             w3 = zero
@@ -438,7 +451,7 @@ def newmark_kernel(lanes: int, damped: bool = False):
             w5 = zero
             for ii in range(ndof):
                 i = ndof - 1 - ii
-                wi = ps.y[pk, i] * f.band[grp, i, 0]
+                wi = ps.u[pk, i] * f.band[grp, i, 0]
                 if i + 5 < ndof:
                     older = (f.band[grp, i + 5, 5] * w5 + f.band[grp, i + 4, 4] * w4) \
                         + (f.band[grp, i + 3, 3] * w3 + f.band[grp, i + 2, 2] * w2)
@@ -454,11 +467,8 @@ def newmark_kernel(lanes: int, damped: bool = False):
                             elif mm == 4:
                                 wm = w4
                             wi = wi - f.band[grp, i + mm, mm] * wm
-                ui = ps.u[pk, i]
-                vi = ps.v[pk, i]
-                du = wi - ui
-                ps.a[pk, i] = a0 * (du - dt * vi) - ps.a[pk, i]
-                ps.v[pk, i] = a1 * du - vi
+                ps.a[pk, i] = a0 * wi - ps.a[pk, i]
+                ps.v[pk, i] = a1 * wi - ps.v[pk, i]
                 ps.u[pk, i] = wi
                 w5 = w4
                 w4 = w3

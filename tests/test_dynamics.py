@@ -162,3 +162,23 @@ def test_explicit_stable_step_estimate_is_sharp(design, monkeypatch):
     above = run_batch(design, integrator="explicit", elements=30, dt=1.03 * limit, max_steps=20000)
     assert below.status[0] == 0
     assert above.status[0] & STATUS_DIVERGED
+
+
+@pytest.mark.parametrize("integrator", ["newmark", "explicit"])
+def test_rayleigh_damped_kernels_match_their_references(design, integrator):
+    """Mass- and stiffness-proportional damping (the Newmark kernel compiles the stiffness
+    term only when beta > 0): the kernels and the float64 references agree to round-off."""
+    from warpcat.reference_explicit import reference_explicit_run
+    d = copy.deepcopy(design)
+    d.catenary.damping.alpha, d.catenary.damping.beta = 0.5, 1e-4
+    if integrator == "newmark":
+        w = run_batch(d, integrator="newmark", elements=15, dt=2.5e-4, max_steps=1500)
+        r = reference_run(d, elements=15, dt=2.5e-4, max_steps=1500)
+    else:
+        w = run_batch(d, integrator="explicit", elements=15, max_steps=3000)
+        r = reference_explicit_run(d, elements=15, max_steps=3000)
+    n = r.nrec(0)
+    assert w.ok(0) and r.ok(0) and w.nrec(0) == n
+    err = np.max(np.abs(w.fc[0, :n] - r.fc[0, :n])) / np.max(np.abs(r.fc[0, :n]))
+    print(integrator, "damped agreement", err)
+    assert err < 1e-10

@@ -277,7 +277,6 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         ps.u = wp.array(packed, dtype=vec, device=dev)
         ps.v = wp.zeros((npack, ndof), dtype=vec, device=dev)
         ps.a = wp.zeros((npack, ndof), dtype=vec, device=dev)
-        ps.y = wp.zeros((npack, ndof), dtype=vec, device=dev)
         ps.group, ps.nsteps = pack_group, pack_steps
         ps.s0 = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
         ps.c = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
