@@ -17,7 +17,8 @@ import functools
 import warp as wp
 
 from .elements import chain_apply, contact_force, dropper_tension, hermite, locate
-from .structs import CPU_OPTIONS_UNFUSED, DIVERGENCE_LIMIT, STATUS_DIVERGED, Model, Params, Record, State
+from .recorder import record_step
+from .structs import CPU_OPTIONS_UNFUSED, STATUS_DIVERGED, Model, Params, Record, State
 
 f64 = wp.float64
 
@@ -80,28 +81,6 @@ def explicit_kernel(lanes: int):
         iy = p.s1[v]
         return n[0] * (p.y1[iy, i0] + get(ps.u, pk, i0, l)) + n[1] * (p.y1[iy, i0 + 1] + get(ps.u, pk, i0 + 1, l)) \
             + n[2] * (p.y1[iy, i0 + 4] + get(ps.u, pk, i0 + 4, l)) + n[3] * (p.y1[iy, i0 + 5] + get(ps.u, pk, i0 + 5, l))
-
-    @wp.func
-    def record(m: Model, p: Params, s: State, ps: Pack, r: Record, pk: int, l: int, v: int, step: int,
-               xp: f64, fc: f64):
-        """Contact force of a step into the recorder (see shared.record_step)."""
-        s.fc_sum[v] = s.fc_sum[v] + fc
-        if xp >= p.a_start and xp <= p.a_end:
-            s.n_analysis[v] = s.n_analysis[v] + 1
-            if fc <= f64(0.0):
-                s.n_loss[v] = s.n_loss[v] + 1
-        if (step + 1) % r.every == 0:
-            j = (step + 1) // r.every - 1
-            if j < r.fc.shape[1]:
-                r.fc[v, j] = s.fc_sum[v] / f64(r.every)
-                for k in range(s.yp.shape[1]):
-                    r.panto[v, j, k] = wp.float32(s.yp[v, k])
-                for k in range(m.mast_node.shape[0]):
-                    r.mast[v, j, k] = wp.float32(get(ps.u, pk, 4 * m.mast_node[k], l))
-            s.fc_sum[v] = f64(0.0)
-            y = wp.abs(s.yp[v, 0]) + wp.abs(get(ps.u, pk, 4 * s.elem[v], l))
-            if not wp.isfinite(y) or y > f64(DIVERGENCE_LIMIT):
-                s.status[v] = s.status[v] | STATUS_DIVERGED
 
     @wp.kernel(module="unique", enable_backward=False, module_options=CPU_OPTIONS_UNFUSED)
     def explicit_steps(m: Model, p: Params, s: State, ps: Pack, r: Record, pack0: int, step0: int,
@@ -206,6 +185,6 @@ def explicit_kernel(lanes: int):
                         s.vp[v, k] = s.vp[v, k] + dt * s.ap[v, k]
                         s.yp[v, k] = s.yp[v, k] + dt * s.vp[v, k]
                     speed = p.speed[v % p.speed.shape[0]]
-                    record(m, p, s, ps, r, pk, l, v, step, p.x0 + speed * f64(step) * dt, fc)
+                    record_step(m, p, s, r, ps.u, pk, l, v, step, p.x0 + speed * f64(step) * dt, fc)
 
     return vec, Pack, explicit_steps

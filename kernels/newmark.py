@@ -32,7 +32,8 @@ import warp as wp
 
 from .elements import (chain_apply, chain_diagonal, chain_upper, contact_force, dropper_correction_solve,
                        hermite, locate)
-from .structs import CPU_OPTIONS, DIVERGENCE_LIMIT, STATUS_DIVERGED, STATUS_NOT_CONVERGED, Model, Params, Record, State
+from .recorder import record_step
+from .structs import CPU_OPTIONS, STATUS_DIVERGED, STATUS_NOT_CONVERGED, Model, Params, Record, State
 
 f64 = wp.float64
 
@@ -325,27 +326,11 @@ def newmark_kernel(lanes: int, damped: bool = False):
     @wp.func
     def record(m: Model, p: Params, s: State, ps: Pack, r: Record, pk: int, l: int, v: int, step: int,
                xp: f64):
-        """Contact force at the step's end into the recorder (see shared.record_step)."""
+        """The contact force at the step's end into the recorder."""
         e = s.elem[v]
         n = contact_shape(m, e, xp)
         fc = contact_force(p.k_c[v % p.k_c.shape[0]], s.yp[v, 0] - cw_at(m, p, ps, pk, l, v, e, n, 1))
-        s.fc_sum[v] = s.fc_sum[v] + fc
-        if xp >= p.a_start and xp <= p.a_end:
-            s.n_analysis[v] = s.n_analysis[v] + 1
-            if fc <= f64(0.0):
-                s.n_loss[v] = s.n_loss[v] + 1
-        if (step + 1) % r.every == 0:
-            j = (step + 1) // r.every - 1
-            if j < r.fc.shape[1]:
-                r.fc[v, j] = s.fc_sum[v] / f64(r.every)
-                for k in range(s.yp.shape[1]):
-                    r.panto[v, j, k] = wp.float32(s.yp[v, k])
-                for k in range(m.mast_node.shape[0]):
-                    r.mast[v, j, k] = wp.float32(get(ps.u, pk, 4 * m.mast_node[k], l))
-            s.fc_sum[v] = f64(0.0)
-            y = wp.abs(s.yp[v, 0]) + wp.abs(get(ps.u, pk, 4 * e, l))
-            if not wp.isfinite(y) or y > f64(DIVERGENCE_LIMIT):
-                s.status[v] = s.status[v] | STATUS_DIVERGED
+        record_step(m, p, s, r, ps.u, pk, l, v, step, xp, fc)
 
     @wp.kernel(module="unique", enable_backward=False, module_options=CPU_OPTIONS)
     def newmark_steps(m: Model, p: Params, f: Influence, s: State, ps: Pack, r: Record, pack0: int,

@@ -1,0 +1,36 @@
+"""The recorder, shared by the explicit and Newmark drivers: each step's contact force into the
+per-interval means, the pantograph and the CW at every mast at the end of an interval, and the
+divergence check."""
+
+from typing import Any
+
+import warp as wp
+
+from .structs import DIVERGENCE_LIMIT, STATUS_DIVERGED, Model, Params, Record, State
+
+f64 = wp.float64
+
+
+@wp.func
+def record_step(m: Model, p: Params, s: State, r: Record, u: Any, pk: int, l: int, v: int, step: int,
+                xp: f64, fc: f64):
+    """Accumulate the contact force fc [N] of variant v's step (lane l of pack pk of the packed
+    displacement u); at the end of an interval write the sample. Sets STATUS_DIVERGED when the
+    head or the CW under it is not finite or too far away."""
+    s.fc_sum[v] = s.fc_sum[v] + fc
+    if xp >= p.a_start and xp <= p.a_end:
+        s.n_analysis[v] = s.n_analysis[v] + 1
+        if fc <= f64(0.0):
+            s.n_loss[v] = s.n_loss[v] + 1
+    if (step + 1) % r.every == 0:
+        j = (step + 1) // r.every - 1
+        if j < r.fc.shape[1]:
+            r.fc[v, j] = s.fc_sum[v] / f64(r.every)
+            for k in range(s.yp.shape[1]):
+                r.panto[v, j, k] = wp.float32(s.yp[v, k])
+            for k in range(m.mast_node.shape[0]):
+                r.mast[v, j, k] = wp.float32(u[pk, 4 * m.mast_node[k]][l])
+        s.fc_sum[v] = f64(0.0)
+        y = wp.abs(s.yp[v, 0]) + wp.abs(u[pk, 4 * s.elem[v]][l])
+        if not wp.isfinite(y) or y > f64(DIVERGENCE_LIMIT):
+            s.status[v] = s.status[v] | STATUS_DIVERGED
