@@ -66,9 +66,10 @@ def full_run_steps(design, speed_kmh: float, dt: float) -> int:
 
 
 def check_options(batches, steps, threads, cases, integrators) -> None:
+    """Refuse bad options, naming the option, the value and the allowed range (steps None: full runs)."""
     """DesignError naming the option, the value and what is allowed."""
     from .errors import DesignError
-    if not (isinstance(steps, int) and not isinstance(steps, bool) and steps >= 1):
+    if steps is not None and not (isinstance(steps, int) and not isinstance(steps, bool) and steps >= 1):
         raise DesignError("--steps", steps, "must be an integer >= 1")
     for nv in batches or []:
         if not (isinstance(nv, int) and not isinstance(nv, bool) and nv >= 1):
@@ -89,7 +90,7 @@ def _finite(x):
     return x if math.isfinite(x) else None
 
 
-def bench(design=None, batches: list[int] | None = None, steps: int = 200, device: str = "cpu",
+def bench(design=None, batches: list[int] | None = None, steps: int | None = 200, device: str = "cpu",
           reference: bool = True, threads: int | None = None, cases: list[str] | None = None,
           integrators: list[str] | None = None, log=None) -> dict:
     """Measure and return the results-file content: one row per integrator, case and batch,
@@ -131,7 +132,7 @@ def bench(design=None, batches: list[int] | None = None, steps: int = 200, devic
                 rate = n / r.wall_s if r.wall_s > 0 else float("inf")
                 rows.append({
                     "integrator": integ, "case": case, "batch": nv, "elements": r.mesh.elements_between_droppers,
-                    "dt_s": r.dt, "steps": steps, "variants_run": int(np.count_nonzero(r.nsteps)),
+                    "dt_s": r.dt, "steps": int(np.max(r.nsteps)), "variants_run": int(np.count_nonzero(r.nsteps)),
                     "wall_s": r.wall_s, "variant_steps_per_s": _finite(rate), "sim_s_per_wall_s": _finite(rate * r.dt),
                     "setup_s": r.prepare_s, "setup_per_variant_ms": 1e3 * r.prepare_s / nv,
                     "memory_per_variant_KiB": r.device_bytes / nv / 1024,
@@ -158,7 +159,7 @@ def bench(design=None, batches: list[int] | None = None, steps: int = 200, devic
                            "dt_s": src["dt_s"], "full_run_steps": full, "setup_s": setup,
                            "time_loop_s": loop, "total_s": setup + loop, "projected": True})
 
-    ceiling = _ceiling(design, rows, log) if (dev.is_cpu and "newmark" in integrators) else None
+    ceiling = _ceiling(design, log) if (dev.is_cpu and "newmark" in integrators) else None
     return {"format": FORMAT, "device": f"{dev.alias} ({dev.name})", "steps": steps, "threads": threads,
             "ceiling": ceiling,
             "cpu_count": os.cpu_count(), "batches": batches, "cases": cases, "integrators": integrators,
@@ -167,30 +168,31 @@ def bench(design=None, batches: list[int] | None = None, steps: int = 200, devic
             "reference": ref, "rows": rows, "projection": projection}
 
 
-def _ceiling(design, rows: list[dict], log) -> dict | None:
+def _ceiling(design, log, steps: int = 200) -> dict | None:
     """The plain-C Newmark step (warpcat.ceiling, gcc -O3 -march=native) on one core, scalar and
-    in packs of 8, next to the Warp kernel's per-core time in the same run (a batch's wall time
-    times its threads, over its variant-steps): the largest speed-spread batch and one variant."""
+    in a pack of 8, next to the Warp kernel on one thread with the same work: one variant
+    (scalar) and one pack of 8 at 250 km/h, `steps` steps."""
     from . import ceiling
     from .model import DEFAULT_ELEMENTS, DEFAULT_NEWMARK_DT
+    from .simulate import run_batch
     if ceiling.unavailable() is not None:
         return None
-    nm = [r for r in rows if r["integrator"] == "newmark" and r["case"] == "speed-spread" and r["variant_steps_per_s"]]
-    if not nm:
-        return None
     out = {}
-    for lanes, row in ((8, max(nm, key=lambda r: r["batch"])), (1, min(nm, key=lambda r: r["batch"]))):
+    for lanes in (8, 1):
         c = ceiling.measure(design, elements=DEFAULT_ELEMENTS["newmark"], dt=DEFAULT_NEWMARK_DT, lanes=lanes)
-        warp_ns = 1e9 * (row["threads"] or 1) / row["variant_steps_per_s"]
+        ov = {"speed_kmh": [250.0] * lanes}
+        run_batch(design, ov, integrator="newmark", max_steps=2, threads=1, lanes=lanes)  # compile
+        r = run_batch(design, ov, integrator="newmark", max_steps=steps, threads=1, lanes=lanes)
+        warp_ns = 1e9 * r.wall_s / (lanes * steps)
         out[f"lanes_{lanes}"] = {
             "c_ns_per_variant_step": c["ns_per_variant_step"], "warp_ns_per_variant_step": warp_ns,
-            "warp_batch": row["batch"], "warp_share_of_c": c["ns_per_variant_step"] / warp_ns,
+            "warp_share_of_c": c["ns_per_variant_step"] / warp_ns,
             "flops_per_variant_step": c["flops_per_variant_step"],
             "bytes_per_variant_step": c["bytes_per_variant_step"],
             "c_share_of_peak": c["share_of_peak"],
             "warp_share_of_peak": c["flops_per_variant_step"] / warp_ns / c["fma_peak_gflops"],
             "fma_peak_gflops": c["fma_peak_gflops"], "compiler": c["compiler"], "flags": c["flags"]}
-        log(f"bench: C ceiling, {lanes} lanes: {c['ns_per_variant_step']:.0f} ns per variant-step")
+        log(f"bench: C ceiling, {lanes} lanes: C {c['ns_per_variant_step']:.0f}, Warp {warp_ns:.0f} ns per variant-step")
     return out
 
 
@@ -198,6 +200,7 @@ def _num(x, spec: str) -> str:
     return "–" if x is None or x != x else format(x, spec)
 
 
+@renders("bench-full", "bench-full")
 @renders("bench", "bench")
 def render(data: dict) -> str:
     """The throughput table and the projected Monte Carlo run."""
@@ -206,7 +209,9 @@ def render(data: dict) -> str:
     mc = data["monte_carlo"]
     head = ["integrator", "case", "batch", "threads", "elements", "dt [s]", "wall s", "variant-steps/s",
             "sim s / wall s", "vs scipy", "setup s", "setup ms / variant", "memory KiB / variant"]
-    lines = [f"`warpcat bench` on {data['device']}, {data['steps']} steps per measurement, "
+    per = "whole runs (every variant to the end of the line)" if data["steps"] is None else \
+        f"{data['steps']} steps per measurement"
+    lines = [f"`warpcat bench` on {data['device']}, {per}, "
              f"up to {data['threads']} threads:", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     ref = data.get("reference")
@@ -237,17 +242,18 @@ def render(data: dict) -> str:
                          f"{p['setup_s']:.0f} | {p['time_loop_s']:.0f} | {_duration(p['total_s'])} |")
     if data.get("ceiling"):
         ch = ["lanes", "flops / variant-step", "bytes / variant-step", "C ns / variant-step",
-              "Warp ns / variant-step (batch)", "Warp / C", "C / peak", "Warp / peak"]
+              "Warp ns / variant-step", "C / Warp", "C / peak", "Warp / peak"]
         c0 = next(iter(data["ceiling"].values()))
         lines += ["", f"Ceiling: the same Newmark step in plain C ({c0['compiler']}, `{c0['flags']}`) on one "
-                      f"core; fp64 FMA peak measured {c0['fma_peak_gflops']:.1f} GFLOP/s per core. Warp: "
-                      "wall time x threads / variant-steps of the batch named. Flops and bytes are the C "
-                      "step's (rhs + forward pass, backward pass + update, contact window); the Warp kernel "
-                      "also resolves droppers and contact lane by lane.", "",
+                      f"core; fp64 FMA peak measured {c0['fma_peak_gflops']:.1f} GFLOP/s per core. Warp: the "
+                      "Newmark kernel on one thread, one variant (scalar) or one pack of 8. Flops and bytes "
+                      "are the C step's, counted from its loops (element-by-element rhs + forward pass, "
+                      "backward pass + update, contact window); the Warp kernel forms the rhs from band "
+                      "rows and also resolves droppers and contact lane by lane.", "",
                   "| " + " | ".join(ch) + " |", "|" + "---|" * len(ch)]
         for k, c in data["ceiling"].items():
             lines.append(f"| {k.split('_')[1]} | {c['flops_per_variant_step']:.3g} | {c['bytes_per_variant_step']:.3g} | "
-                         f"{c['c_ns_per_variant_step']:.0f} | {c['warp_ns_per_variant_step']:.0f} ({c['warp_batch']}) | "
+                         f"{c['c_ns_per_variant_step']:.0f} | {c['warp_ns_per_variant_step']:.0f} | "
                          f"{c['warp_share_of_c']:.2f} | {c['c_share_of_peak']:.2f} | {c['warp_share_of_peak']:.2f} |")
     return "\n".join(lines)
 

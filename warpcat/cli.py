@@ -246,12 +246,13 @@ def cmd_formfind(args) -> int:
 
 def cmd_bench(args) -> int:
     from .bench import bench, check_options, render
-    check_options(args.batches, args.steps, args.threads, args.cases, args.integrators)  # before loading
+    steps = None if args.full_run else args.steps
+    check_options(args.batches, steps, args.threads, args.cases, args.integrators)  # before loading
     design, _ = _load(args)
-    data = bench(design, batches=args.batches, steps=args.steps, device=args.device, reference=not args.no_reference,
+    data = bench(design, batches=args.batches, steps=steps, device=args.device, reference=not args.no_reference,
                  threads=args.threads, cases=args.cases, integrators=args.integrators,
                  log=lambda line: print(line, file=sys.stderr))
-    _save(args, "bench", data)  # the figures first: a long study is never lost to a table
+    _save(args, "bench-full" if args.full_run else "bench", data)  # the figures first: a long study is never lost
     if args.json:
         from .results import command_line, provenance
         print(json.dumps({"provenance": provenance(command_line()), **data}, indent=1, allow_nan=False))
@@ -374,6 +375,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"CPU threads a batch is split over (default all cores: {os.cpu_count() or 1})")
     p.add_argument("--device", default="cpu")
     p.add_argument("--no-reference", action="store_true", help="skip the SciPy reference")
+    p.add_argument("--full-run", action="store_true",
+                   help="run every variant to the end of the line instead of --steps (results file bench-full)")
     p.add_argument("--json", action="store_true", help="print the results file (JSON) instead of the tables")
     _results(p)
     p.set_defaults(func=cmd_bench)
