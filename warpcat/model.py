@@ -1,9 +1,12 @@
-"""Host-side preparation of a batch: static states, mass and Newmark matrices per variant,
-and their upload into the Warp structs of ``warpcat.kernels.structs``.
+"""Host-side preparation of a batch and its upload into the Warp structs of
+``warpcat.kernels.structs``.
 
-Variants that share a static problem (same tensions, densities, droppers, offsets,
-pantograph springs and uplift) share one static solve; when all variants share it, the
-per-variant arrays keep a leading dimension of 1.
+What variants share is computed once, by what it depends on: a matrix group (tensions,
+densities, dropper stiffness, steady-arm mass; with the design's damping and the batch's dt)
+holds K, M, the loads, the dropper lengths before offsets and the explicit stability bound;
+a step-1 row (a group plus the dropper offsets) the step-1 geometry, solved for all rows in
+one launch of the batched static kernel; a step-2 row (a step-1 row plus the pantograph
+springs, uplift and contact stiffness) the static state the transient starts from.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from .influence import band_rows
 from .mesh import CW, HALF_BANDWIDTH, Mesh, build_mesh, dof
 from .params import Variants
 from .spec import Design
-from .statics import StaticState, static_state
+from .statics import StaticState
 
 DEFAULT_ELEMENTS = {"newmark": 30, "explicit": 60}
 """Default elements between droppers per integrator, from the mesh-convergence study (README)."""

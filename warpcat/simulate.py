@@ -21,7 +21,7 @@ from .spec import INTEGRATORS, Design, check_elements
 
 _WARP_READY = False
 LANES = 8
-"""Newmark variants per pack: one AVX-512 register of float64."""
+"""Variants per pack: one AVX-512 register of float64."""
 
 
 def init_warp(quiet: bool = True) -> None:
@@ -60,7 +60,8 @@ class BatchResult:
     n_loss: np.ndarray
     """Steps inside the analysis section with zero contact force, shape (nv,)."""
     max_iterations: np.ndarray
-    """Newmark: most iterations of any step (0 for explicit), shape (nv,)."""
+    """Newmark: most sweeps of any step (the reference: active-set passes; 0 for explicit),
+    shape (nv,)."""
     status: np.ndarray
     """STATUS_* flags of warpcat.kernels.structs, shape (nv,)."""
     messages: dict[int, str] = field(default_factory=dict)
@@ -392,9 +393,8 @@ def not_converged_message(run, step: int, dt: float, x0: float, speed_kmh: float
     """Why a Newmark variant is flagged: the first step that reached max_iterations."""
     t = (step + 1) * dt
     return (f"Newmark iteration not converged at step {step} (t = {t:.4f} s, x = {x0 + speed_kmh / 3.6 * t:.2f} m): "
-            f"{run.max_iterations} iterations did not meet the tolerances {run.displacement_tolerance:g} m, "
-            f"{run.rotation_tolerance:g} rad, {run.force_tolerance:g} N (run.max_iterations, "
-            f"run.*_tolerance); that step kept its last iterate")
+            f"{run.max_iterations} sweeps did not meet the tolerances {run.displacement_tolerance:g} m, "
+            f"{run.force_tolerance:g} N (run.max_iterations, run.*_tolerance); that step kept its last iterate")
 
 
 def _bytes(struct) -> int:

@@ -251,16 +251,16 @@ class Run:
     safety_factor: float = 0.8
     """Explicit integrator: dt = safety_factor * stable step [-]."""
     displacement_tolerance: float = 1.0e-10
-    """Newmark: an iterate is accepted when no vertical displacement (catenary or pantograph)
-    changed by more than this [m] ..."""
+    """Newmark: a sweep over the step's dropper and contact unknowns is accepted when no
+    displacement it moves at their own dofs changed by more than this [m] ..."""
     rotation_tolerance: float = 1.0e-9
-    """... no rotation by more than this [rad] ..."""
+    """Not used by the Newmark kernel's local solve (the rotations follow linearly from the
+    dropper and contact forces); kept so design files that set it still load [rad]."""
     force_tolerance: float = 1.0e-4
-    """... and the residual of the step's equations, the out-of-balance force of the droppers
-    and the contact at the iterate, is below this [N]."""
+    """... and no dropper correction or contact force changed by more than this [N]."""
     max_iterations: int = 50
-    """Newmark: iterations allowed per step; a step that needs more keeps its last iterate
-    and the variant is flagged as not converged [-]."""
+    """Newmark: sweeps allowed per step (the reference: active-set passes); a step that needs
+    more keeps its last iterate and the variant is flagged as not converged [-]."""
 
     def validate(self, catenary: Catenary, path: str = "run") -> None:
         _positive(f"{path}.speed_kmh", self.speed_kmh, "km/h")
