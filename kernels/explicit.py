@@ -33,9 +33,10 @@ def explicit_kernel(lanes: int):
         """Catenary state of the packs, neighbouring variants side by side in a vector."""
 
         u: wp.array2d(dtype=vec)
-        """Displacement from step 1 [m, rad], shape (npack, ndof)."""
+        """Displacement from step 1 [m, rad], shape (npack, ndof + 5) (five zero rows past the
+        end, so the pass needs no end test)."""
         v: wp.array2d(dtype=vec)
-        """Velocity (at the half step) [m/s, rad/s], shape (npack, ndof)."""
+        """Velocity (at the half step) [m/s, rad/s], shape (npack, ndof + 5)."""
         e0: wp.array2d(dtype=vec)
         """Step-1 dropper elongations of the lanes [m], shape (npack, ndropper)."""
         group: wp.array(dtype=int)
@@ -135,9 +136,7 @@ def explicit_kernel(lanes: int):
                 w7 = w8
                 w8 = w9
                 w9 = w10
-                w10 = zero
-                if i + 5 < ndof:
-                    w10 = ps.u[pk, i + 5] + beta * ps.v[pk, i + 5]
+                w10 = ps.u[pk, i + 5] + beta * ps.v[pk, i + 5]  # five zero rows past the end
                 fi = -band_row(p.stiffness, grp, i, w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10)
                 if i == next_cw:  # a dropper's CW dof; its MW dof is two rows on
                     pending = dropper_change(kd, ps.e0[pk, nd], ps.u[pk, i + 2] - ps.u[pk, i])

@@ -44,7 +44,7 @@ class Influence:
 
     band: wp.array3d(dtype=f64)
     """LDL^T factor of K + K_d + a0 M + a1 C: band[g, i, 0] = 1/D_i, band[g, i, j] = L[i, i - j];
-    shape (ngroup, ndof, 6)."""
+    five zero rows past the end, shape (ngroup, ndof + 5, 6)."""
     window: wp.array(dtype=int)
     """Half-width W of the group's response windows [nodes], shape (ngroup,)."""
     t: wp.array3d(dtype=f64)
@@ -73,12 +73,13 @@ def newmark_kernel(lanes: int, damped: bool = False):
         """Catenary state of the packs, neighbouring variants side by side in a vector."""
 
         u: wp.array2d(dtype=vec)
-        """Displacement from step 1 [m, rad], shape (npack, ndof); during a step's passes the
-        forward-substituted right-hand side y."""
+        """Displacement from step 1 [m, rad], shape (npack, ndof + 5) (five zero rows past the
+        end, so the passes need no end test); during a step's passes the forward-substituted
+        right-hand side y."""
         v: wp.array2d(dtype=vec)
-        """Velocity [m/s, rad/s], shape (npack, ndof); during the passes P = a1 u + v."""
+        """Velocity [m/s, rad/s], shape (npack, ndof + 5); during the passes P = a1 u + v."""
         a: wp.array2d(dtype=vec)
-        """Acceleration [m/s^2, rad/s^2], shape (npack, ndof); during the passes
+        """Acceleration [m/s^2, rad/s^2], shape (npack, ndof + 5); during the passes
         Q = a0 (u + dt v) + a, so that the update is v = a1 w - P, a = a0 w - Q."""
         group: wp.array(dtype=int)
         """Matrix group of each pack (all its lanes share it), shape (npack,)."""
@@ -195,7 +196,7 @@ def newmark_kernel(lanes: int, damped: bool = False):
     def contact_window(m: Model, f: Influence, ps: Pack, grp: int, v: int, e: int, n: wp.vec4d) -> int:
         """z = A^-1 n on dofs [rb, rt] into ps.z[v, nz + r - rb] (forward values in [0, nz));
         returns rb."""
-        ndof = f.band.shape[1]
+        ndof = 4 * m.x.shape[0]
         nz = 8 * f.window[grp] + 16
         rb = wp.max(0, 4 * (e - f.window[grp] - 1))
         rt = wp.min(ndof - 1, rb + nz - 1)
@@ -233,7 +234,7 @@ def newmark_kernel(lanes: int, damped: bool = False):
         (negative when not converged)."""
         ns = s.yp.shape[1]
         nd = m.dropper_node.shape[0]
-        ndof = f.band.shape[1]
+        ndof = 4 * m.x.shape[0]
         W = f.window[grp]
         reach = f.reach[grp]
         nwin = 4 * (2 * W + 1)
@@ -399,9 +400,7 @@ def newmark_kernel(lanes: int, damped: bool = False):
                     k7 = k8
                     k8 = k9
                     k9 = k10
-                    k10 = zero
-                    if i + 5 < ndof:
-                        k10 = ck_u * ps.u[pk, i + 5] + ck_v * ps.v[pk, i + 5]
+                    k10 = ck_u * ps.u[pk, i + 5] + ck_v * ps.v[pk, i + 5]
                 z0 = z1
                 z1 = z2
                 z2 = z3
@@ -412,9 +411,7 @@ def newmark_kernel(lanes: int, damped: bool = False):
                 z7 = z8
                 z8 = z9
                 z9 = z10
-                z10 = zero
-                if i + 5 < ndof:
-                    z10 = take_row(ps, pk, i + 5, cm_u, cm_v, a0, a1, dt)
+                z10 = take_row(ps, pk, i + 5, cm_u, cm_v, a0, a1, dt)  # five zero rows past the end
                 # summed as a tree: the rows' chains overlap instead of queueing on one accumulator
                 ri = band_row(f.mass, grp, i, z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
                 if wp.static(damped):
@@ -434,24 +431,11 @@ def newmark_kernel(lanes: int, damped: bool = False):
             w3 = zero
             w4 = zero
             w5 = zero
-            for ii in range(ndof):
-                i = ndof - 1 - ii
-                wi = ps.u[pk, i] * f.band[grp, i, 0]
-                if i + 5 < ndof:
-                    older = (f.band[grp, i + 5, 5] * w5 + f.band[grp, i + 4, 4] * w4) \
-                        + (f.band[grp, i + 3, 3] * w3 + f.band[grp, i + 2, 2] * w2)
-                    wi = (wi - older) - f.band[grp, i + 1, 1] * w1
-                else:
-                    for mm in range(1, 5):
-                        if i + mm < ndof:
-                            wm = w1
-                            if mm == 2:
-                                wm = w2
-                            elif mm == 3:
-                                wm = w3
-                            elif mm == 4:
-                                wm = w4
-                            wi = wi - f.band[grp, i + mm, mm] * wm
+            for i in range(ndof - 1, -1, -1):
+                # rows past the end are zero in the band (and w1..w5 start at zero)
+                older = (f.band[grp, i + 5, 5] * w5 + f.band[grp, i + 4, 4] * w4) \
+                    + (f.band[grp, i + 3, 3] * w3 + f.band[grp, i + 2, 2] * w2)
+                wi = (ps.u[pk, i] * f.band[grp, i, 0] - older) - f.band[grp, i + 1, 1] * w1
                 ps.a[pk, i] = a0 * wi - ps.a[pk, i]
                 ps.v[pk, i] = a1 * wi - ps.v[pk, i]
                 ps.u[pk, i] = wi

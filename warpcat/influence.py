@@ -106,6 +106,7 @@ def device_influence(mesh: Mesh, matrices: list[sp.csr_matrix], masses: list[sp.
     wp.launch(ldlt_factor, dim=band.shape[0], inputs=[band], device=device)
     b = band.numpy()
     b[:, :, 0] = 1.0 / b[:, :, 0]
+    b = np.concatenate([b, np.zeros((b.shape[0], HALF_BANDWIDTH, b.shape[2]))], axis=1)  # rows past the end
     nwin = max(i.t.shape[1] for i in infl)
     ng = max(i.g.shape[1] for i in infl)
     nd = len(mesh.dropper_nodes)

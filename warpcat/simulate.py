@@ -22,6 +22,8 @@ from .spec import INTEGRATORS, Design, check_elements
 _WARP_READY = False
 LANES = 8
 """Variants per pack: one AVX-512 register of float64."""
+PAD = 5
+"""Zero rows past the end of the packed state (the half-bandwidth), read by the passes."""
 
 
 def init_warp(quiet: bool = True) -> None:
@@ -262,7 +264,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     rec.fc = wp.zeros((nslot, nrec), dtype=wp.float64, device=dev)
     rec.panto = wp.zeros((nslot, nrec, ns), dtype=wp.float32, device=dev)
     rec.mast = wp.zeros((nslot, nrec, nmast), dtype=wp.float32, device=dev)
-    packed = np.ascontiguousarray(u0.reshape(npack, lanes, ndof).transpose(0, 2, 1))
+    packed = np.zeros((npack, ndof + PAD, lanes))  # rows past the end stay zero
+    packed[:, :ndof] = u0.reshape(npack, lanes, ndof).transpose(0, 2, 1)
     pack_group = wp.array(np.maximum(prep.groups[order[::lanes]], 0).astype(np.int32), dtype=int, device=dev)
     pack_steps = wp.array(nsteps[order].reshape(npack, lanes).max(axis=1).astype(np.int32), dtype=int, device=dev)
 
@@ -276,8 +279,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         nd = len(mesh.dropper_nodes)
         ps = Pack()
         ps.u = wp.array(packed, dtype=vec, device=dev)
-        ps.v = wp.zeros((npack, ndof), dtype=vec, device=dev)
-        ps.a = wp.zeros((npack, ndof), dtype=vec, device=dev)
+        ps.v = wp.zeros((npack, ndof + PAD), dtype=vec, device=dev)
+        ps.a = wp.zeros((npack, ndof + PAD), dtype=vec, device=dev)
         ps.group, ps.nsteps = pack_group, pack_steps
         ps.s0 = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
         ps.c = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
@@ -295,7 +298,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         vec, Pack, explicit_steps = explicit_kernel(lanes)
         ps = Pack()
         ps.u = wp.array(packed, dtype=vec, device=dev)
-        ps.v = wp.zeros((npack, ndof), dtype=vec, device=dev)
+        ps.v = wp.zeros((npack, ndof + PAD), dtype=vec, device=dev)
         e0 = prep.e0[np.maximum(prep.step1[order], 0)]
         ps.e0 = wp.array(np.ascontiguousarray(e0.reshape(npack, lanes, -1).transpose(0, 2, 1)), dtype=vec, device=dev)
         ps.group, ps.nsteps = pack_group, pack_steps
