@@ -1,63 +1,16 @@
-"""Element laws as Warp functions: tensioned Hermite beam, tension-only dropper, steady-arm
-restraint, penalty contact and the pantograph chain. Shared by the explicit, Newmark and
-static kernels.
+"""Element laws as Warp functions: Hermite shapes, tension-only dropper (and its correction
+to the all-taut Newmark matrix), steady-arm restraint, penalty contact and the pantograph
+chain. Shared by the explicit, Newmark and static kernels.
 
-The float64 NumPy counterparts live in ``warpcat.assembly`` (beam matrices) and
-``warpcat.laws`` (dropper, steady arm, chain); tests compare them on random inputs.
+The linear beam (tension, bending, consistent and lumped mass) reaches the kernels assembled:
+band rows of the float64 matrices of ``warpcat.assembly`` (``warpcat.influence.band_rows``),
+one set per matrix group, the same matrices the statics and the SciPy reference use. The
+float64 counterparts of the laws here live in ``warpcat.laws``; tests compare them.
 """
-
-from typing import Any
 
 import warp as wp
 
 f64 = wp.float64
-
-
-@wp.func
-def beam_stiffness_terms(h: f64, EI: f64, T: f64, w1: Any, t1: Any, w2: Any, t2: Any):
-    """K_e u for a Hermite beam element of length h [m]: bending EI [N m^2] plus the
-    geometric stiffness of tension T [N]; u = (w1, th1, w2, th2), each a float64 or a
-    vector of lanes (one per variant). Returns the four nodal loads."""
-    b = EI / (h * h * h)
-    g = T / (f64(30.0) * h)
-    h2 = h * h
-    k11 = f64(12.0) * b + f64(36.0) * g
-    k12 = f64(6.0) * b * h + f64(3.0) * g * h
-    k22 = f64(4.0) * b * h2 + f64(4.0) * g * h2
-    k24 = f64(2.0) * b * h2 - g * h2
-    f1 = k11 * w1 + k12 * t1 - k11 * w2 + k12 * t2
-    m1 = k12 * w1 + k22 * t1 - k12 * w2 + k24 * t2
-    f2 = -k11 * w1 - k12 * t1 + k11 * w2 - k12 * t2
-    m2 = k12 * w1 + k24 * t1 - k12 * w2 + k22 * t2
-    return f1, m1, f2, m2
-
-
-@wp.func
-def beam_mass_terms(h: f64, rho: f64, w1: Any, t1: Any, w2: Any, t2: Any):
-    """M_e a for the consistent mass of a Hermite beam element (rho [kg/m]); a = (w1, th1,
-    w2, th2), each a float64 or a vector of lanes. Returns the four nodal loads."""
-    c = rho * h / f64(420.0)
-    ch = c * h
-    ch2 = ch * h
-    f1 = c * f64(156.0) * w1 + ch * f64(22.0) * t1 + c * f64(54.0) * w2 - ch * f64(13.0) * t2
-    m1 = ch * f64(22.0) * w1 + ch2 * f64(4.0) * t1 + ch * f64(13.0) * w2 - ch2 * f64(3.0) * t2
-    f2 = c * f64(54.0) * w1 + ch * f64(13.0) * t1 + c * f64(156.0) * w2 - ch * f64(22.0) * t2
-    m2 = -ch * f64(13.0) * w1 - ch2 * f64(3.0) * t1 - ch * f64(22.0) * w2 + ch2 * f64(4.0) * t2
-    return f1, m1, f2, m2
-
-
-@wp.func
-def beam_apply_stiffness(h: f64, EI: f64, T: f64, u: wp.vec4d) -> wp.vec4d:
-    """beam_stiffness_terms on a vec4d (w1, th1, w2, th2)."""
-    f1, m1, f2, m2 = beam_stiffness_terms(h, EI, T, u[0], u[1], u[2], u[3])
-    return wp.vec4d(f1, m1, f2, m2)
-
-
-@wp.func
-def beam_apply_mass(h: f64, rho: f64, a: wp.vec4d) -> wp.vec4d:
-    """beam_mass_terms on a vec4d (w1, th1, w2, th2)."""
-    f1, m1, f2, m2 = beam_mass_terms(h, rho, a[0], a[1], a[2], a[3])
-    return wp.vec4d(f1, m1, f2, m2)
 
 
 @wp.func

@@ -8,9 +8,8 @@ import warp as wp
 from warpcat import assembly as asm
 from warpcat import laws
 from warpcat.kernels.banded import ldlt_factor, ldlt_solve_kernel
-from warpcat.kernels.elements import (beam_apply_mass, beam_apply_stiffness, chain_apply, chain_diagonal,
-                                      chain_upper, contact_force, dropper_is_taut, dropper_tension,
-                                      dropper_tension_change, hermite, steady_arm_force)
+from warpcat.kernels.elements import (chain_apply, chain_diagonal, chain_upper, contact_force, dropper_is_taut,
+                                      dropper_tension, dropper_tension_change, hermite, steady_arm_force)
 from warpcat.model import to_band
 from warpcat.simulate import init_warp
 
@@ -19,28 +18,39 @@ f64 = wp.float64
 
 
 @wp.kernel
-def _apply(h: wp.array(dtype=f64), EI: f64, T: f64, rho: f64, u: wp.array(dtype=wp.vec4d),
-           xi: wp.array(dtype=f64), ku: wp.array(dtype=wp.vec4d), mu: wp.array(dtype=wp.vec4d),
-           n: wp.array(dtype=wp.vec4d)):
+def _shapes(h: wp.array(dtype=f64), xi: wp.array(dtype=f64), n: wp.array(dtype=wp.vec4d)):
     i = wp.tid()
-    ku[i] = beam_apply_stiffness(h[i], EI, T, u[i])
-    mu[i] = beam_apply_mass(h[i], rho, u[i])
     n[i] = hermite(xi[i], h[i])
 
 
-def test_beam_element_kernels_match_numpy():
+def test_hermite_shapes_match_numpy():
     rng = np.random.default_rng(1)
     h = rng.uniform(0.1, 2.0, 16)
-    u = rng.normal(size=(16, 4))
     xi = rng.uniform(0, 1, 16)
-    out = [wp.zeros(16, dtype=wp.vec4d) for _ in range(3)]
-    wp.launch(_apply, dim=16, inputs=[wp.array(h, dtype=f64), f64(195.0), f64(20000.0), f64(1.35),
-                                      wp.array(u, dtype=wp.vec4d), wp.array(xi, dtype=f64), *out])
-    ku, mu, n = (o.numpy() for o in out)
-    K, M = asm.beam_stiffness(h, 195.0, 20000.0), asm.beam_mass(h, 1.35)
-    assert np.allclose(ku, np.einsum("eij,ej->ei", K, u), rtol=1e-12, atol=1e-9)
-    assert np.allclose(mu, np.einsum("eij,ej->ei", M, u), rtol=1e-12, atol=1e-12)
-    assert np.allclose(n, [asm.hermite(x, hh) for x, hh in zip(xi, h)], rtol=1e-12, atol=1e-14)
+    n = wp.zeros(16, dtype=wp.vec4d)
+    wp.launch(_shapes, dim=16, inputs=[wp.array(h, dtype=f64), wp.array(xi, dtype=f64), n])
+    assert np.allclose(n.numpy(), [asm.hermite(x, hh) for x, hh in zip(xi, h)], rtol=1e-12, atol=1e-14)
+
+
+def test_band_rows_reproduce_the_assembled_matrices():
+    """The kernels apply M and K as band rows of the float64 assembly (warpcat.assembly): a
+    row-by-row product with them equals the sparse product, held dofs zeroed where asked."""
+    from warpcat.influence import band_rows
+    from warpcat.mesh import build_mesh
+    from warpcat.params import make_variants
+    from warpcat.presets import preset
+    design = preset("en50318-2002")
+    mesh = build_mesh(design.catenary, 4)
+    vd = asm.variant_data(design, make_variants(design, 90), 0)
+    x = np.random.default_rng(3).normal(size=mesh.ndof)
+    xp = np.concatenate([np.zeros(5), x, np.zeros(5)])
+    for A, keep in ((asm.mass(mesh, design, vd, lumped=False), False), (asm.stiffness(mesh, vd), True)):
+        rows = band_rows(mesh, A, keep_fixed=keep)
+        prod = np.array([rows[i] @ xp[i:i + 11] for i in range(mesh.ndof)])
+        want = A @ x
+        if not keep:
+            want[mesh.fixed_dofs] = 0.0
+        assert np.allclose(prod, want, rtol=1e-13, atol=1e-9 * np.max(np.abs(want)))
 
 
 def test_banded_ldlt_matches_scipy():

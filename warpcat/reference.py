@@ -117,7 +117,6 @@ def reference_run(design: Design, *, speed_kmh: float | None = None, elements: i
         fc = x[m] if touching else 0.0
         return w, y_b - fc * head_resp
 
-    rotation = (free % 2) == 1  # dof order per node: w_cw, theta_cw, w_mw, theta_mw
     u, v, a = st.u2[free].copy(), np.zeros(len(free)), np.zeros(len(free))
     y, yv, ya = st.y_panto.copy(), np.zeros(ns), np.zeros(ns)
     speed = vd.speed
