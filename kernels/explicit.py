@@ -17,6 +17,7 @@ import functools
 import warp as wp
 
 from .elements import chain_apply, contact_force, dropper_tension, hermite, locate
+from .lanes import band_row, lane_add, lane_get
 from .recorder import record_step
 from .structs import CPU_OPTIONS_UNFUSED, STATUS_DIVERGED, Model, Params, Record, State
 
@@ -47,27 +48,6 @@ def explicit_kernel(lanes: int):
         """Work: each lane's contact force of the step [N], shape (nv,)."""
 
     @wp.func
-    def get(x: wp.array2d(dtype=vec), pk: int, i: int, l: int) -> f64:
-        return x[pk, i][l]
-
-    @wp.func
-    def add(x: wp.array2d(dtype=vec), pk: int, i: int, l: int, d: f64):
-        t = x[pk, i]
-        t[l] = t[l] + d
-        x[pk, i] = t
-
-    @wp.func
-    def band_row(b: wp.array3d(dtype=f64), g: int, i: int, x0: vec, x1: vec, x2: vec, x3: vec, x4: vec,
-                 x5: vec, x6: vec, x7: vec, x8: vec, x9: vec, x10: vec) -> vec:
-        """sum_k b[g, i, k] x_k, summed as a tree (a short dependency chain)."""
-        s01 = b[g, i, 0] * x0 + b[g, i, 1] * x1
-        s23 = b[g, i, 2] * x2 + b[g, i, 3] * x3
-        s45 = b[g, i, 4] * x4 + b[g, i, 5] * x5
-        s67 = b[g, i, 6] * x6 + b[g, i, 7] * x7
-        s89 = b[g, i, 8] * x8 + b[g, i, 9] * x9
-        return ((s01 + s23) + (s45 + s67)) + (s89 + b[g, i, 10] * x10)
-
-    @wp.func
     def dropper_change(kd: f64, e0: vec, s: vec) -> vec:
         """dropper_tension_change lane by lane."""
         out = vec()
@@ -80,8 +60,8 @@ def explicit_kernel(lanes: int):
         """CW height (step 1 plus displacement) at the shapes n of element e, lane l."""
         i0 = 4 * e
         iy = p.s1[v]
-        return n[0] * (p.y1[iy, i0] + get(ps.u, pk, i0, l)) + n[1] * (p.y1[iy, i0 + 1] + get(ps.u, pk, i0 + 1, l)) \
-            + n[2] * (p.y1[iy, i0 + 4] + get(ps.u, pk, i0 + 4, l)) + n[3] * (p.y1[iy, i0 + 5] + get(ps.u, pk, i0 + 5, l))
+        return n[0] * (p.y1[iy, i0] + lane_get(ps.u, pk, i0, l)) + n[1] * (p.y1[iy, i0 + 1] + lane_get(ps.u, pk, i0 + 1, l)) \
+            + n[2] * (p.y1[iy, i0 + 4] + lane_get(ps.u, pk, i0 + 4, l)) + n[3] * (p.y1[iy, i0 + 5] + lane_get(ps.u, pk, i0 + 5, l))
 
     @wp.kernel(module="unique", enable_backward=False, module_options=CPU_OPTIONS_UNFUSED)
     def explicit_steps(m: Model, p: Params, s: State, ps: Pack, r: Record, pack0: int, step0: int,
@@ -165,8 +145,8 @@ def explicit_kernel(lanes: int):
                         i = 4 * e + j + 2 * (j // 2)
                         if m.fixed[i] == 0:
                             dv = dt * fc * n[j] / p.lumped_mass[grp, i]
-                            add(ps.v, pk, i, l, dv)
-                            add(ps.u, pk, i, l, dt * dv)
+                            lane_add(ps.v, pk, i, l, dv)
+                            lane_add(ps.u, pk, i, l, dt * dv)
                 if step < s.nsteps[v] and (s.status[v] & STATUS_DIVERGED) == 0:
                     ipm = v % p.stage_m.shape[0]
                     ipk = v % p.stage_k.shape[0]

@@ -32,6 +32,7 @@ import warp as wp
 
 from .elements import (chain_apply, chain_diagonal, chain_upper, contact_force, dropper_correction_solve,
                        hermite, locate)
+from .lanes import band_row, lane_add, lane_get
 from .recorder import record_step
 from .structs import CPU_OPTIONS, STATUS_DIVERGED, STATUS_NOT_CONVERGED, Model, Params, Record, State
 
@@ -95,17 +96,6 @@ def newmark_kernel(lanes: int, damped: bool = False):
         """Work: the contact window, forward then final values, shape (nv, 2 nz)."""
 
     @wp.func
-    def band_row(b: wp.array3d(dtype=f64), g: int, i: int, x0: vec, x1: vec, x2: vec, x3: vec, x4: vec,
-                 x5: vec, x6: vec, x7: vec, x8: vec, x9: vec, x10: vec) -> vec:
-        """sum_k b[g, i, k] x_k, summed as a tree (a short dependency chain)."""
-        s01 = b[g, i, 0] * x0 + b[g, i, 1] * x1
-        s23 = b[g, i, 2] * x2 + b[g, i, 3] * x3
-        s45 = b[g, i, 4] * x4 + b[g, i, 5] * x5
-        s67 = b[g, i, 6] * x6 + b[g, i, 7] * x7
-        s89 = b[g, i, 8] * x8 + b[g, i, 9] * x9
-        return ((s01 + s23) + (s45 + s67)) + (s89 + b[g, i, 10] * x10)
-
-    @wp.func
     def take_row(ps: Pack, pk: int, i: int, cm_u: f64, cm_v: f64, a0: f64, a1: f64, dt: f64) -> vec:
         """z_i = cm_u u + cm_v v + a of row i, leaving P = a1 u + v and Q = a0 (u + dt v) + a in
         its v and a (all the update needs of the old state)."""
@@ -115,16 +105,6 @@ def newmark_kernel(lanes: int, damped: bool = False):
         ps.v[pk, i] = a1 * u + v
         ps.a[pk, i] = a0 * (u + dt * v) + a
         return cm_u * u + cm_v * v + a
-
-    @wp.func
-    def get(x: wp.array2d(dtype=vec), pk: int, i: int, l: int) -> f64:
-        return x[pk, i][l]
-
-    @wp.func
-    def add(x: wp.array2d(dtype=vec), pk: int, i: int, l: int, d: f64):
-        t = x[pk, i]
-        t[l] = t[l] + d
-        x[pk, i] = t
 
     @wp.func
     def splat(x: f64) -> vec:
@@ -148,8 +128,8 @@ def newmark_kernel(lanes: int, damped: bool = False):
               step1: int) -> f64:
         """n^T (u [+ y1 when step1 = 1]) at element e of lane l."""
         i0 = 4 * e
-        out = n[0] * get(ps.u, pk, i0, l) + n[1] * get(ps.u, pk, i0 + 1, l) \
-            + n[2] * get(ps.u, pk, i0 + 4, l) + n[3] * get(ps.u, pk, i0 + 5, l)
+        out = n[0] * lane_get(ps.u, pk, i0, l) + n[1] * lane_get(ps.u, pk, i0 + 1, l) \
+            + n[2] * lane_get(ps.u, pk, i0 + 4, l) + n[3] * lane_get(ps.u, pk, i0 + 5, l)
         if step1 == 1:
             iy = p.s1[v]
             out = out + n[0] * p.y1[iy, i0] + n[1] * p.y1[iy, i0 + 1] + n[2] * p.y1[iy, i0 + 4] \
@@ -256,7 +236,7 @@ def newmark_kernel(lanes: int, damped: bool = False):
         head_resp = s.pw[v, 3 * ns]
         for d in range(nd):
             node = m.dropper_node[d]
-            ps.s0[v, d] = get(ps.u, pk, 4 * node + 2, l) - get(ps.u, pk, 4 * node, l)
+            ps.s0[v, d] = lane_get(ps.u, pk, 4 * node + 2, l) - lane_get(ps.u, pk, 4 * node, l)
             ps.c[v, d] = f64(0.0)
             hd = f64(0.0)
             off = 4 * (e - node + W)
@@ -302,16 +282,16 @@ def newmark_kernel(lanes: int, damped: bool = False):
                     r = base + k
                     if r >= 0 and r < ndof:
                         dw = cd * f.t[grp, d, k]
-                        add(ps.u, pk, r, l, dw)
-                        add(ps.v, pk, r, l, a1 * dw)
-                        add(ps.a, pk, r, l, a0 * dw)
+                        lane_add(ps.u, pk, r, l, dw)
+                        lane_add(ps.v, pk, r, l, a1 * dw)
+                        lane_add(ps.a, pk, r, l, a0 * dw)
         if fc != f64(0.0):
             rt = wp.min(ndof - 1, rb + nz - 1)
             for r in range(rb, rt + 1):
                 dw = fc * ps.z[v, nz + r - rb]
-                add(ps.u, pk, r, l, dw)
-                add(ps.v, pk, r, l, a1 * dw)
-                add(ps.a, pk, r, l, a0 * dw)
+                lane_add(ps.u, pk, r, l, dw)
+                lane_add(ps.v, pk, r, l, a1 * dw)
+                lane_add(ps.a, pk, r, l, a0 * dw)
         dt = f64(2.0) / a1
         for k in range(ns):
             y = s.pw[v, 2 * ns + k] - fc * s.pw[v, 3 * ns + k]

@@ -3,7 +3,8 @@ the recorder.
 
 What variants share comes from tables indexed per variant, by what it depends on: matrix
 groups (``Params.group[v]``: tensions, densities, dropper stiffness, masses, damping, dt)
-hold the wire data, the point masses and the Newmark factor; step-1 states
+hold the dropper stiffness, the explicit mass and stiffness rows and (in the Newmark
+kernel's own struct) the factor; step-1 states
 (``Params.s1[v]``: a matrix group plus the dropper lengths) hold the geometry and the
 dropper elongations. The remaining per-variant parameters (speed, pantograph, contact) have
 a leading dimension of 1 (shared) or nvariant and are read as ``p[v % p.shape[0]]``."""
@@ -44,10 +45,6 @@ class Model:
     """Node of each mast, shape (nmast,)."""
     fixed: wp.array(dtype=int)
     """1 for dofs held at their static value, shape (ndof,)."""
-    fixed_dof: wp.array(dtype=int)
-    """Indices of the held dofs, shape (nfixed,)."""
-    steady_arm: wp.array(dtype=int)
-    """1 for nodes whose CW has a steady-arm restraint, shape (nnode,)."""
 
 
 @wp.struct
@@ -58,22 +55,12 @@ class Params:
     """Step-1 state of each variant, shape (nv,)."""
     speed: wp.array(dtype=f64)
     """Pantograph speed [m/s], shape (1 or nv,)."""
-    tension: wp.array2d(dtype=f64)
-    """Wire tensions (CW, MW) [N], shape (ngroup, 2)."""
-    density: wp.array2d(dtype=f64)
-    """Wire linear densities (CW, MW) [kg/m], shape (ngroup, 2)."""
-    bending: wp.array2d(dtype=f64)
-    """Wire bending stiffness (CW, MW) [N m^2], shape (ngroup, 2)."""
     k_d: wp.array(dtype=f64)
     """Dropper stiffness [N/m], shape (ngroup,)."""
-    k_sa: f64
-    """Steady-arm vertical stiffness [N/m]."""
     e0: wp.array2d(dtype=f64)
     """Step-1 dropper elongation [m] (< 0: slack), shape (nstep1, ndropper)."""
     y1: wp.array2d(dtype=f64)
     """Step-1 geometry [m, rad], shape (nstep1, ndof)."""
-    point_mass: wp.array2d(dtype=f64)
-    """Point masses on dofs (steady arms, clamps) [kg], shape (ngroup, ndof)."""
     lumped_mass: wp.array2d(dtype=f64)
     """Explicit: HRZ-lumped diagonal mass incl. point masses [kg, kg m^2], shape (ngroup, ndof)."""
     stiffness: wp.array3d(dtype=f64)
@@ -105,16 +92,6 @@ class Params:
 
 @wp.struct
 class State:
-    u: wp.array2d(dtype=f64)
-    """Catenary displacement from step 1 [m, rad], shape (nv, ndof)."""
-    v: wp.array2d(dtype=f64)
-    """Catenary velocity [m/s, rad/s], shape (nv, ndof)."""
-    a: wp.array2d(dtype=f64)
-    """Catenary acceleration (Newmark) [m/s^2], shape (nv, ndof)."""
-    f: wp.array2d(dtype=f64)
-    """Work array: explicit force / Newmark right-hand side, shape (nv, ndof)."""
-    w: wp.array2d(dtype=f64)
-    """Work array: Newmark iterate, shape (nv, ndof)."""
     yp: wp.array2d(dtype=f64)
     """Pantograph stage positions (absolute) [m], shape (nv, nstage)."""
     vp: wp.array2d(dtype=f64)

@@ -157,36 +157,6 @@ class PackSystem:
         return bool(self.struct.stiff)
 
 
-def newmark_matrix(mesh, design, vd, dt: float):
-    """K + K_d (all droppers taut) + a0 M + a1 C, C = alpha M + beta K, with the fixed dofs'
-    rows and columns replaced by the identity (as warpcat.model.newmark_matrix)."""
-    import scipy.sparse as sp
-
-    from . import assembly as asm
-    K = asm.stiffness(mesh, vd)
-    M = asm.mass(mesh, design, vd, lumped=False)
-    B = asm.dropper_incidence(mesh)
-    a0, a1 = 4.0 / dt**2, 2.0 / dt
-    A = K * (1.0 + a1 * vd.beta) + vd.k_d * (B.T @ B) + M * (a0 + a1 * vd.alpha)
-    keep = np.ones(mesh.ndof)
-    keep[mesh.fixed_dofs] = 0.0
-    D = sp.diags(keep)
-    return (D @ A @ D + sp.diags(1.0 - keep)).tocsr()
-
-
-def _lower_band(A) -> np.ndarray:
-    """band[i, j] = A[i, i - j], shape (n, 6), C-ordered."""
-    n = A.shape[0]
-    C = A.tocoo()
-    low = C.row >= C.col
-    off = C.row[low] - C.col[low]
-    if off.size and off.max() > NB - 1:
-        raise ValueError(f"matrix bandwidth {off.max()} exceeds {NB - 1}")
-    band = np.zeros((n, NB))
-    np.add.at(band, (C.row[low], off), C.data[low])
-    return band
-
-
 def build_system(design=None, elements: int = 30, dt: float = 1.25e-4, *,
                  alpha: float | None = None, beta: float | None = None) -> PackSystem:
     """Mesh, Newmark matrix, its band LDL^T factor and the element tables of `design`
@@ -195,6 +165,7 @@ def build_system(design=None, elements: int = 30, dt: float = 1.25e-4, *,
     from . import laws
     from . import params
     from .mesh import CW, build_mesh, dof
+    from .model import step_matrix, to_band
     from .presets import preset
 
     d = design if design is not None else preset("en50318-2002")
@@ -204,9 +175,9 @@ def build_system(design=None, elements: int = 30, dt: float = 1.25e-4, *,
     if alpha is not None or beta is not None:
         vd = dataclasses.replace(vd, alpha=vd.alpha if alpha is None else alpha,
                                  beta=vd.beta if beta is None else beta)
-    A = newmark_matrix(mesh, d, vd, dt)
+    A = step_matrix(mesh, asm.stiffness(mesh, vd), asm.mass(mesh, d, vd, lumped=False), vd, dt)
     n = mesh.ndof
-    band = _lower_band(A)
+    band = np.ascontiguousarray(to_band(A, NB - 1))
     rc = _newmark_lib().ldlt_band_factor(n, _ptr(band))
     if rc != 0:
         raise np.linalg.LinAlgError(f"Newmark matrix not positive definite at row {-rc - 1}")

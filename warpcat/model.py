@@ -47,8 +47,6 @@ class Group:
     """Consistent mass with the point masses (asm.mass)."""
     lumped: np.ndarray
     """HRZ-lumped diagonal mass with the point masses, shape (ndof,)."""
-    point_mass: np.ndarray
-    """Point masses on dofs [kg], shape (ndof,)."""
     gravity: np.ndarray
     """Self-weight load vector [N], shape (ndof,)."""
     lengths: np.ndarray | None
@@ -132,7 +130,7 @@ def make_group(mesh: Mesh, design: Design, vd: asm.VariantData) -> Group:
     grav = asm.gravity(mesh, design, vd)
     g = Group(data=vd, K=K, M=asm.mass(mesh, design, vd, lumped=False),
               lumped=asm.mass(mesh, design, vd, lumped=True).diagonal(),
-              point_mass=asm.point_masses(mesh, design, vd), gravity=grav, lengths=None)
+              gravity=grav, lengths=None)
     given = design.catenary.droppers.unstressed_lengths
     try:
         g.lengths = np.asarray(given, float) if given is not None else design_lengths(mesh, design, vd, K, grav)
@@ -195,9 +193,13 @@ def hold_fixed(mesh: Mesh, A: sp.spmatrix) -> sp.csr_matrix:
 
 
 def newmark_matrix(prep: Prepared, g: int, dt: float) -> sp.csr_matrix:
-    """K + K_d (all droppers taut) + a0 M + a1 C of matrix group g, fixed dofs as identity."""
-    mesh, grp = prep.mesh, prep.group[g]
-    vd, K, M = grp.data, grp.K, grp.M
+    """The step matrix of matrix group g (step_matrix)."""
+    grp = prep.group[g]
+    return step_matrix(prep.mesh, grp.K, grp.M, grp.data, dt)
+
+
+def step_matrix(mesh: Mesh, K: sp.spmatrix, M: sp.spmatrix, vd: asm.VariantData, dt: float) -> sp.csr_matrix:
+    """K + K_d (all droppers taut) + a0 M + a1 C, C = alpha M + beta K, fixed dofs as identity."""
     B = asm.dropper_incidence(mesh)
     a0, a1 = 4.0 / dt**2, 2.0 / dt
     A = K * (1.0 + a1 * vd.beta) + vd.k_d * (B.T @ B) + M * (a0 + a1 * vd.alpha)
@@ -281,10 +283,6 @@ def device_model(mesh: Mesh, device) -> ks.Model:
     dm.dropper_node = wp.array(mesh.dropper_nodes.astype(np.int32), dtype=int, device=device)
     dm.mast_node = wp.array(mesh.mast_nodes.astype(np.int32), dtype=int, device=device)
     dm.fixed = wp.array(fixed, dtype=int, device=device)
-    dm.fixed_dof = wp.array(mesh.fixed_dofs.astype(np.int32), dtype=int, device=device)
-    arm = np.zeros(mesh.nnode, dtype=np.int32)
-    arm[asm.interior_masts(mesh)] = 1
-    dm.steady_arm = wp.array(arm, dtype=int, device=device)
     return dm
 
 
@@ -307,14 +305,9 @@ def device_params(prep: Prepared, order: np.ndarray, device) -> ks.Params:
     p.group = arr(np.maximum(prep.groups[order], 0).astype(np.int32), int)
     p.s1 = arr(np.maximum(prep.step1[order], 0).astype(np.int32), int)
     p.speed = arr(per_variant("speed_kmh") / 3.6)
-    p.tension = arr(np.array([g.data.T for g in grp]))
-    p.density = arr(np.array([g.data.rho for g in grp]))
-    p.bending = arr(np.array([g.data.EI for g in grp]))
     p.k_d = arr(np.array([g.data.k_d for g in grp]))
-    p.k_sa = wp.float64(design.catenary.steady_arm.stiffness)
     p.e0 = arr(prep.e0)
     p.y1 = arr(prep.y1)
-    p.point_mass = arr(np.stack([g.point_mass for g in grp]))
     explicit = prep.integrator == "explicit"
     p.lumped_mass = arr(np.stack([g.lumped for g in grp]) if explicit else np.ones((1, 1)))
     p.stiffness = arr(np.stack([band_rows(prep.mesh, g.K, keep_fixed=True) for g in grp]) if explicit

@@ -246,7 +246,6 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
             st0 = prep.state(v)
             u0[k], yp0[k] = st0.u2, st0.y_panto
     st = ks.State()
-    st.u = st.v = st.a = st.f = st.w = wp.zeros((1, 1), dtype=wp.float64, device=dev)  # packed below
     st.yp = wp.array(yp0, dtype=wp.float64, device=dev)
     st.vp = wp.zeros((nslot, ns), dtype=wp.float64, device=dev)
     st.ap = wp.zeros((nslot, ns), dtype=wp.float64, device=dev)

@@ -1,0 +1,35 @@
+"""Helpers on packed arrays (a vector of lanes, one variant each, per row), shared by the
+explicit and Newmark drivers; generic over the lane width."""
+
+from typing import Any
+
+import warp as wp
+
+f64 = wp.float64
+
+
+@wp.func
+def lane_get(x: Any, pk: int, i: int, l: int) -> f64:
+    """Lane l of row i of pack pk."""
+    return x[pk, i][l]
+
+
+@wp.func
+def lane_add(x: Any, pk: int, i: int, l: int, d: f64):
+    """Add d to lane l of row i of pack pk."""
+    t = x[pk, i]
+    t[l] = t[l] + d
+    x[pk, i] = t
+
+
+@wp.func
+def band_row(b: wp.array3d(dtype=f64), g: int, i: int, x0: Any, x1: Any, x2: Any, x3: Any, x4: Any,
+             x5: Any, x6: Any, x7: Any, x8: Any, x9: Any, x10: Any):
+    """sum_k b[g, i, k] x_k over a row of 11 band entries, summed as a tree (a short dependency
+    chain, so consecutive rows overlap)."""
+    s01 = b[g, i, 0] * x0 + b[g, i, 1] * x1
+    s23 = b[g, i, 2] * x2 + b[g, i, 3] * x3
+    s45 = b[g, i, 4] * x4 + b[g, i, 5] * x5
+    s67 = b[g, i, 6] * x6 + b[g, i, 7] * x7
+    s89 = b[g, i, 8] * x8 + b[g, i, 9] * x9
+    return ((s01 + s23) + (s45 + s67)) + (s89 + b[g, i, 10] * x10)
