@@ -1,5 +1,5 @@
 """Command line: ``warpcat validate | run | design show | formfind | convergence | sensitivity |
-formfind-study | bench | report``."""
+formfind-study | bench | sweep | report``."""
 
 from __future__ import annotations
 
@@ -301,7 +301,19 @@ def cmd_formfind_study(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import describe, sweep
+    s = sweep(args.file, args.out, resume=args.resume, workers=args.workers, scheduler=args.scheduler,
+              device=args.device, retry_failed=args.retry_failed, progress=not args.quiet)
+    print(describe(s))
+    return 0 if s.complete and not s.failed else 1
+
+
 def cmd_report(args) -> int:
+    if args.campaign:
+        from .campaign_report import report_dir
+        print(report_dir(args.campaign))
+        return 0
     from . import report
     if args.check:
         stale = report.stale_blocks(args.readme, args.results)
@@ -406,8 +418,23 @@ def build_parser() -> argparse.ArgumentParser:
     _results(p)
     p.set_defaults(func=cmd_formfind_study)
 
+    p = sub.add_parser("sweep", help="run a campaign file (grid or Monte Carlo) into a directory, resumable")
+    p.add_argument("file", metavar="FILE.toml", help="a campaign file, e.g. sweeps/speed_tension.toml")
+    p.add_argument("--out", metavar="DIR", help="campaign directory (default campaigns/NAME)")
+    p.add_argument("--resume", action="store_true",
+                   help="insist on resuming DIR (rerunning the same command resumes anyway)")
+    p.add_argument("--retry-failed", action="store_true", help="run the chunks recorded as failed again")
+    p.add_argument("--workers", type=int, help="run on a local Dask cluster of N worker processes")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786")
+    p.add_argument("--device", default="cpu", help="Warp device of the runs, e.g. cpu or cuda:0")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+
     from .results import RESULTS_DIR
-    p = sub.add_parser("report", help="copy the tables of the results files into the README")
+    p = sub.add_parser("report", help="campaign report (with DIR), or copy the tables of the results files "
+                                      "into the README (without)")
+    p.add_argument("campaign", nargs="?", metavar="DIR",
+                   help="a campaign directory: write report.md and plots there and print the summary")
     p.add_argument("--readme", default=str(RESULTS_DIR.parent / "README.md"))
     p.add_argument("--results", default=str(RESULTS_DIR), metavar="DIR")
     p.add_argument("--check", action="store_true", help="exit status 1 when the README differs from the results")

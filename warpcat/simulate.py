@@ -178,9 +178,9 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
 
     `overrides` maps parameter names of warpcat.params.PARAMETERS to one value per variant.
     `max_steps` caps the steps of every variant (benchmarks). `threads`: CPU threads (default
-    all cores). `lanes`: variants per pack (default LANES; Newmark batches under 2 LANES
-    variants run scalar, one variant a thread: that code does the same arithmetic, so a
-    variant's result does not depend on its batch).
+    all cores). `lanes`: variants per pack (default LANES; Newmark batches whose packs would be
+    mostly padding run scalar, one variant a thread, _newmark_lanes: that code does the same
+    arithmetic, so a variant's result does not depend on its batch).
     """
     init_warp()
     t_prep = time.perf_counter()
@@ -232,8 +232,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         nsteps = np.minimum(nsteps, max_steps).astype(np.int32)
 
     newmark = integrator == "newmark"
-    if lanes is None:  # small Newmark batches run scalar, a variant a thread (the same arithmetic)
-        lanes = LANES if (np.count_nonzero(run_ok) >= 2 * LANES or not newmark) else 1
+    if lanes is None:
+        lanes = LANES if not newmark else _newmark_lanes(prep, run_ok)
     order, npack = _layout(prep, run_ok, lanes)
     nslot = len(order)
     dev = get_device(device)
@@ -365,6 +365,20 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
                        n_loss=gather(st.n_loss.numpy()), max_iterations=gather(st.max_iter.numpy()),
                        status=status, messages=messages, static_contact_force=fc_static, wall_s=wall,
                        prepare_s=prepare_s, device_bytes=device_bytes, bad_step=bad_step)
+
+
+def _newmark_lanes(prep: mdl.Prepared, run_ok: np.ndarray) -> int:
+    """Variants per pack of a Newmark batch: LANES unless the packs would be mostly padding
+    (a batch under 2 LANES variants, or one whose matrix groups are small, e.g. every variant
+    with its own tensions); then 1, a variant a thread. Both do the same arithmetic, so a
+    variant's result does not depend on the choice. A pack step costs about 4.5 scalar steps
+    (warpcat bench, one thread), so packs pay while they carry at least 3 variants in 8."""
+    ok = np.flatnonzero(run_ok)
+    if len(ok) < 2 * LANES:
+        return 1
+    sizes = np.unique(prep.groups[ok], return_counts=True)[1]
+    slots = int(np.sum(-(-sizes // LANES) * LANES))
+    return LANES if slots * 3 <= len(ok) * LANES else 1
 
 
 def _layout(prep: mdl.Prepared, run_ok: np.ndarray, lanes: int) -> tuple[np.ndarray, int]:
