@@ -40,7 +40,7 @@ from .design_io import design_to_toml, load_design
 from .errors import DesignError
 from .params import PARAMETERS, nominal
 from .presets import PRESETS, preset
-from .sampling import SAMPLINGS, make_distribution, parameter_keys, uniforms
+from .sampling import SAMPLINGS, check_distribution_name, make_distribution, parameter_keys, uniforms
 from .spec import Design, Run
 
 TOP_KEYS = ("campaign", "run", "set", "grid", "vary")
@@ -384,6 +384,8 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
             where = f"{kind}[{i}]"
             if not isinstance(entry, dict):
                 raise DesignError(where, entry, "must be a table")
+            if kind == "vary":
+                check_distribution_name(entry.get("distribution"), f"{where}.distribution")
             extra = parameter_keys(entry.get("distribution", "")) if kind == "vary" else ()
             _refuse_unknown(entry, keys + extra, where)
             path = entry.get("path")

@@ -36,14 +36,19 @@ def _number(where: str, value) -> float:
     return float(value)
 
 
+def check_distribution_name(name, where: str) -> None:
+    """Refuse a distribution name that is not one of DISTRIBUTIONS, naming the nearest."""
+    if name not in DISTRIBUTIONS:
+        near = difflib.get_close_matches(str(name), list(DISTRIBUTIONS), n=1, cutoff=0.0)
+        raise DesignError(where, name, f"must be one of {sorted(DISTRIBUTIONS)}"
+                          + (f"; did you mean '{near[0]}'?" if near else ""))
+
+
 def make_distribution(spec: dict, where: str):
     """A frozen scipy.stats distribution from a campaign's [[vary]] entry; refuses an unknown
     name or parameter (naming the nearest) and an impossible one, under `where`."""
     name = spec.get("distribution")
-    if name not in DISTRIBUTIONS:
-        near = difflib.get_close_matches(str(name), list(DISTRIBUTIONS), n=1, cutoff=0.0)
-        raise DesignError(f"{where}.distribution", name,
-                          f"must be one of {sorted(DISTRIBUTIONS)}" + (f"; did you mean '{near[0]}'?" if near else ""))
+    check_distribution_name(name, f"{where}.distribution")
     required, optional, allowed = DISTRIBUTIONS[name]
     p = {}
     for key in required:
