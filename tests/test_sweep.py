@@ -210,7 +210,7 @@ def test_report_works_on_a_partial_campaign_and_draws_the_maps(tmp_path, referen
     text = capsys.readouterr().out
     assert "7 of 12 variants finished (partial" in text
     md = (out / "report.md").read_text()
-    assert "## Quality criteria" in md and "Spearman" in md
+    assert "**Quality criteria**" in md and "Spearman" in md and "![histograms](plots/histograms.png)" in md
     for png in ("histograms.png", "map_sigma_over_fm.png", "map_stat_min_N.png", "tornado_sigma_over_fm.png"):
         assert (out / "plots" / png).stat().st_size > 1000
     assert main(["report", str(reference)]) == 0

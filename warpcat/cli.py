@@ -312,9 +312,11 @@ def cmd_sweep(args) -> int:
 def cmd_report(args) -> int:
     if args.campaign:
         from .campaign_report import report_dir
-        print(report_dir(args.campaign))
+        print(report_dir(args.campaign, args.results))
         return 0
     from . import report
+    from .results import RESULTS_DIR
+    args.results = args.results or str(RESULTS_DIR)
     if args.check:
         stale = report.stale_blocks(args.readme, args.results)
         for name in stale:
@@ -436,7 +438,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("campaign", nargs="?", metavar="DIR",
                    help="a campaign directory: write report.md and plots there and print the summary")
     p.add_argument("--readme", default=str(RESULTS_DIR.parent / "README.md"))
-    p.add_argument("--results", default=str(RESULTS_DIR), metavar="DIR")
+    p.add_argument("--results", metavar="DIR",
+                   help="without DIR: the results files to copy (default results/); with a campaign DIR: also "
+                        "write the campaign's figures there as campaign-NAME.json (the README's: results)")
     p.add_argument("--check", action="store_true", help="exit status 1 when the README differs from the results")
     p.set_defaults(func=cmd_report)
     return ap

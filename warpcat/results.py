@@ -92,7 +92,8 @@ def render(block: str, directory: str | Path = RESULTS_DIR) -> str:
 
 def _load_renderers() -> None:
     # the renderers live next to the studies that produce the data
-    from . import assumptions, bench, convergence, formfind_study, sensitivity, validation  # noqa: F401
+    from . import (assumptions, bench, campaign_report, convergence, formfind_study, sensitivity,  # noqa: F401
+                   validation)
 
 
 def fmt(x: float, digits: int = 2) -> str:
