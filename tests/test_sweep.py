@@ -215,3 +215,22 @@ def test_report_works_on_a_partial_campaign_and_draws_the_maps(tmp_path, referen
         assert (out / "plots" / png).stat().st_size > 1000
     assert main(["report", str(reference)]) == 0
     assert "12 of 12 variants finished; status ok 12" in capsys.readouterr().out
+
+
+def test_a_mesh_changing_field_splits_the_campaign_into_batches_that_all_run(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(SMALL.format(chunk=8, extra="").split("[[grid]]")[0].replace("samples = 3\nseed = 11\n", "") + """
+[[grid]]
+path = "catenary.span_length"
+values = [58.0, 60.0]
+[[grid]]
+path = "run.speed_kmh"
+values = [220.0, 260.0]
+""")
+    s = sw.sweep(p, tmp_path / "out", progress=False)
+    assert s.chunks == 2 and s.complete
+    rows = pq.read_table(tmp_path / "out" / sw.TABLE).to_pylist()
+    assert all(r["status"] == "ok" for r in rows)
+    # the span length changes the answer; a chunk holds one span length
+    assert rows[0]["std_N"] != rows[2]["std_N"]
+    assert len({(r["chunk"], r["catenary.span_length"]) for r in rows}) == 2

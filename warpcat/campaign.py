@@ -238,6 +238,7 @@ class Campaign:
         first = self.values_of(table, int(chunk.variants[0]))
         design = fl.with_values(self.design, {p: x for p, x in first.items() if p in split}).validate()
         params = sorted({i.kernel for i in self.inputs if i.kernel is not None})
+        nd = design.catenary.n_spans * len(design.catenary.droppers.positions)
         overrides: dict[str, list] = {p: [] for p in params}
         inputs: dict[str, list] = {i.path: [] for i in self.inputs}
         for k in chunk.variants:
@@ -246,11 +247,11 @@ class Campaign:
                 inputs[p].append(x)
             kernel_vals = {p: x for p, x in vals.items() if p not in split}
             d = fl.with_values(design, kernel_vals)
-            nom = nominal(d, self.ndropper)
+            nom = nominal(d, nd)
             for p in params:
                 if p == "dropper_offset":
                     e = kernel_vals[fl.LENGTH_ERROR]
-                    overrides[p].append(np.broadcast_to(np.asarray(e, float), (self.ndropper,)).copy())
+                    overrides[p].append(np.broadcast_to(np.asarray(e, float), (nd,)).copy())
                 else:
                     overrides[p].append(nom[p][0])
         return Job(campaign=self.name, chunk=chunk.index, design=design,

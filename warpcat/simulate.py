@@ -172,12 +172,13 @@ def _progress_printer(enabled: bool):
 
 def run_batch(design: Design, overrides: dict | None = None, *, integrator: str | None = None,
               dt: float | None = None, elements: int | None = None, device: str = "cpu",
-              threads: int | None = None, progress: bool = False, max_steps: int | None = None,
+              threads: int | None = None, progress=False, max_steps: int | None = None,
               lanes: int | None = None) -> BatchResult:
     """Run all variants of a batch through steps 1-3 and return the recorded traces.
 
     `overrides` maps parameter names of warpcat.params.PARAMETERS to one value per variant.
-    `max_steps` caps the steps of every variant (benchmarks). `threads`: CPU threads (default
+    `progress`: True prints the share of step 3 done on stderr; a function is called with it
+    (0..1) instead. `max_steps` caps the steps of every variant (benchmarks). `threads`: CPU threads (default
     all cores). `lanes`: variants per pack (default LANES; Newmark batches whose packs would be
     mostly padding run scalar, one variant a thread, _newmark_lanes: that code does the same
     arithmetic, so a variant's result does not depend on its batch).
@@ -313,7 +314,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
 
     total = int(nsteps.max())
     chunk = max(1, min(total, max(200, total // 40)))
-    report = _progress_printer(progress)
+    report = progress if callable(progress) else _progress_printer(progress)
     t0 = time.perf_counter()
     if dev.is_cpu and threads > 1 and units > 1:
         bounds = np.linspace(0, units, min(threads, units) + 1).astype(int)

@@ -55,13 +55,14 @@ def chunk_path(out: Path, index: int) -> Path:
 
 # ---------------------------------------------------------------- one chunk
 
-def run_job(job: cp.Job) -> tuple[dict, list[dict]]:
-    """Run one chunk (retried once when it raises): its table columns and its log entries."""
+def run_job(job: cp.Job, progress=None) -> tuple[dict, list[dict]]:
+    """Run one chunk (retried once when it raises): its table columns and its log entries.
+    `progress(fraction)` is told how far the chunk's time loop is."""
     log = []
     for attempt in range(1, ATTEMPTS + 1):
         t0 = time.perf_counter()
         try:
-            cols = _run(job)
+            cols = _run(job, progress)
             log.append(_entry(job, attempt, "done", time.perf_counter() - t0))
             return cols, log
         except Exception as e:  # recorded; the campaign goes on
@@ -77,10 +78,10 @@ def _entry(job: cp.Job, attempt: int, status: str, seconds: float, message: str 
             "time": datetime.now(timezone.utc).isoformat(timespec="seconds"), "message": message}
 
 
-def _run(job: cp.Job) -> dict:
+def _run(job: cp.Job, progress=None) -> dict:
     from .kernels import structs as ks
     from .simulate import run_batch
-    r = run_batch(job.design, job.overrides, device=job.device, threads=job.threads)
+    r = run_batch(job.design, job.overrides, device=job.device, threads=job.threads, progress=progress or False)
     rows = []
     for k in range(len(job.variants)):
         extra = {"integrator": r.integrator, "dt_s": r.dt, "elements": r.mesh.elements_between_droppers,
@@ -191,6 +192,10 @@ def open_dir(out: Path, camp: cp.Campaign, chunks: list[cp.Chunk], source: str, 
         raise DesignError("--out", str(out),
                           f"holds campaign '{old.get('campaign')}' from {old.get('source')} (digest {old.get('digest')}); "
                           f"{source} resolves to a different campaign (digest {camp.digest()}): use another --out")
+    from . import __version__
+    if old.get("warpcat") != __version__:
+        print(f"warpcat: warning: {out} was started with warpcat {old.get('warpcat')}; its remaining chunks run "
+              f"with {__version__}", file=sys.stderr)
     return old
 
 
@@ -274,6 +279,7 @@ def sweep(path: str | Path, out: str | Path | None = None, *, resume: bool = Fal
                                                 {t.index for t in todo}),
                unit="variant", desc=camp.name, file=sys.stderr, disable=not progress, smoothing=0.05)
     computed = failed = 0
+    shown = [0]  # variants of the chunk in flight already shown on the bar
 
     def finish(index: int, cols: dict, log: list[dict]) -> None:
         nonlocal computed, failed
@@ -281,13 +287,22 @@ def sweep(path: str | Path, out: str | Path | None = None, *, resume: bool = Fal
         _log(out, log)
         computed += 1
         failed += log[-1]["status"] == "failed"
-        bar.update(len(cols["variant"]))
+        bar.update(len(cols["variant"]) - shown[0])
+        shown[0] = 0
         bar.set_postfix(chunks=f"{skipped + computed}/{len(chunks)}", failed=failed, refresh=False)
+
+    def partial(n: int):
+        def update(frac: float) -> None:  # the in-process chunk's time loop, as a share of its variants
+            step = max(0, min(n - 1, int(frac * n)) - shown[0])
+            if step:
+                shown[0] += step
+                bar.update(step)
+        return update
 
     try:
         if workers is None and scheduler is None:
             for c in todo:
-                finish(c.index, *run_job(camp.job(c, table, device, threads)))
+                finish(c.index, *run_job(camp.job(c, table, device, threads), partial(len(c.variants))))
         else:
             _run_dask(camp, table, todo, workers, scheduler, device, finish)
     finally:
