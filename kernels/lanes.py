@@ -33,3 +33,16 @@ def band_row(b: wp.array3d(dtype=f64), g: int, i: int, x0: Any, x1: Any, x2: Any
     s67 = b[g, i, 6] * x6 + b[g, i, 7] * x7
     s89 = b[g, i, 8] * x8 + b[g, i, 9] * x9
     return ((s01 + s23) + (s45 + s67)) + (s89 + b[g, i, 10] * x10)
+
+
+@wp.func
+def band_row_lanes(b: Any, pk: int, i: int, x0: Any, x1: Any, x2: Any, x3: Any, x4: Any, x5: Any, x6: Any,
+                   x7: Any, x8: Any, x9: Any, x10: Any):
+    """band_row with each lane's own band entries: b[pk, i, k] is a vector of lanes (mixed
+    packs), multiplied lane by lane in the same tree."""
+    s01 = wp.cw_mul(b[pk, i, 0], x0) + wp.cw_mul(b[pk, i, 1], x1)
+    s23 = wp.cw_mul(b[pk, i, 2], x2) + wp.cw_mul(b[pk, i, 3], x3)
+    s45 = wp.cw_mul(b[pk, i, 4], x4) + wp.cw_mul(b[pk, i, 5], x5)
+    s67 = wp.cw_mul(b[pk, i, 6], x6) + wp.cw_mul(b[pk, i, 7], x7)
+    s89 = wp.cw_mul(b[pk, i, 8], x8) + wp.cw_mul(b[pk, i, 9], x9)
+    return ((s01 + s23) + (s45 + s67)) + (s89 + wp.cw_mul(b[pk, i, 10], x10))

@@ -32,7 +32,7 @@ import warp as wp
 
 from .elements import (chain_apply, chain_diagonal, chain_upper, contact_force, dropper_correction_solve,
                        hermite, locate)
-from .lanes import band_row, lane_add, lane_get
+from .lanes import band_row, band_row_lanes, lane_add, lane_get
 from .recorder import record_step
 from .structs import CPU_OPTIONS, STATUS_DIVERGED, STATUS_NOT_CONVERGED, Model, Params, Record, State
 
@@ -64,10 +64,15 @@ class Influence:
 
 
 @functools.cache
-def newmark_kernel(lanes: int, damped: bool = False):
+def newmark_kernel(lanes: int, damped: bool = False, mixed: bool = False):
     """The Newmark kernel and its pack-state struct for packs of `lanes` variants; `damped`:
-    with the stiffness-proportional damping term (beta > 0) in the right-hand side."""
+    with the stiffness-proportional damping term (beta > 0) in the right-hand side; `mixed`:
+    the lanes of a pack may belong to different matrix groups, so the passes read each lane's
+    own factor and mass rows from the pack's interleaved copies (Pack.band, Pack.mass) instead
+    of the group's shared ones (the same arithmetic per lane; undamped only)."""
     vec = wp.types.vector(length=lanes, dtype=f64)
+    if mixed and damped:
+        raise ValueError("mixed packs are built for undamped (beta = 0) designs only")
 
     @wp.struct
     class Pack:
@@ -83,7 +88,15 @@ def newmark_kernel(lanes: int, damped: bool = False):
         """Acceleration [m/s^2, rad/s^2], shape (npack, ndof + 5); during the passes
         Q = a0 (u + dt v) + a, so that the update is v = a1 w - P, a = a0 w - Q."""
         group: wp.array(dtype=int)
-        """Matrix group of each pack (all its lanes share it), shape (npack,)."""
+        """Matrix group of each pack (all its lanes share it unless mixed), shape (npack,)."""
+        lane_group: wp.array(dtype=int)
+        """Matrix group of each lane, shape (npack * lanes,)."""
+        band: wp.array3d(dtype=vec)
+        """Mixed packs: each lane's factor rows (as Influence.band), shape (npack, ndof + 5, 6);
+        otherwise (1, 1, 1)."""
+        mass: wp.array3d(dtype=vec)
+        """Mixed packs: each lane's mass band rows (as Influence.mass), shape (npack, ndof, 11);
+        otherwise (1, 1, 1)."""
         nsteps: wp.array(dtype=int)
         """Steps of the pack's longest run, shape (npack,)."""
         s0: wp.array2d(dtype=f64)
@@ -207,11 +220,12 @@ def newmark_kernel(lanes: int, damped: bool = False):
         return rb
 
     @wp.func
-    def resolve(m: Model, p: Params, f: Influence, s: State, ps: Pack, pk: int, l: int, v: int, grp: int,
+    def resolve(m: Model, p: Params, f: Influence, s: State, ps: Pack, pk: int, l: int, v: int,
                 xp: f64, a0: f64, a1: f64, a2: f64, tol_w: f64, tol_f: f64, max_iter: int) -> int:
         """Droppers and contact of lane l at the step's end (see the module docstring);
         applies the corrections to (u, v, a) and the pantograph update. Returns the sweeps
         (negative when not converged)."""
+        grp = ps.lane_group[v]
         ns = s.yp.shape[1]
         nd = m.dropper_node.shape[0]
         ndof = 4 * m.x.shape[0]
@@ -393,12 +407,18 @@ def newmark_kernel(lanes: int, damped: bool = False):
                 z9 = z10
                 z10 = take_row(ps, pk, i + 5, cm_u, cm_v, a0, a1, dt)  # five zero rows past the end
                 # summed as a tree: the rows' chains overlap instead of queueing on one accumulator
-                ri = band_row(f.mass, grp, i, z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
-                if wp.static(damped):
-                    ri = ri + band_row(f.stiffness, grp, i, k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10)
-                older = (f.band[grp, i, 5] * y5 + f.band[grp, i, 4] * y4) \
-                    + (f.band[grp, i, 3] * y3 + f.band[grp, i, 2] * y2)
-                yi = (ri - older) - f.band[grp, i, 1] * y1
+                if wp.static(mixed):
+                    ri = band_row_lanes(ps.mass, pk, i, z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
+                    older = (wp.cw_mul(ps.band[pk, i, 5], y5) + wp.cw_mul(ps.band[pk, i, 4], y4)) \
+                        + (wp.cw_mul(ps.band[pk, i, 3], y3) + wp.cw_mul(ps.band[pk, i, 2], y2))
+                    yi = (ri - older) - wp.cw_mul(ps.band[pk, i, 1], y1)
+                else:
+                    ri = band_row(f.mass, grp, i, z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
+                    if wp.static(damped):
+                        ri = ri + band_row(f.stiffness, grp, i, k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10)
+                    older = (f.band[grp, i, 5] * y5 + f.band[grp, i, 4] * y4) \
+                        + (f.band[grp, i, 3] * y3 + f.band[grp, i, 2] * y2)
+                    yi = (ri - older) - f.band[grp, i, 1] * y1
                 ps.u[pk, i] = yi  # row i's u was taken five rows ago
                 y5 = y4
                 y4 = y3
@@ -413,9 +433,14 @@ def newmark_kernel(lanes: int, damped: bool = False):
             w5 = zero
             for i in range(ndof - 1, -1, -1):
                 # rows past the end are zero in the band (and w1..w5 start at zero)
-                older = (f.band[grp, i + 5, 5] * w5 + f.band[grp, i + 4, 4] * w4) \
-                    + (f.band[grp, i + 3, 3] * w3 + f.band[grp, i + 2, 2] * w2)
-                wi = (ps.u[pk, i] * f.band[grp, i, 0] - older) - f.band[grp, i + 1, 1] * w1
+                if wp.static(mixed):
+                    older = (wp.cw_mul(ps.band[pk, i + 5, 5], w5) + wp.cw_mul(ps.band[pk, i + 4, 4], w4)) \
+                        + (wp.cw_mul(ps.band[pk, i + 3, 3], w3) + wp.cw_mul(ps.band[pk, i + 2, 2], w2))
+                    wi = (wp.cw_mul(ps.u[pk, i], ps.band[pk, i, 0]) - older) - wp.cw_mul(ps.band[pk, i + 1, 1], w1)
+                else:
+                    older = (f.band[grp, i + 5, 5] * w5 + f.band[grp, i + 4, 4] * w4) \
+                        + (f.band[grp, i + 3, 3] * w3 + f.band[grp, i + 2, 2] * w2)
+                    wi = (ps.u[pk, i] * f.band[grp, i, 0] - older) - f.band[grp, i + 1, 1] * w1
                 ps.a[pk, i] = a0 * wi - ps.a[pk, i]
                 ps.v[pk, i] = a1 * wi - ps.v[pk, i]
                 ps.u[pk, i] = wi
@@ -430,7 +455,7 @@ def newmark_kernel(lanes: int, damped: bool = False):
                 if step < s.nsteps[v] and (s.status[v] & STATUS_DIVERGED) == 0:
                     speed = p.speed[v % p.speed.shape[0]]
                     xp = p.x0 + speed * f64(step + 1) * dt
-                    sweeps = resolve(m, p, f, s, ps, pk, l, v, grp, xp, a0, a1, a2, tol_w, tol_f, max_iter)
+                    sweeps = resolve(m, p, f, s, ps, pk, l, v, xp, a0, a1, a2, tol_w, tol_f, max_iter)
                     if sweeps < 0:
                         s.status[v] = s.status[v] | STATUS_NOT_CONVERGED
                         if s.bad_step[v] < 0:

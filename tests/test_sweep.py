@@ -141,13 +141,13 @@ def test_a_failing_chunk_is_retried_once_then_recorded_and_the_campaign_goes_on(
     real = sw._run
     calls: dict[int, int] = {}
 
-    def flaky(job):
+    def flaky(job, progress=None):
         calls[job.chunk] = calls.get(job.chunk, 0) + 1
         if job.chunk == 0 and calls[0] == 1:
             raise RuntimeError("transient")
         if job.chunk == 1:
             raise RuntimeError("always")
-        return real(job)
+        return real(job, progress)
 
     monkeypatch.setattr(sw, "_run", flaky)
     s = sw.sweep(write(tmp_path, 5), tmp_path / "out", progress=False)

@@ -173,15 +173,15 @@ def _progress_printer(enabled: bool):
 def run_batch(design: Design, overrides: dict | None = None, *, integrator: str | None = None,
               dt: float | None = None, elements: int | None = None, device: str = "cpu",
               threads: int | None = None, progress=False, max_steps: int | None = None,
-              lanes: int | None = None) -> BatchResult:
+              lanes: int | None = None, mixed: bool | None = None) -> BatchResult:
     """Run all variants of a batch through steps 1-3 and return the recorded traces.
 
     `overrides` maps parameter names of warpcat.params.PARAMETERS to one value per variant.
     `progress`: True prints the share of step 3 done on stderr; a function is called with it
-    (0..1) instead. `max_steps` caps the steps of every variant (benchmarks). `threads`: CPU threads (default
-    all cores). `lanes`: variants per pack (default LANES; Newmark batches whose packs would be
-    mostly padding run scalar, one variant a thread, _newmark_lanes: that code does the same
-    arithmetic, so a variant's result does not depend on its batch).
+    (0..1) instead. `max_steps` caps the steps of every variant (benchmarks). `threads`: CPU
+    threads (default all cores). `lanes`: variants per pack; `mixed`: packs may hold several
+    matrix groups (Newmark, undamped). Default: chosen by _newmark_packing; every choice does
+    the same arithmetic per variant, so a variant's result does not depend on its batch.
     """
     init_warp()
     t_prep = time.perf_counter()
@@ -233,9 +233,16 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         nsteps = np.minimum(nsteps, max_steps).astype(np.int32)
 
     newmark = integrator == "newmark"
+    damped = design.catenary.damping.beta != 0
+    if mixed is None:
+        mixed = False
+        if lanes is None and newmark:
+            lanes, mixed = _newmark_packing(prep, run_ok, damped)
+    elif mixed and (not newmark or damped):
+        raise DesignError("mixed", mixed, "mixed packs are for the Newmark integrator with damping.beta = 0")
     if lanes is None:
-        lanes = LANES if not newmark else _newmark_lanes(prep, run_ok)
-    order, npack = _layout(prep, run_ok, lanes)
+        lanes = LANES
+    order, npack = _layout(prep, run_ok, lanes, mixed)
     nslot = len(order)
     dev = get_device(device)
     dm = mdl.device_model(mesh, dev)
@@ -272,16 +279,22 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     if newmark:
         from .influence import device_influence
         from .kernels.newmark import newmark_kernel
-        vec, Pack, newmark_steps = newmark_kernel(lanes, design.catenary.damping.beta != 0)
+        vec, Pack, newmark_steps = newmark_kernel(lanes, damped, mixed)
         infl, wmax = device_influence(mesh, [mdl.newmark_matrix(prep, g, dt) for g in range(len(prep.group))],
-                                      [g.M for g in prep.group],
-                                      [g.K for g in prep.group] if design.catenary.damping.beta != 0 else None, dev)
+                                      [g.M for g in prep.group], [g.K for g in prep.group] if damped else None, dev)
         nd = len(mesh.dropper_nodes)
         ps = Pack()
         ps.u = wp.array(packed, dtype=vec, device=dev)
         ps.v = wp.zeros((npack, ndof + PAD), dtype=vec, device=dev)
         ps.a = wp.zeros((npack, ndof + PAD), dtype=vec, device=dev)
         ps.group, ps.nsteps = pack_group, pack_steps
+        slot_group = np.maximum(prep.groups[order], 0)
+        ps.lane_group = wp.array(slot_group.astype(np.int32), dtype=int, device=dev)
+        if mixed:  # each lane's own factor and mass rows, interleaved per pack
+            ps.band = wp.array(_interleave(infl.band.numpy(), slot_group, lanes), dtype=vec, device=dev)
+            ps.mass = wp.array(_interleave(infl.mass.numpy(), slot_group, lanes), dtype=vec, device=dev)
+        else:
+            ps.band = ps.mass = wp.zeros((1, 1, 1), dtype=vec, device=dev)
         ps.s0 = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
         ps.c = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
         ps.h = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
@@ -368,31 +381,45 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
                        prepare_s=prepare_s, device_bytes=device_bytes, bad_step=bad_step)
 
 
-def _newmark_lanes(prep: mdl.Prepared, run_ok: np.ndarray) -> int:
-    """Variants per pack of a Newmark batch: LANES unless the packs would be mostly padding
-    (a batch under 2 LANES variants, or one whose matrix groups are small, e.g. every variant
-    with its own tensions); then 1, a variant a thread. Both do the same arithmetic, so a
-    variant's result does not depend on the choice. A pack step costs about 4.5 scalar steps
-    (warpcat bench, one thread), so packs pay while they carry at least 3 variants in 8."""
+def _newmark_packing(prep: mdl.Prepared, run_ok: np.ndarray, damped: bool) -> tuple[int, bool]:
+    """(variants per pack, mixed) of a Newmark batch. A batch under 2 LANES variants runs
+    scalar, a variant a thread. Otherwise packs of LANES of one matrix group, unless they
+    would be mostly padding (small groups, e.g. every variant with its own tensions): then
+    mixed packs, whose lanes read their own factor, or scalar when the design is damped.
+    All do the same arithmetic per variant, so a variant's result does not depend on the
+    choice. A pack step costs about 4.5 scalar steps (warpcat bench, one thread), so packs of
+    one group pay while they carry at least 3 variants in 8."""
     ok = np.flatnonzero(run_ok)
     if len(ok) < 2 * LANES:
-        return 1
+        return 1, False
     sizes = np.unique(prep.groups[ok], return_counts=True)[1]
     slots = int(np.sum(-(-sizes // LANES) * LANES))
-    return LANES if slots * 3 <= len(ok) * LANES else 1
+    if slots * 3 <= len(ok) * LANES:
+        return LANES, False
+    return (1, False) if damped else (LANES, True)
 
 
-def _layout(prep: mdl.Prepared, run_ok: np.ndarray, lanes: int) -> tuple[np.ndarray, int]:
+def _interleave(per_group: np.ndarray, slot_group: np.ndarray, lanes: int) -> np.ndarray:
+    """Rows of each slot's group side by side: out[pack, ..., lane] = per_group[group of the
+    slot pack * lanes + lane, ...]."""
+    x = per_group[slot_group]
+    x = x.reshape((len(slot_group) // lanes, lanes) + per_group.shape[1:])
+    return np.ascontiguousarray(np.moveaxis(x, 1, -1))
+
+
+def _layout(prep: mdl.Prepared, run_ok: np.ndarray, lanes: int, mixed: bool = False) -> tuple[np.ndarray, int]:
     """Device slots: the runnable variants sorted by matrix group, in packs of `lanes` of one
-    group (a short pack filled with copies of its last variant, whose results are dropped).
-    Returns the batch index of every slot and the number of packs. Variants that cannot run
-    get no slot."""
+    group (mixed: of any groups; a short pack filled with copies of its last variant, whose
+    results are dropped). Returns the batch index of every slot and the number of packs.
+    Variants that cannot run get no slot."""
     order: list[int] = []
     ok = np.flatnonzero(run_ok)
     for g in np.unique(prep.groups[ok]):
         members = [int(v) for v in ok if prep.groups[v] == g]
-        pad = (-len(members)) % lanes
+        pad = 0 if mixed else (-len(members)) % lanes
         order += members + [members[-1]] * pad
+    if mixed and order:
+        order += [order[-1]] * ((-len(order)) % lanes)
     if not order:  # nothing runs: one idle slot keeps the arrays non-empty
         order = [0] * lanes
     return np.asarray(order, dtype=int), len(order) // lanes
