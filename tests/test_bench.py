@@ -75,7 +75,7 @@ def test_results_file_renders_both_tables(tiny):
     assert saved["rows"] == json.loads(out)["rows"]
     md = (d / "bench.md").read_text()
     assert md == render(saved).rstrip() + "\n"
-    assert "| newmark | monte-carlo | 2 | 2 |" in md and "| newmark | speed-spread | 1 | 1 |" in md
+    assert "| newmark | monte-carlo | scalar | 2 | 2 |" in md and "| newmark | speed-spread | scalar | 1 | 1 |" in md
     assert "scipy-reference" in md and "total (projected)" in md
 
 
@@ -91,3 +91,14 @@ def test_results_file_renders_both_tables(tiny):
 def test_bad_options_are_refused_by_name(argv, words, capsys):
     assert main(argv) == 2
     assert words in capsys.readouterr().err
+
+
+def test_tolerance_case_runs_mixed_packs_and_the_scalar_comparison():
+    """Every variant its own tensions: packs of one group would be padding, so Newmark runs
+    mixed packs, and the same batch a variant a thread for comparison."""
+    from warpcat.bench import bench
+    data = bench(batches=[16], steps=2, reference=False, cases=["tolerance"], integrators=["newmark"], threads=2)
+    assert [(r["case"], r["packing"], r["batch"]) for r in data["rows"]] == [
+        ("tolerance", "mixed", 16), ("tolerance", "scalar", 16)]
+    assert {(p["case"], p["packing"]) for p in data["projection"]} == {("tolerance", "mixed"),
+                                                                       ("tolerance", "scalar")}

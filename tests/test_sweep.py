@@ -234,3 +234,21 @@ values = [220.0, 260.0]
     # the span length changes the answer; a chunk holds one span length
     assert rows[0]["std_N"] != rows[2]["std_N"]
     assert len({(r["chunk"], r["catenary.span_length"]) for r in rows}) == 2
+
+
+def test_ctrl_c_stops_the_campaign_keeping_the_finished_chunks(tmp_path, reference):
+    path = write(tmp_path, 1)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "warpcat.cli", "sweep", str(path), "--out", str(out), "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    t0 = time.time()
+    while not list((out / sw.CHUNKS).glob("chunk-*.parquet")) and time.time() - t0 < 120:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "interrupted" in err
+    assert not list((out / sw.CHUNKS).glob(".*tmp"))  # no half-written file is left
+    s = sw.sweep(path, out, progress=False)
+    assert s.complete and s.skipped >= 1
+    assert table(out).equals(table(reference))

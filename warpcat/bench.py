@@ -9,6 +9,9 @@ Two cases per integrator:
   N(0, 5 mm) error, every variant its own draw (fixed seed), so every variant has its own
   static state. Its full-run time for MONTE_CARLO_BATCH variants is projected from the
   measured setup time and throughput.
+- ``tolerance``: the Monte Carlo case with both tensions off by up to +-2 % (uniform), as
+  sweeps/dropper_tolerance_mc.toml: every variant its own matrix group. Newmark runs it in
+  mixed packs and, for comparison, a variant a thread (packing 'scalar').
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import numpy as np
 from .presets import preset
 from .results import renders
 
-CASES = ("speed-spread", "monte-carlo")
+CASES = ("speed-spread", "monte-carlo", "tolerance")
 """The benchmark cases, in the order they are measured."""
 
 INTEGRATORS = ("newmark", "explicit")
@@ -35,6 +38,8 @@ MONTE_CARLO_SIGMA_M = 0.005
 MONTE_CARLO_SEED = 50318
 MONTE_CARLO_BATCH = 1024
 """Batch size whose full Monte Carlo run time the benchmark projects."""
+TENSION_DRIFT = 0.02
+"""Half-width of the tension drift of the tolerance case [-]."""
 
 FORMAT = 2
 """Version of the results file (1: the first, without cases; still rendered)."""
@@ -52,6 +57,17 @@ def monte_carlo_overrides(design, nv: int, seed: int = MONTE_CARLO_SEED) -> dict
     rng = np.random.default_rng(seed)
     return {"dropper_offset": rng.normal(0.0, MONTE_CARLO_SIGMA_M, (nv, nd)),
             "speed_kmh": [MONTE_CARLO_SPEED_KMH]}
+
+
+def tolerance_overrides(design, nv: int, seed: int = MONTE_CARLO_SEED) -> dict:
+    """The tolerance case: the Monte Carlo case with the CW and MW tensions times (1 + x),
+    x uniform in [-TENSION_DRIFT, TENSION_DRIFT], every variant its own draw."""
+    ov = monte_carlo_overrides(design, nv, seed)
+    rng = np.random.default_rng(seed + 1)
+    c = design.catenary
+    ov["cw_tension"] = c.contact_wire.tension * (1 + rng.uniform(-TENSION_DRIFT, TENSION_DRIFT, nv))
+    ov["mw_tension"] = c.messenger_wire.tension * (1 + rng.uniform(-TENSION_DRIFT, TENSION_DRIFT, nv))
+    return ov
 
 
 def speed_spread_overrides(nv: int) -> dict:
@@ -124,14 +140,19 @@ def bench(design=None, batches: list[int] | None = None, steps: int | None = 200
     rows = []
     for integ in integrators:
         run_batch(design, integrator=integ, max_steps=2, device=device, threads=threads)  # compile / load kernels
-        for case in cases:
-            for nv in batches:
-                ov = speed_spread_overrides(nv) if case == "speed-spread" else monte_carlo_overrides(design, nv)
-                r = run_batch(design, ov, integrator=integ, max_steps=steps, device=device, threads=threads)
+        for case, nv, lanes in [(c, nv, lanes) for c in cases for nv in batches
+                                for lanes in ([None, 1] if c == "tolerance" and integ == "newmark" and nv > 1
+                                              else [None])]:
+                ov = {"speed-spread": lambda: speed_spread_overrides(nv),
+                      "monte-carlo": lambda: monte_carlo_overrides(design, nv),
+                      "tolerance": lambda: tolerance_overrides(design, nv)}[case]()
+                r = run_batch(design, ov, integrator=integ, max_steps=steps, device=device, threads=threads,
+                              lanes=lanes)
                 n = int(np.sum(r.nsteps))  # variants refused by the checks run no steps
                 rate = n / r.wall_s if r.wall_s > 0 else float("inf")
                 rows.append({
-                    "integrator": integ, "case": case, "batch": nv, "elements": r.mesh.elements_between_droppers,
+                    "integrator": integ, "case": case, "packing": r.packing, "batch": nv,
+                    "elements": r.mesh.elements_between_droppers,
                     "dt_s": r.dt, "steps": int(np.max(r.nsteps)), "variants_run": int(np.count_nonzero(r.nsteps)),
                     "wall_s": r.wall_s, "variant_steps_per_s": _finite(rate), "sim_s_per_wall_s": _finite(rate * r.dt),
                     "setup_s": r.prepare_s, "setup_per_variant_ms": 1e3 * r.prepare_s / nv,
@@ -139,12 +160,16 @@ def bench(design=None, batches: list[int] | None = None, steps: int | None = 200
                     "vs_scipy": _finite(rate * r.dt / ref["sim_s_per_wall_s"]) if ref else None,
                     # host threads the batch is split over (a GPU runs it from one)
                     "threads": min(threads, nv) if dev.is_cpu else None})
-                log(f"bench: {integ} {case} batch {nv}: setup {r.prepare_s:.2f} s, time loop {r.wall_s:.2f} s")
+                log(f"bench: {integ} {case} batch {nv} ({r.packing}): setup {r.prepare_s:.2f} s, "
+                    f"time loop {r.wall_s:.2f} s")
 
     projection = []
-    for integ in integrators:
-        mc = [r for r in rows if r["integrator"] == integ and r["case"] == "monte-carlo"
-              and r["variant_steps_per_s"]]
+    for integ, case, packing in [(i, c, p) for i in integrators for c in ("monte-carlo", "tolerance")
+                                 for p in ("group", "mixed", "scalar")]:
+        mc = [r for r in rows if r["integrator"] == integ and r["case"] == case and r["variant_steps_per_s"]
+              and r.get("packing") == packing]
+        if any(r["batch"] > 1 for r in mc):  # a lone variant only when nothing larger was measured
+            mc = [r for r in mc if r["batch"] > 1]
         if not mc:
             continue
         # the measured batch nearest MONTE_CARLO_BATCH from below (else the smallest above)
@@ -154,7 +179,7 @@ def bench(design=None, batches: list[int] | None = None, steps: int | None = 200
         setup = src["setup_s"] if src["batch"] == MONTE_CARLO_BATCH else \
             src["setup_per_variant_ms"] * 1e-3 * MONTE_CARLO_BATCH
         loop = full / src["variant_steps_per_s"] * MONTE_CARLO_BATCH
-        projection.append({"integrator": integ, "case": "monte-carlo", "batch": MONTE_CARLO_BATCH,
+        projection.append({"integrator": integ, "case": case, "packing": packing, "batch": MONTE_CARLO_BATCH,
                            "from_batch": src["batch"], "speed_kmh": MONTE_CARLO_SPEED_KMH,
                            "dt_s": src["dt_s"], "full_run_steps": full, "setup_s": setup,
                            "time_loop_s": loop, "total_s": setup + loop, "projected": True})
@@ -207,7 +232,7 @@ def render(data: dict) -> str:
     if data.get("format", 1) < 2:
         return _render_v1(data)
     mc = data["monte_carlo"]
-    head = ["integrator", "case", "batch", "threads", "elements", "dt [s]", "wall s", "variant-steps/s",
+    head = ["integrator", "case", "packing", "batch", "threads", "elements", "dt [s]", "wall s", "variant-steps/s",
             "sim s / wall s", "vs scipy", "setup s", "setup ms / variant", "memory KiB / variant"]
     per = "whole runs (every variant to the end of the line)" if data["steps"] is None else \
         f"{data['steps']} steps per measurement"
@@ -216,11 +241,12 @@ def render(data: dict) -> str:
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     ref = data.get("reference")
     if ref:
-        lines.append(f"| {ref['integrator']} | {ref['case']} | 1 | 1 | {ref['elements']} | {ref['dt_s']:.2e} | "
+        lines.append(f"| {ref['integrator']} | {ref['case']} | – | 1 | 1 | {ref['elements']} | {ref['dt_s']:.2e} | "
                      f"{ref['wall_s']:.3g} | {ref['variant_steps_per_s']:.0f} | {ref['sim_s_per_wall_s']:.3f} | "
                      f"1.0 | {ref['setup_s']:.3g} | {1e3 * ref['setup_s']:.0f} | – |")
     for r in data["rows"]:
-        lines.append(f"| {r['integrator']} | {r['case']} | {r['batch']} | {_num(r['threads'], 'd')} | "
+        lines.append(f"| {r['integrator']} | {r['case']} | {r.get('packing', '–')} | {r['batch']} | "
+                     f"{_num(r['threads'], 'd')} | "
                      f"{r['elements']} | {r['dt_s']:.2e} | {r['wall_s']:.3g} | "
                      f"{_num(r['variant_steps_per_s'], '.0f')} | {_num(r['sim_s_per_wall_s'], '.3f')} | "
                      f"{_num(r['vs_scipy'], '.1f')} | {r['setup_s']:.3g} | {r['setup_per_variant_ms']:.1f} | "
@@ -230,15 +256,19 @@ def render(data: dict) -> str:
                   "integrator on its own default mesh and step); speed-spread: speeds "
                   f"{SPEED_SPREAD_KMH[0]:.0f}..{SPEED_SPREAD_KMH[1]:.0f} km/h over the batch; monte-carlo: "
                   f"{mc['speed_kmh']:.0f} km/h, every dropper length off by N(0, {1e3 * mc['sigma_m']:.0f} mm), "
-                  f"every variant its own draw (seed {mc['seed']})."]
+                  f"every variant its own draw (seed {mc['seed']}); tolerance: the same with both tensions "
+                  f"off by up to ±{100 * TENSION_DRIFT:.0f} % (every variant its own matrix group); packing: "
+                  "group (packs of 8 of one matrix group), mixed (packs of 8 of any groups) or scalar (a "
+                  "variant a thread)."]
     if data.get("projection"):
-        ph = ["integrator", "variants", "from batch", "steps per variant", "setup s", "time loop s",
-              "total (projected)"]
+        ph = ["integrator", "case", "packing", "variants", "from batch", "steps per variant", "setup s",
+              "time loop s", "total (projected)"]
         lines += ["", "Projected full Monte Carlo run (whole line, from the measured setup time per variant "
                       "and throughput of the batch named):", "",
                   "| " + " | ".join(ph) + " |", "|" + "---|" * len(ph)]
         for p in data["projection"]:
-            lines.append(f"| {p['integrator']} | {p['batch']} | {p['from_batch']} | {p['full_run_steps']} | "
+            lines.append(f"| {p['integrator']} | {p.get('case', 'monte-carlo')} | {p.get('packing', 'group')} | "
+                         f"{p['batch']} | {p['from_batch']} | {p['full_run_steps']} | "
                          f"{p['setup_s']:.0f} | {p['time_loop_s']:.0f} | {_duration(p['total_s'])} |")
     if data.get("ceiling"):
         ch = ["lanes", "flops / variant-step", "bytes / variant-step", "C ns / variant-step",

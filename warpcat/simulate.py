@@ -75,6 +75,9 @@ class BatchResult:
     prepare_s: float = 0.0
     """Wall time of the statics and set-up [s]."""
     device_bytes: int = 0
+    packing: str = ""
+    """How the variants ran: 'scalar' (a variant a thread), 'group' (packs of one matrix group)
+    or 'mixed' (packs of several groups)."""
     """Memory of the batch's device arrays [bytes]."""
     bad_step: np.ndarray | None = None
     """Newmark: first step of each variant that ended unconverged (-1: none), shape (nv,)."""
@@ -378,7 +381,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
                        mast=gather(rec.mast.numpy()), n_analysis=gather(st.n_analysis.numpy()),
                        n_loss=gather(st.n_loss.numpy()), max_iterations=gather(st.max_iter.numpy()),
                        status=status, messages=messages, static_contact_force=fc_static, wall_s=wall,
-                       prepare_s=prepare_s, device_bytes=device_bytes, bad_step=bad_step)
+                       prepare_s=prepare_s, device_bytes=device_bytes, bad_step=bad_step,
+                       packing="scalar" if lanes == 1 else "mixed" if mixed else "group")
 
 
 def _newmark_packing(prep: mdl.Prepared, run_ok: np.ndarray, damped: bool) -> tuple[int, bool]:

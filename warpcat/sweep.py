@@ -305,6 +305,11 @@ def sweep(path: str | Path, out: str | Path | None = None, *, resume: bool = Fal
                 finish(c.index, *run_job(camp.job(c, table, device, threads), partial(len(c.variants))))
         else:
             _run_dask(camp, table, todo, workers, scheduler, device, finish)
+    except KeyboardInterrupt:
+        bar.close()
+        print(f"warpcat sweep: interrupted; {skipped + computed} of {len(chunks)} chunks are finished in {out}: "
+              "rerun the same command to resume", file=sys.stderr)
+        raise
     finally:
         bar.close()
     complete = len(finished(out, chunks)) == len(chunks)
