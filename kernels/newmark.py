@@ -63,16 +63,25 @@ class Influence:
     (ngroup, ndof, 11), or (1, 1, 11) when beta = 0."""
 
 
+MIXED_FACTOR = 1
+"""Mixed packs whose lanes share the mass matrix (their groups differ in tension or dropper
+stiffness only): each lane's own factor, the pack group's mass rows."""
+MIXED_ALL = 2
+"""Mixed packs: each lane's own factor and mass rows."""
+
+
 @functools.cache
-def newmark_kernel(lanes: int, damped: bool = False, mixed: bool = False):
+def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
     """The Newmark kernel and its pack-state struct for packs of `lanes` variants; `damped`:
-    with the stiffness-proportional damping term (beta > 0) in the right-hand side; `mixed`:
-    the lanes of a pack may belong to different matrix groups, so the passes read each lane's
-    own factor and mass rows from the pack's interleaved copies (Pack.band, Pack.mass) instead
-    of the group's shared ones (the same arithmetic per lane; undamped only)."""
+    with the stiffness-proportional damping term (beta > 0) in the right-hand side; `mixed`
+    (MIXED_FACTOR, MIXED_ALL): the lanes of a pack may belong to different matrix groups, so
+    the passes read each lane's own factor (and mass rows) from the pack's interleaved copies
+    (Pack.band, Pack.mass) instead of the group's shared ones (the same arithmetic per lane;
+    undamped only)."""
     vec = wp.types.vector(length=lanes, dtype=f64)
     if mixed and damped:
         raise ValueError("mixed packs are built for undamped (beta = 0) designs only")
+    own_mass = mixed == MIXED_ALL
 
     @wp.struct
     class Pack:
@@ -95,7 +104,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: bool = False):
         """Mixed packs: each lane's factor rows (as Influence.band), shape (npack, ndof + 5, 6);
         otherwise (1, 1, 1)."""
         mass: wp.array3d(dtype=vec)
-        """Mixed packs: each lane's mass band rows (as Influence.mass), shape (npack, ndof, 11);
+        """MIXED_ALL: each lane's mass band rows (as Influence.mass), shape (npack, ndof, 11);
         otherwise (1, 1, 1)."""
         nsteps: wp.array(dtype=int)
         """Steps of the pack's longest run, shape (npack,)."""
@@ -407,8 +416,11 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: bool = False):
                 z9 = z10
                 z10 = take_row(ps, pk, i + 5, cm_u, cm_v, a0, a1, dt)  # five zero rows past the end
                 # summed as a tree: the rows' chains overlap instead of queueing on one accumulator
-                if wp.static(mixed):
-                    ri = band_row_lanes(ps.mass, pk, i, z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
+                if wp.static(mixed != 0):
+                    if wp.static(own_mass):
+                        ri = band_row_lanes(ps.mass, pk, i, z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
+                    else:
+                        ri = band_row(f.mass, grp, i, z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
                     older = (wp.cw_mul(ps.band[pk, i, 5], y5) + wp.cw_mul(ps.band[pk, i, 4], y4)) \
                         + (wp.cw_mul(ps.band[pk, i, 3], y3) + wp.cw_mul(ps.band[pk, i, 2], y2))
                     yi = (ri - older) - wp.cw_mul(ps.band[pk, i, 1], y1)
@@ -433,7 +445,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: bool = False):
             w5 = zero
             for i in range(ndof - 1, -1, -1):
                 # rows past the end are zero in the band (and w1..w5 start at zero)
-                if wp.static(mixed):
+                if wp.static(mixed != 0):
                     older = (wp.cw_mul(ps.band[pk, i + 5, 5], w5) + wp.cw_mul(ps.band[pk, i + 4, 4], w4)) \
                         + (wp.cw_mul(ps.band[pk, i + 3, 3], w3) + wp.cw_mul(ps.band[pk, i + 2, 2], w2))
                     wi = (wp.cw_mul(ps.u[pk, i], ps.band[pk, i, 0]) - older) - wp.cw_mul(ps.band[pk, i + 1, 1], w1)

@@ -65,3 +65,22 @@ def test_explicit_step_comes_from_the_design_not_the_batch():
     assert batch.dt == alone.dt
     assert batch.ran(0) and not batch.ran(1)
     assert "stability limit" in batch.messages[1] and "run.dt" in batch.messages[1]
+
+
+def test_mixed_packs_give_the_scalar_result_when_every_variant_has_its_own_tensions():
+    """Tensions drawn per variant: every variant its own matrix group. The default packing is
+    then mixed packs (lanes of different groups), bitwise equal to a variant a thread."""
+    design = preset("en50318-2002")
+    rng = np.random.default_rng(5)
+    nv = 16
+    ov = {"cw_tension": 20000.0 * (1 + rng.uniform(-0.02, 0.02, nv)),
+          "mw_tension": 16000.0 * (1 + rng.uniform(-0.02, 0.02, nv)),
+          "dropper_offset": rng.normal(0.0, 0.005, (nv, 90)), "speed_kmh": rng.uniform(240.0, 260.0, nv)}
+    mixed = run_batch(design, ov, max_steps=1500)
+    scalar = run_batch(design, ov, max_steps=1500, lanes=1)
+    assert mixed.packing == "mixed" and scalar.packing == "scalar"
+    assert all(mixed.ran(v) for v in range(nv))
+    for name in ("fc", "panto", "mast", "n_loss", "max_iterations"):
+        assert np.array_equal(getattr(mixed, name), getattr(scalar, name)), name
+    # and a pack of one group still runs as one
+    assert run_batch(design, {"speed_kmh": np.linspace(240.0, 260.0, 16)}, max_steps=2).packing == "group"

@@ -392,7 +392,8 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
 
 
 def _render_block(data: dict) -> str:
-    return (f"Campaign `{data['campaign']}` ({data['source']}), warpcat {data['warpcat']}.\n\n" + render(data))
+    return (f"Campaign `{data['campaign']}` (`sweeps/{Path(data['source']).name}`), warpcat {data['warpcat']}."
+            f"\n\n" + render(data))
 
 
 SHIPPED = ("speed_tension", "dropper_tolerance_mc", "en50318")

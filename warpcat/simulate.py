@@ -281,10 +281,14 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
 
     if newmark:
         from .influence import device_influence
-        from .kernels.newmark import newmark_kernel
-        vec, Pack, newmark_steps = newmark_kernel(lanes, damped, mixed)
+        from .kernels.newmark import MIXED_ALL, MIXED_FACTOR, newmark_kernel
         infl, wmax = device_influence(mesh, [mdl.newmark_matrix(prep, g, dt) for g in range(len(prep.group))],
                                       [g.M for g in prep.group], [g.K for g in prep.group] if damped else None, dev)
+        mode = 0
+        if mixed:  # lanes of different groups: their own factor, and their own mass rows unless all agree
+            masses = infl.mass.numpy()
+            mode = MIXED_FACTOR if all(np.array_equal(masses[0], x) for x in masses[1:]) else MIXED_ALL
+        vec, Pack, newmark_steps = newmark_kernel(lanes, damped, mode)
         nd = len(mesh.dropper_nodes)
         ps = Pack()
         ps.u = wp.array(packed, dtype=vec, device=dev)
@@ -293,11 +297,11 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         ps.group, ps.nsteps = pack_group, pack_steps
         slot_group = np.maximum(prep.groups[order], 0)
         ps.lane_group = wp.array(slot_group.astype(np.int32), dtype=int, device=dev)
-        if mixed:  # each lane's own factor and mass rows, interleaved per pack
+        ps.band = ps.mass = wp.zeros((1, 1, 1), dtype=vec, device=dev)
+        if mixed:  # each lane's own factor (and mass rows), interleaved per pack
             ps.band = wp.array(_interleave(infl.band.numpy(), slot_group, lanes), dtype=vec, device=dev)
-            ps.mass = wp.array(_interleave(infl.mass.numpy(), slot_group, lanes), dtype=vec, device=dev)
-        else:
-            ps.band = ps.mass = wp.zeros((1, 1, 1), dtype=vec, device=dev)
+        if mode == MIXED_ALL:
+            ps.mass = wp.array(_interleave(masses, slot_group, lanes), dtype=vec, device=dev)
         ps.s0 = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
         ps.c = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
         ps.h = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
