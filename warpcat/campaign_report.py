@@ -203,8 +203,9 @@ def summarize(out: str | Path) -> tuple[dict, dict | None, dict]:
     return data, cols, manifest
 
 
-def render(data: dict) -> str:
-    """The report's Markdown (without the plots) from summarize()'s figures."""
+def render(data: dict, top: int = 12) -> str:
+    """The report's Markdown (without the plots) from summarize()'s figures; `top` inputs per
+    statistic in the rank-correlation tables."""
     md = []
     total, n = data["variants"], data["finished"]
     if not n:
@@ -242,7 +243,7 @@ def render(data: dict) -> str:
                   "of no correlation)\n")
         for key, ranked in data["spearman"].items():
             md += [f"{LABELS[key]}:\n", _md_table(["input", "rho", "p"],
-                   [[a, f"{r:+.3f}", f"{p:.2g}"] for a, r, p in ranked]), ""]
+                   [[a, f"{r:+.3f}", f"{p:.2g}"] for a, r, p in ranked[:top]]), ""]
     for m in data["maps"]:
         digits = 3 if m["key"] == "sigma_over_fm" else 1
         rows = [[f"{a:g}"] + [_f(z, digits) for z in zrow] for a, zrow in zip(m["row_values"], m["median"])]
@@ -328,7 +329,7 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
         top = data["spearman"].get(key)
         if not top:
             continue
-        fig, ax = plt.subplots(figsize=(7, 0.35 * len(top) + 1.4))
+        fig, ax = plt.subplots(figsize=(9, 0.35 * len(top) + 1.4))
         lab = [a for a, _, _ in top][::-1]
         val = [r for _, r, _ in top][::-1]
         ax.barh(lab, val, color=["#c0392b" if v > 0 else "#2471a3" for v in val])
@@ -337,7 +338,7 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
         ax.axvspan(-lim, lim, color="0.85", zorder=0, label="chance level")
         ax.set_xlim(-1, 1)
         ax.set_xlabel(f"Spearman rho with {LABELS[key]}")
-        ax.set_title(f"{name}: inputs ranked by |rho| ({ns} variants)", fontsize=10)
+        ax.set_title(f"{name}: inputs ranked by |rho|\n({ns} variants)", fontsize=10)
         ax.legend(loc="lower right", fontsize=8)
         save(fig, f"tornado_{key}.png")
     if ns:
@@ -393,7 +394,7 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
 
 def _render_block(data: dict) -> str:
     return (f"Campaign `{data['campaign']}` (`sweeps/{Path(data['source']).name}`), warpcat {data['warpcat']}."
-            f"\n\n" + render(data))
+            f"\n\n" + render(data, top=5))
 
 
 SHIPPED = ("speed_tension", "dropper_tolerance_mc", "en50318")
