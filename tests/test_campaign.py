@@ -224,6 +224,6 @@ def test_the_shipped_campaigns_load():
     for name in ("speed_tension", "dropper_tolerance_mc", "en50318"):
         camp = cp.load(f"sweeps/{name}.toml")
         sizes[name] = camp.nvariant
-    assert sizes == {"speed_tension": 7 * 18, "dropper_tolerance_mc": 1024, "en50318": 2}
+    assert sizes == {"speed_tension": 13 * 18, "dropper_tolerance_mc": 1024, "en50318": 2}
     mc = cp.load("sweeps/dropper_tolerance_mc.toml")
     assert mc.table()[LENGTH_ERROR].shape == (1024, 90)

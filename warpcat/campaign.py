@@ -38,7 +38,7 @@ import numpy as np
 from . import fields as fl
 from .design_io import design_to_toml, load_design
 from .errors import DesignError
-from .params import PARAMETERS, nominal
+from .params import nominal
 from .presets import PRESETS, preset
 from .sampling import SAMPLINGS, check_distribution_name, make_distribution, parameter_keys, uniforms
 from .spec import Design, Run
@@ -489,8 +489,3 @@ def load(path: str | Path) -> Campaign:
     camp = parse(data, p.parent, str(p))
     camp.check_variants()
     return camp
-
-
-def known_parameters() -> list[str]:
-    """Kernel parameter names (for documentation)."""
-    return sorted(PARAMETERS)
