@@ -166,10 +166,10 @@ def bench(design=None, batches: list[int] | None = None, steps: int | None = 200
     projection = []
     for integ, case, packing in [(i, c, p) for i in integrators for c in ("monte-carlo", "tolerance")
                                  for p in ("group", "mixed", "scalar")]:
-        mc = [r for r in rows if r["integrator"] == integ and r["case"] == case and r["variant_steps_per_s"]
-              and r.get("packing") == packing]
-        if any(r["batch"] > 1 for r in mc):  # a lone variant only when nothing larger was measured
-            mc = [r for r in mc if r["batch"] > 1]
+        of_case = [r for r in rows if r["integrator"] == integ and r["case"] == case and r["variant_steps_per_s"]]
+        if any(r["batch"] > 1 for r in of_case):  # a lone variant only when nothing larger was measured
+            of_case = [r for r in of_case if r["batch"] > 1]
+        mc = [r for r in of_case if r.get("packing") == packing]
         if not mc:
             continue
         # the measured batch nearest MONTE_CARLO_BATCH from below (else the smallest above)
@@ -196,7 +196,7 @@ def bench(design=None, batches: list[int] | None = None, steps: int | None = 200
 def _ceiling(design, log, steps: int = 200) -> dict | None:
     """The plain-C Newmark step (warpcat.ceiling, gcc -O3 -march=native) on one core, scalar and
     in a pack of 8, next to the Warp kernel on one thread with the same work: one variant
-    (scalar) and one pack of 8 at 250 km/h, `steps` steps."""
+    (scalar) and one pack of 8 at 250 km/h, `steps` steps, the best of 3 runs."""
     from . import ceiling
     from .model import DEFAULT_ELEMENTS, DEFAULT_NEWMARK_DT
     from .simulate import run_batch
@@ -207,8 +207,10 @@ def _ceiling(design, log, steps: int = 200) -> dict | None:
         c = ceiling.measure(design, elements=DEFAULT_ELEMENTS["newmark"], dt=DEFAULT_NEWMARK_DT, lanes=lanes)
         ov = {"speed_kmh": [250.0] * lanes}
         run_batch(design, ov, integrator="newmark", max_steps=2, threads=1, lanes=lanes)  # compile
-        r = run_batch(design, ov, integrator="newmark", max_steps=steps, threads=1, lanes=lanes)
-        warp_ns = 1e9 * r.wall_s / (lanes * steps)
+        # best of 3: one short run is at the mercy of the machine's other work
+        wall = min(run_batch(design, ov, integrator="newmark", max_steps=steps, threads=1, lanes=lanes).wall_s
+                   for _ in range(3))
+        warp_ns = 1e9 * wall / (lanes * steps)
         out[f"lanes_{lanes}"] = {
             "c_ns_per_variant_step": c["ns_per_variant_step"], "warp_ns_per_variant_step": warp_ns,
             "warp_share_of_c": c["ns_per_variant_step"] / warp_ns,

@@ -426,7 +426,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true",
                    help="insist on resuming DIR (rerunning the same command resumes anyway)")
     p.add_argument("--retry-failed", action="store_true", help="run the chunks recorded as failed again")
-    p.add_argument("--workers", type=int, help="run on a local Dask cluster of N worker processes")
+    p.add_argument("--workers", type=int, metavar="N", help="run on a local Dask cluster of N worker processes")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786")
     p.add_argument("--device", default="cpu", help="Warp device of the runs, e.g. cpu or cuda:0")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
