@@ -75,10 +75,10 @@ class BatchResult:
     prepare_s: float = 0.0
     """Wall time of the statics and set-up [s]."""
     device_bytes: int = 0
+    """Memory of the batch's device arrays [bytes]."""
     packing: str = ""
     """How the variants ran: 'scalar' (a variant a thread), 'group' (packs of one matrix group)
     or 'mixed' (packs of several groups)."""
-    """Memory of the batch's device arrays [bytes]."""
     bad_step: np.ndarray | None = None
     """Newmark: first step of each variant that ended unconverged (-1: none), shape (nv,)."""
 

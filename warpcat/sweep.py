@@ -192,6 +192,10 @@ def open_dir(out: Path, camp: cp.Campaign, chunks: list[cp.Chunk], source: str, 
         raise DesignError("--out", str(out),
                           f"holds campaign '{old.get('campaign')}' from {old.get('source')} (digest {old.get('digest')}); "
                           f"{source} resolves to a different campaign (digest {camp.digest()}): use another --out")
+    if old.get("chunks") != [c.variants.tolist() for c in chunks]:
+        raise DesignError("--out", str(out), f"holds campaign '{old.get('campaign')}' cut into other chunks (made by "
+                          f"warpcat {old.get('warpcat')}); its finished chunks cannot be combined with this "
+                          "version's: use another --out")
     from . import __version__
     if old.get("warpcat") != __version__:
         print(f"warpcat: warning: {out} was started with warpcat {old.get('warpcat')}; its remaining chunks run "
