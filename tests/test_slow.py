@@ -170,3 +170,22 @@ def _agree(w, r, stats: float, trace: float) -> None:
         limit = stats * (abs(b[q]) if q == "uplift_mm" else scale)
         assert abs(a[q] - b[q]) <= limit, (q, a[q], b[q])
     assert np.max(np.abs(w.fc[0, :n] - r.fc[0, :n])) <= trace * scale
+
+
+def test_the_en50318_campaign_gives_the_validation_figures(design, tmp_path):
+    """sweeps/en50318.toml through warpcat sweep: the same statistics as warpcat validate's batch,
+    bitwise, and en50318_pass as the ranges say."""
+    import pyarrow.parquet as pq
+
+    from warpcat import sweep as sw
+    from warpcat.simulate import run_batch
+    from warpcat.validation import SPEEDS
+    s = sw.sweep("sweeps/en50318.toml", tmp_path / "out", progress=False)
+    assert s.complete and s.failed == 0
+    rows = pq.read_table(tmp_path / "out" / sw.TABLE).to_pylist()
+    batch = run_batch(design, {"speed_kmh": list(SPEEDS)})
+    for v, row in enumerate(rows):
+        assert row["run.speed_kmh"] == SPEEDS[v] and row["status"] == "ok"
+        stats = en.run_statistics(batch, v)
+        assert all(row[k] == stats[k] for k in stats)
+        assert row["en50318_pass"] == all(c.passed for c in en.check_ranges(stats, SPEEDS[v]))
