@@ -68,6 +68,18 @@ def log_entries(out: Path) -> list[dict]:
     return [json.loads(line) for line in (out / sw.LOG).read_text().splitlines()]
 
 
+def start_sweep(path: Path, out: Path) -> subprocess.Popen:
+    """`warpcat sweep` in a subprocess (Ctrl-C as in a terminal), returned once its first chunk
+    file exists."""
+    proc = subprocess.Popen([sys.executable, "-m", "warpcat.cli", "sweep", str(path), "--out", str(out), "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    t0 = time.time()
+    while not list((out / sw.CHUNKS).glob("chunk-*.parquet")) and time.time() - t0 < 120:
+        time.sleep(0.02)
+    return proc
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     """The campaign run in one process, chunks of 5."""
@@ -102,19 +114,15 @@ def test_two_dask_worker_processes_give_the_same_table(tmp_path, reference):
     assert s.complete and s.computed == 3
     assert table(tmp_path / "out").equals(table(reference))
     workers = {e["worker"] for e in log_entries(tmp_path / "out")}
-    assert len(workers) >= 1 and all(str(os.getpid()) not in w.split(":")[1] for w in workers)
+    assert len(workers) >= 1 and all(w.split(":")[1] != str(os.getpid()) for w in workers)
 
 
 def test_a_killed_campaign_resumes_without_losing_or_repeating_a_chunk(tmp_path, reference):
     path = write(tmp_path, 1)  # 12 chunks
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "warpcat.cli", "sweep", str(path), "--out", str(out), "--quiet"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    t0 = time.time()
-    while not list((out / sw.CHUNKS).glob("chunk-*.parquet")) and time.time() - t0 < 120:
-        time.sleep(0.02)
+    proc = start_sweep(path, out)
     proc.send_signal(signal.SIGKILL)  # a crash: no chance to clean up
-    proc.wait()
+    proc.communicate()
     done_before = {e["chunk"] for e in log_entries(out) if e["status"] == "done"}
     assert 1 <= len(done_before) < 12, "the kill came too late to test a resume"
     s = sw.sweep(path, out, resume=True, progress=False)
@@ -239,12 +247,7 @@ values = [220.0, 260.0]
 def test_ctrl_c_stops_the_campaign_keeping_the_finished_chunks(tmp_path, reference):
     path = write(tmp_path, 1)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "warpcat.cli", "sweep", str(path), "--out", str(out), "--quiet"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    t0 = time.time()
-    while not list((out / sw.CHUNKS).glob("chunk-*.parquet")) and time.time() - t0 < 120:
-        time.sleep(0.02)
+    proc = start_sweep(path, out)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "interrupted" in err

@@ -29,16 +29,15 @@ import itertools
 import json
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from . import fields as fl
-from .design_io import design_to_toml, load_design
+from .design_io import design_to_toml, load_design, read_toml
 from .errors import DesignError
-from .params import nominal
+from .params import MATRIX_KEYS, nominal
 from .presets import PRESETS, preset
 from .sampling import SAMPLINGS, check_distribution_name, make_distribution, parameter_keys, uniforms
 from .spec import Design, Run
@@ -192,8 +191,7 @@ class Campaign:
         by their matrix group, cut into pieces of `chunk` variants."""
         table = self.table() if table is None else table
         split = [i.path for i in self.inputs if i.kernel is None]
-        matrix = [i.path for i in self.inputs if i.kernel in ("cw_tension", "mw_tension", "cw_density",
-                                                               "mw_density", "dropper_stiffness", "steady_arm_mass")]
+        matrix = [i.path for i in self.inputs if i.kernel in MATRIX_KEYS]
         groups: dict[tuple, list[int]] = {}
         for k in range(self.nvariant):
             groups.setdefault(tuple(_key(table[p][k]) for p in split), []).append(k)
@@ -480,12 +478,6 @@ def _file_key(field_: str, run: dict, sets: dict) -> str:
 def load(path: str | Path) -> Campaign:
     """Read and check a campaign file; then check every variant's inputs."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise DesignError("FILE", str(p), "campaign file not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise DesignError("FILE", str(p), f"is not valid TOML ({e})") from None
-    camp = parse(data, p.parent, str(p))
+    camp = parse(read_toml(p, "FILE", "campaign file"), p.parent, str(p))
     camp.check_variants()
     return camp

@@ -89,8 +89,8 @@ def _dropper_label(name: str, manifest: dict) -> str:
         return name
     import tomllib
     j = int(name[len(LENGTH_ERROR) + 1:-1])
-    pos = tomllib.loads(manifest["design_toml"])["catenary"]["droppers"]["positions"]
-    span = tomllib.loads(manifest["design_toml"])["catenary"]["span_length"]
+    catenary = tomllib.loads(manifest["design_toml"])["catenary"]
+    pos, span = catenary["droppers"]["positions"], catenary["span_length"]
     s, i = divmod(j, len(pos))
     return f"dropper {j} (span {s + 1}, x = {s * span + pos[i]:g} m)"
 
@@ -118,9 +118,9 @@ def _timing(out: Path) -> tuple[float, float, int] | None:
     done = [e for e in done if e["status"] in ("done", "failed")]
     if not done:
         return None
-    t = sorted(datetime.fromisoformat(e["time"]).timestamp() - e["seconds"] for e in done)
-    end = max(datetime.fromisoformat(e["time"]).timestamp() for e in done)
-    return sum(e["seconds"] for e in done), end - t[0], len(done)
+    ends = [datetime.fromisoformat(e["time"]).timestamp() for e in done]
+    start = min(t - e["seconds"] for t, e in zip(ends, done))
+    return sum(e["seconds"] for e in done), max(ends) - start, len(done)
 
 
 def summarize(out: str | Path) -> tuple[dict, dict | None, dict]:

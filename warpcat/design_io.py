@@ -70,16 +70,20 @@ def design_from_dict(data: dict) -> Design:
     return _build(Design, data, "").validate()
 
 
-def load_design(path: str | Path) -> Design:
-    """Read and validate a design TOML file."""
+def read_toml(path: str | Path, field: str, what: str = "file") -> dict:
+    """The tables of a TOML file, or a DesignError under `field` when it is missing or not TOML."""
     p = Path(path)
     try:
-        data = tomllib.loads(p.read_text())
+        return tomllib.loads(p.read_text())
     except FileNotFoundError:
-        raise DesignError("--design", str(p), "file not found") from None
+        raise DesignError(field, str(p), f"{what} not found") from None
     except tomllib.TOMLDecodeError as e:
-        raise DesignError("--design", str(p), f"is not valid TOML ({e})") from None
-    return design_from_dict(data)
+        raise DesignError(field, str(p), f"is not valid TOML ({e})") from None
+
+
+def load_design(path: str | Path) -> Design:
+    """Read and validate a design TOML file."""
+    return design_from_dict(read_toml(path, "--design"))
 
 
 def _fmt(value) -> str:

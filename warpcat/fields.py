@@ -17,9 +17,9 @@ import copy
 import dataclasses
 import difflib
 import re
-import types
 import typing
 
+from .design_io import _strip_optional
 from .errors import DesignError
 from .spec import Design
 
@@ -51,14 +51,6 @@ def kernel_parameter(path: str) -> str | None:
         return _SCALAR_KERNEL[path]
     m = _STAGE.match(path)
     return f"stage_{m.group(1)}" if m else None
-
-
-def _strip_optional(tp):
-    if typing.get_origin(tp) in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        if len(args) == 1:
-            return args[0]
-    return tp
 
 
 def field_types(design: Design) -> dict[str, type]:

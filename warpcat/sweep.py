@@ -279,9 +279,7 @@ def sweep(path: str | Path, out: str | Path | None = None, *, resume: bool = Fal
     todo = [c for c in chunks if c.index not in state or (retry_failed and state[c.index] == "failed")]
     skipped = len(chunks) - len(todo)
     from tqdm import tqdm
-    bar = tqdm(total=camp.nvariant, initial=sum(len(c.variants) for c in chunks if c.index not in
-                                                {t.index for t in todo}),
-               unit="variant", desc=camp.name, file=sys.stderr, disable=not progress, smoothing=0.05)
+    bar = tqdm(total=camp.nvariant, initial=camp.nvariant - sum(len(c.variants) for c in todo), unit="variant", desc=camp.name, file=sys.stderr, disable=not progress, smoothing=0.05)
     computed = failed = 0
     shown = [0]  # variants of the chunk in flight already shown on the bar
 
@@ -310,7 +308,7 @@ def sweep(path: str | Path, out: str | Path | None = None, *, resume: bool = Fal
         else:
             _run_dask(camp, table, todo, workers, scheduler, device, finish)
     except KeyboardInterrupt:
-        bar.close()
+        bar.close()  # before the message, so the bar does not overwrite it
         print(f"warpcat sweep: interrupted; {skipped + computed} of {len(chunks)} chunks are finished in {out}: "
               "rerun the same command to resume", file=sys.stderr)
         raise
