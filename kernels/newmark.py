@@ -56,11 +56,16 @@ class Influence:
     g: wp.array3d(dtype=f64)
     """G[g, j, k] = q_(j - R + k)^T t_j [m/N], shape (ngroup, ndropper, >= 2 R + 1)."""
     mass: wp.array3d(dtype=f64)
-    """Consistent mass with the point masses, mass[g, i, k] = M[i, i - 5 + k], zero rows on the
-    held dofs [kg, kg m, kg m^2], shape (ngroup, ndof, 11)."""
+    """The distinct band rows of the consistent mass with the point masses: row i of group g
+    is M[i, i - 5 + k] = mass[g, mass_row[g, i], k], zero rows on the held dofs [kg, kg m,
+    kg m^2], shape (ngroup, distinct rows, 11) (influence.row_table)."""
+    mass_row: wp.array2d(dtype=int)
+    """Index of each dof's mass row in `mass`, shape (ngroup, ndof)."""
     stiffness: wp.array3d(dtype=f64)
     """The same for K (beam and steady arm, for C = alpha M + beta K) [N/m, N, N m], shape
-    (ngroup, ndof, 11), or (1, 1, 11) when beta = 0."""
+    (ngroup, distinct rows, 11), or (1, 1, 11) when beta = 0."""
+    stiffness_row: wp.array2d(dtype=int)
+    """Index of each dof's stiffness row in `stiffness`, shape (ngroup, ndof) or (1, 1)."""
 
 
 MIXED_FACTOR = 1
@@ -391,7 +396,10 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
             y3 = zero
             y4 = zero
             y5 = zero
-            for i in range(ndof):
+            # while loops, not range(): the compiler then knows i >= 0 and drops the
+            # negative-index wrap of every array access in the pass
+            i = int(0)
+            while i < ndof:
                 if wp.static(damped):
                     k0 = k1
                     k1 = k2
@@ -420,14 +428,14 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
                     if wp.static(own_mass):
                         ri = band_row_lanes(ps.mass, pk, i, z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
                     else:
-                        ri = band_row(f.mass, grp, i, z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
+                        ri = band_row(f.mass, grp, f.mass_row[grp, i], z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
                     older = (wp.cw_mul(ps.band[pk, i, 5], y5) + wp.cw_mul(ps.band[pk, i, 4], y4)) \
                         + (wp.cw_mul(ps.band[pk, i, 3], y3) + wp.cw_mul(ps.band[pk, i, 2], y2))
                     yi = (ri - older) - wp.cw_mul(ps.band[pk, i, 1], y1)
                 else:
-                    ri = band_row(f.mass, grp, i, z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
+                    ri = band_row(f.mass, grp, f.mass_row[grp, i], z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
                     if wp.static(damped):
-                        ri = ri + band_row(f.stiffness, grp, i, k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10)
+                        ri = ri + band_row(f.stiffness, grp, f.stiffness_row[grp, i], k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10)
                     older = (f.band[grp, i, 5] * y5 + f.band[grp, i, 4] * y4) \
                         + (f.band[grp, i, 3] * y3 + f.band[grp, i, 2] * y2)
                     yi = (ri - older) - f.band[grp, i, 1] * y1
@@ -437,13 +445,15 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
                 y3 = y2
                 y2 = y1
                 y1 = yi
+                i += 1
             # pass 2: w0 = L^-T D^-1 y, fused with the Newmark update v = a1 w - P, a = a0 w - Q
             w1 = zero
             w2 = zero
             w3 = zero
             w4 = zero
             w5 = zero
-            for i in range(ndof - 1, -1, -1):
+            i = ndof - 1
+            while i >= 0:
                 # rows past the end are zero in the band (and w1..w5 start at zero)
                 if wp.static(mixed != 0):
                     older = (wp.cw_mul(ps.band[pk, i + 5, 5], w5) + wp.cw_mul(ps.band[pk, i + 4, 4], w4)) \
@@ -461,6 +471,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
                 w3 = w2
                 w2 = w1
                 w1 = wi
+                i -= 1
             # lane by lane: droppers, contact, pantograph, recorder
             for l in range(lanes):
                 v = pk * lanes + l

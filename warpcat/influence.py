@@ -92,6 +92,19 @@ def band_rows(mesh: Mesh, A: sp.spmatrix, p: int = HALF_BANDWIDTH, keep_fixed: b
     return out
 
 
+def row_table(rows: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Band rows of several groups as a table of each group's distinct rows and an index:
+    rows[g][i] == table[g, index[g, i]] bitwise. A uniform mesh repeats the same few hundred
+    rows (one per element length, wire and dropper-clamp combination), so the passes stream a
+    4-byte index per row instead of 11 float64 entries; shapes (ngroup, max distinct, width)
+    and (ngroup, ndof)."""
+    uniq = [np.unique(r, axis=0, return_inverse=True) for r in rows]
+    table = np.zeros((len(rows), max(u.shape[0] for u, _ in uniq), rows[0].shape[1]))
+    for g, (u, _) in enumerate(uniq):
+        table[g, :u.shape[0]] = u
+    return table, np.stack([inv.reshape(-1) for _, inv in uniq]).astype(np.int32)
+
+
 def device_influence(mesh: Mesh, matrices: list[sp.csr_matrix], masses: list[sp.spmatrix],
                      stiffnesses: list[sp.spmatrix] | None, device):
     """The kernel's Influence struct for the step matrices of the matrix groups: the band
@@ -121,7 +134,13 @@ def device_influence(mesh: Mesh, matrices: list[sp.csr_matrix], masses: list[sp.
     f.t = wp.array(t, dtype=wp.float64, device=device)
     f.reach = wp.array(np.array([i.reach for i in infl], dtype=np.int32), dtype=int, device=device)
     f.g = wp.array(g, dtype=wp.float64, device=device)
-    f.mass = wp.array(np.stack([band_rows(mesh, M) for M in masses]), dtype=wp.float64, device=device)
-    f.stiffness = wp.array(np.stack([band_rows(mesh, K) for K in stiffnesses]) if stiffnesses
-                           else np.zeros((1, 1, 2 * HALF_BANDWIDTH + 1)), dtype=wp.float64, device=device)
+    mass, f_mass_row = row_table([band_rows(mesh, M) for M in masses])
+    f.mass = wp.array(mass, dtype=wp.float64, device=device)
+    f.mass_row = wp.array(f_mass_row, dtype=int, device=device)
+    if stiffnesses:
+        stiff, stiff_row = row_table([band_rows(mesh, K) for K in stiffnesses])
+    else:
+        stiff, stiff_row = np.zeros((1, 1, 2 * HALF_BANDWIDTH + 1)), np.zeros((1, 1), dtype=np.int32)
+    f.stiffness = wp.array(stiff, dtype=wp.float64, device=device)
+    f.stiffness_row = wp.array(stiff_row, dtype=int, device=device)
     return f, max(i.window for i in infl)

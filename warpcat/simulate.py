@@ -286,7 +286,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
                                       [g.M for g in prep.group], [g.K for g in prep.group] if damped else None, dev)
         mode = 0
         if mixed:  # lanes of different groups: their own factor, and their own mass rows unless all agree
-            masses = infl.mass.numpy()
+            table, row = infl.mass.numpy(), infl.mass_row.numpy()
+            masses = np.stack([table[g, row[g]] for g in range(len(row))])
             mode = MIXED_FACTOR if all(np.array_equal(masses[0], x) for x in masses[1:]) else MIXED_ALL
         vec, Pack, newmark_steps = newmark_kernel(lanes, damped, mode)
         nd = len(mesh.dropper_nodes)
