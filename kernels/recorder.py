@@ -1,6 +1,8 @@
 """The recorder, shared by the explicit and Newmark drivers: each step's contact force into the
 per-interval means, the pantograph and the CW at every mast at the end of an interval, and the
-divergence check."""
+divergence check; for the logged variants (Record.snap_slot), the wire geometry at every
+frame and the dropper elongations at every sample, into ring buffers the host drains after
+each chunk of steps."""
 
 from typing import Any
 
@@ -9,6 +11,33 @@ import warp as wp
 from .structs import DIVERGENCE_LIMIT, STATUS_DIVERGED, Model, Params, Record, State
 
 f64 = wp.float64
+
+
+@wp.func
+def snap_frame(m: Model, s: State, r: Record, u: Any, pk: int, l: int, v: int, j: int):
+    """Frame j of variant v (lane l of pack pk) when it is logged: the CW and MW displacement at
+    every node and the pantograph stages."""
+    k = r.snap_slot[v % r.snap_slot.shape[0]]
+    if k >= 0:
+        b = j % r.snap_w.shape[1]
+        nn = m.x.shape[0]
+        for i in range(nn):
+            r.snap_w[k, b, i] = u[pk, 4 * i][l]
+            r.snap_w[k, b, nn + i] = u[pk, 4 * i + 2][l]
+        for q in range(s.yp.shape[1]):
+            r.snap_yp[k, b, q] = s.yp[v, q]
+
+
+@wp.func
+def snap_droppers(m: Model, r: Record, u: Any, pk: int, l: int, v: int, j: int):
+    """Sample j of the dropper elongation changes of variant v when it is logged."""
+    if r.snap_every > 0:
+        k = r.snap_slot[v % r.snap_slot.shape[0]]
+        if k >= 0:
+            b = j % r.snap_drop.shape[1]
+            for d in range(m.dropper_node.shape[0]):
+                node = m.dropper_node[d]
+                r.snap_drop[k, b, d] = u[pk, 4 * node + 2][l] - u[pk, 4 * node][l]
 
 
 @wp.func
@@ -22,6 +51,9 @@ def record_step(m: Model, p: Params, s: State, r: Record, u: Any, pk: int, l: in
         s.n_analysis[v] = s.n_analysis[v] + 1
         if fc <= f64(0.0):
             s.n_loss[v] = s.n_loss[v] + 1
+    if r.snap_every > 0:
+        if (step + 1) % r.snap_every == 0:
+            snap_frame(m, s, r, u, pk, l, v, (step + 1) // r.snap_every - 1)
     if (step + 1) % r.every == 0:
         j = (step + 1) // r.every - 1
         if j < r.fc.shape[1]:
@@ -31,6 +63,7 @@ def record_step(m: Model, p: Params, s: State, r: Record, u: Any, pk: int, l: in
             for k in range(m.mast_node.shape[0]):
                 r.mast[v, j, k] = wp.float32(u[pk, 4 * m.mast_node[k]][l])
         s.fc_sum[v] = f64(0.0)
+        snap_droppers(m, r, u, pk, l, v, (step + 1) // r.every - 1)
         y = wp.abs(s.yp[v, 0]) + wp.abs(u[pk, 4 * s.elem[v]][l])
         if not wp.isfinite(y) or y > f64(DIVERGENCE_LIMIT):
             s.status[v] = s.status[v] | STATUS_DIVERGED

@@ -128,3 +128,15 @@ class Record:
     """Pantograph stage positions at the end of each interval [m], shape (nv, nrec, nstage)."""
     mast: wp.array3d(dtype=wp.float32)
     """CW displacement from step 1 at every mast [m], shape (nv, nrec, nmast)."""
+    snap_every: int
+    """Steps per geometry frame of the logged variants (0: none logged)."""
+    snap_slot: wp.array(dtype=int)
+    """Logged index of each device slot (-1: not logged), shape (nslot,), or (1,) = [-1]."""
+    snap_w: wp.array3d(dtype=f64)
+    """Geometry frames, ring buffer over frame index j (the state after step (j + 1) snap_every - 1):
+    CW then MW displacement from step 1 at every node [m], shape (nlog, nbuf, 2 nnode)."""
+    snap_yp: wp.array3d(dtype=f64)
+    """Pantograph stage positions at each frame [m], shape (nlog, nbuf, nstage)."""
+    snap_drop: wp.array3d(dtype=f64)
+    """Dropper elongation change MW - CW displacement at every dropper at the end of each record
+    interval, ring buffer over the sample index [m], shape (nlog, nbuf_drop, ndropper)."""

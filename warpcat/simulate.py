@@ -81,6 +81,9 @@ class BatchResult:
     or 'mixed' (packs of several groups)."""
     bad_step: np.ndarray | None = None
     """Newmark: first step of each variant that ended unconverged (-1: none), shape (nv,)."""
+    u_end: np.ndarray | None = None
+    """With run_batch(keep_state=True): catenary displacement from step 1 after the last step
+    [m, rad], shape (nv, ndof)."""
 
     @property
     def nvariant(self) -> int:
@@ -176,7 +179,8 @@ def _progress_printer(enabled: bool):
 def run_batch(design: Design, overrides: dict | None = None, *, integrator: str | None = None,
               dt: float | None = None, elements: int | None = None, device: str = "cpu",
               threads: int | None = None, progress=False, max_steps: int | None = None,
-              lanes: int | None = None, mixed: bool | None = None) -> BatchResult:
+              lanes: int | None = None, mixed: bool | None = None, snapshots=None,
+              keep_state: bool = False) -> BatchResult:
     """Run all variants of a batch through steps 1-3 and return the recorded traces.
 
     `overrides` maps parameter names of warpcat.params.PARAMETERS to one value per variant.
@@ -185,6 +189,9 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     threads (default all cores). `lanes`: variants per pack; `mixed`: packs may hold several
     matrix groups (Newmark, undamped). Default: chosen by _newmark_packing; every choice does
     the same arithmetic per variant, so a variant's result does not depend on its batch.
+    `snapshots` (warpcat.snapshots.SnapshotRequest): variants whose wire geometry and dropper
+    elongations the kernels also record, handed to its sink after every chunk of steps.
+    `keep_state`: return each variant's final catenary displacement (BatchResult.u_end).
     """
     init_warp()
     t_prep = time.perf_counter()
@@ -274,6 +281,9 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     rec.fc = wp.zeros((nslot, nrec), dtype=wp.float64, device=dev)
     rec.panto = wp.zeros((nslot, nrec, ns), dtype=wp.float32, device=dev)
     rec.mast = wp.zeros((nslot, nrec, nmast), dtype=wp.float32, device=dev)
+    rec.snap_every = 0  # no variant logged unless run_batch(snapshots=...): _snapshot_drain
+    rec.snap_slot = wp.array(np.array([-1], dtype=np.int32), dtype=int, device=dev)
+    rec.snap_w = rec.snap_yp = rec.snap_drop = wp.zeros((1, 1, 1), dtype=wp.float64, device=dev)
     packed = np.zeros((npack, ndof + PAD, lanes))  # rows past the end stay zero
     packed[:, :ndof] = u0.reshape(npack, lanes, ndof).transpose(0, 2, 1)
     pack_group = wp.array(np.maximum(prep.groups[order[::lanes]], 0).astype(np.int32), dtype=int, device=dev)
@@ -335,6 +345,9 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
 
     total = int(nsteps.max())
     chunk = max(1, min(total, max(200, total // 40)))
+    drain = _snapshot_drain(snapshots, prep, rec, st, order, run_ok, nsteps, speeds, dt, every, chunk, dev)
+    if drain is not None:
+        snapshots.sink.start(mesh, dt, record_dt, drain.statics)
     report = progress if callable(progress) else _progress_printer(progress)
     t0 = time.perf_counter()
     if dev.is_cpu and threads > 1 and units > 1:
@@ -345,6 +358,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
             try:
                 for s0 in range(0, total, chunk):
                     launch(int(bounds[k]), int(bounds[k + 1] - bounds[k]), s0, chunk)
+                    if drain is not None:
+                        drain.after_chunk(int(bounds[k]) * lanes, int(bounds[k + 1]) * lanes, s0, chunk)
                     if k == 0:
                         report(min(1.0, (s0 + chunk) / total))
             except BaseException as e:  # surfaced after join
@@ -361,6 +376,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         for s0 in range(0, total, chunk):
             launch(0, units, s0, chunk)
             wp.synchronize_device(dev)
+            if drain is not None:
+                drain.after_chunk(0, nslot, s0, chunk)
             report(min(1.0, (s0 + chunk) / total))
     wp.synchronize_device(dev)
     wall = time.perf_counter() - t0
@@ -376,6 +393,10 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         out[blank] = 0
         return out
 
+    u_end = None
+    if keep_state:
+        pu = ps.u.numpy().reshape(npack, ndof + PAD, lanes)
+        u_end = np.where(blank[:, None], 0.0, pu[take // lanes, :ndof, take % lanes])
     for v in np.flatnonzero(status & ks.STATUS_DIVERGED):
         messages.setdefault(int(v), "diverged (NaN or displacement above "
                                     f"{ks.DIVERGENCE_LIMIT} m)")
@@ -387,7 +408,38 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
                        n_loss=gather(st.n_loss.numpy()), max_iterations=gather(st.max_iter.numpy()),
                        status=status, messages=messages, static_contact_force=fc_static, wall_s=wall,
                        prepare_s=prepare_s, device_bytes=device_bytes, bad_step=bad_step,
-                       packing="scalar" if lanes == 1 else "mixed" if mixed else "group")
+                       packing="scalar" if lanes == 1 else "mixed" if mixed else "group", u_end=u_end)
+
+
+def _snapshot_drain(request, prep: mdl.Prepared, rec, st, order: np.ndarray, run_ok: np.ndarray,
+                    nsteps: np.ndarray, speeds: np.ndarray, dt: float, every: int, chunk: int, dev):
+    """Size the recorder's snapshot buffers for the requested variants (the runnable ones) and
+    return the Drain that hands them to the request's sink (None: no request)."""
+    if request is None:
+        return None
+    from .snapshots import Drain, VariantStatics, buffer_length
+    nv = len(run_ok)
+    bad = [v for v in request.variants if not (isinstance(v, (int, np.integer)) and 0 <= v < nv)]
+    if bad:
+        raise DesignError("snapshots.variants", bad[0], f"must be variant indices 0..{nv - 1}")
+    frame_every = request.frame_steps(dt)
+    logged = [int(v) for v in dict.fromkeys(request.variants) if run_ok[v]]
+    slot = _slot_of(order, nv)
+    statics = [VariantStatics(variant=v, y1=prep.y1[prep.step1[v]], e0=prep.e0[prep.step1[v]],
+                              k_d=float(prep.group[prep.groups[v]].data.k_d), speed_ms=float(speeds[v]) / 3.6,
+                              nsteps=int(nsteps[v])) for v in logged]
+    table = np.full(len(order), -1, dtype=np.int32)
+    for k, v in enumerate(logged):
+        table[slot[v]] = k
+    nlog = max(1, len(logged))
+    mesh = prep.mesh
+    rec.snap_every = frame_every if logged else 0
+    rec.snap_slot = wp.array(table, dtype=int, device=dev)
+    rec.snap_w = wp.zeros((nlog, buffer_length(chunk, frame_every), 2 * len(mesh.x)), dtype=wp.float64, device=dev)
+    rec.snap_yp = wp.zeros((nlog, buffer_length(chunk, frame_every), st.yp.shape[1]), dtype=wp.float64, device=dev)
+    rec.snap_drop = wp.zeros((nlog, buffer_length(chunk, every), len(mesh.dropper_nodes)), dtype=wp.float64,
+                             device=dev)
+    return Drain(request, rec, st, np.array([slot[v] for v in logged], dtype=int), statics, every, frame_every)
 
 
 def _newmark_packing(prep: mdl.Prepared, run_ok: np.ndarray, damped: bool) -> tuple[int, bool]:
