@@ -28,7 +28,42 @@ def _common(p: argparse.ArgumentParser, speed: bool = False) -> None:
     p.add_argument("--dt", type=float, help="time step [s] (default: the integrator's)")
     p.add_argument("--elements", type=int, help="elements between droppers (default: the integrator's)")
     p.add_argument("--device", default="cpu", help="Warp device, e.g. cpu or cuda:0")
-    p.add_argument("--rrd", metavar="FILE.rrd", help="log the traces to a rerun recording")
+    _rerun_options(p)
+
+
+def _rerun_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("rerun recording")
+    g.add_argument("--rrd", metavar="FILE.rrd", help="log traces, wire geometry and statistics to a rerun recording")
+    g.add_argument("--spawn", action="store_true", help="open the rerun viewer and stream the run to it live")
+    g.add_argument("--rrd-fps", type=float, default=25.0, metavar="F",
+                   help="geometry frames per simulated second (default 25)")
+    g.add_argument("--rrd-window", type=float, default=150.0, metavar="M",
+                   help="width of the wire view around the pantograph [m]; 0: the whole line (default 150)")
+    g.add_argument("--rrd-vscale", type=float, default=50.0, metavar="K",
+                   help="vertical exaggeration of the wire view (default 50)")
+
+
+def _recording(args, design, labels: dict[int, str]):
+    """The rerun Recording asked for on the command line (--rrd and/or --spawn), or None."""
+    if not (args.rrd or args.spawn):
+        return None
+    from .rerun_geometry import GeometrySettings
+    from .rerun_log import Recording
+    settings = GeometrySettings(fps=args.rrd_fps, window_m=args.rrd_window, vscale=args.rrd_vscale)
+    try:
+        settings.check()
+    except DesignError as e:  # named as the option that set it
+        raise DesignError("--" + e.field.replace("_", "-"), e.value, e.allowed) from None
+    return Recording(labels, path=args.rrd, spawn=args.spawn, settings=settings, design=design)
+
+
+def _close_recording(rec, result, tables: dict[int, str] | None = None) -> None:
+    if rec is None:
+        return
+    rec.log_result(result, tables)
+    rec.close()
+    if rec.path is not None:
+        print(f"wrote {rec.path} ({rec.path.stat().st_size / 1e6:.1f} MB)", file=sys.stderr)
 
 
 OPTION_FIELDS = {"run.integrator": "--integrator", "run.dt": "--dt", "run.elements_between_droppers": "--elements",
@@ -84,7 +119,10 @@ def cmd_validate(args) -> int:
     t0 = time.perf_counter()
     print(f"warpcat validate: {source}, integrator {design.run.integrator}, both speeds in one batch",
           file=sys.stderr)
-    result = run_batch(design, {"speed_kmh": list(SPEEDS)}, device=args.device, progress=True)
+    rec = _recording(args, design, {k: f"{s:g}_kmh" for k, s in enumerate(SPEEDS)})
+    x0, _ = design.run.span_range(design.catenary)
+    result = run_batch(design, {"speed_kmh": list(SPEEDS)}, device=args.device, progress=True,
+                       snapshots=rec.snapshots(x0) if rec else None)
     labels = [f"{s:g} km/h" for s in SPEEDS]
     flagged = _warn_flagged(result, labels)
     data = validation_data(result, source)
@@ -110,9 +148,7 @@ def cmd_validate(args) -> int:
         if source == "en50318-2002":
             print("assumed inputs (SPEC §3): " + ", ".join(sorted(ASSUMED)))
     _save(args, f"validation-{result.integrator}", data)
-    if args.rrd:
-        from .rerun_log import log_batch
-        log_batch(result, args.rrd, labels=["250_kmh", "300_kmh"], tables=tables)
+    _close_recording(rec, result, {k: t for k, t in enumerate(tables)} if not missing else None)
     if missing:
         return 2
     return 1 if (args.strict and not all_pass) else 0
@@ -123,8 +159,10 @@ def cmd_run(args) -> int:
     from .validation import settings
     design, source = _load(args)
     design = _apply(design, args)
-    result = run_batch(design, device=args.device, progress=not args.json)
     speed = design.run.speed_kmh
+    rec = _recording(args, design, {0: f"{speed:g}_kmh"})
+    x0, _ = design.run.span_range(design.catenary)
+    result = run_batch(design, device=args.device, progress=not args.json, snapshots=rec.snapshots(x0) if rec else None)
     if not result.ran(0):
         print(f"warpcat: run failed: {result.messages.get(0)}", file=sys.stderr)
         return 2
@@ -141,9 +179,7 @@ def cmd_run(args) -> int:
               f"step 3 took {result.wall_s:.1f} s")
     if args.trace:
         write_trace(result, 0, args.trace)
-    if args.rrd:
-        from .rerun_log import log_batch
-        log_batch(result, args.rrd, labels=[f"{speed:g}_kmh"])
+    _close_recording(rec, result)
     outside = checks is not None and not all(c.passed for c in checks)
     return 1 if (args.strict and (flagged or outside)) else 0
 

@@ -1,0 +1,124 @@
+"""rerun recordings read back with rerun's own reader: entities, timelines, blueprint, sample
+counts, the logged force against the result, and the wire geometry of a frame against the
+kernel's state at that step."""
+
+import collections
+
+import numpy as np
+import pytest
+
+from warpcat.cli import main
+from warpcat.presets import preset
+from warpcat.simulate import run_batch
+
+rr = pytest.importorskip("rerun")
+from rerun.chunk import RrdReader  # noqa: E402
+
+FAST = ["--elements", "4", "--dt", "1e-3"]
+
+
+def read(path):
+    """entity path -> list of record batches (time-ordered chunks), and the reader."""
+    reader = RrdReader(path)
+    out = collections.defaultdict(list)
+    for c in reader.stream().to_chunks():
+        out[c.entity_path].append(c)
+    return out, reader
+
+
+def column(chunks, suffix):
+    """Concatenated values of the component column ending in `suffix`, sorted by time, with
+    the time and position indexes."""
+    rows = []
+    for c in chunks:
+        rb = c.to_record_batch()
+        name = next((n for n in rb.schema.names if n.endswith(suffix)), None)
+        if name is None:
+            continue
+        t = rb.column("time").to_pylist() if "time" in rb.schema.names else [None] * rb.num_rows
+        x = rb.column("position").to_pylist() if "position" in rb.schema.names else [None] * rb.num_rows
+        rows += list(zip(t, x, rb.column(name).to_pylist()))
+    rows.sort(key=lambda r: (r[0] is not None, r[0]))
+    return rows
+
+
+def test_run_recording_reads_back(tmp_path):
+    from warpcat.rerun_geometry import GeometrySettings
+    from warpcat.rerun_log import Recording
+    design = preset("en50318-2002")
+    x0, _ = design.run.span_range(design.catenary)
+    dt = 1.25e-4
+    fps = 100.0  # a frame every 80 steps, every 10th record sample (record_dt 1 ms)
+    steps = 3000  # to x = 55.6 m, where the dropper ahead of the pantograph is slack
+    path = tmp_path / "r.rrd"
+    rec = Recording({0: "250_kmh"}, path=path, settings=GeometrySettings(fps=fps, window_m=0.0), design=design)
+    res = run_batch(design, {"speed_kmh": [250.0]}, dt=dt, max_steps=steps, snapshots=rec.snapshots(x0))
+    rec.log_result(res)
+    rec.close()
+
+    ents, reader = read(path)
+    assert len(reader.recordings()) == 1 and len(reader.blueprints()) == 1
+    for e in ["force/raw", "force/filtered", "force/en50318/mean_low", "force/en50318/min_high",
+              "pantograph/stage_0", "pantograph/stage_1", "uplift_mm/mast_05", "statistics",
+              "wires/contact_wire", "wires/messenger_wire", "wires/droppers", "wires/pantograph",
+              "wires/contact_point", "wires/masts", "droppers/force_N/d000"]:
+        assert f"/250_kmh/{e}" in ents, e
+    for c in ents["/250_kmh/force/raw"] + ents["/250_kmh/wires/contact_wire"]:
+        assert c.is_static or set(c.timeline_names) == {"time", "position"}
+
+    n = res.nrec(0)
+    raw = column(ents["/250_kmh/force/raw"], ":scalars")
+    assert len(raw) == n == steps * dt / 1e-3
+    np.testing.assert_array_equal(np.array([r[2][0] for r in raw]), res.fc[0, :n])
+    # position timeline: the pantograph's position in mm at the middle of each sample
+    np.testing.assert_array_equal([r[1] for r in raw], np.rint(res.sample_x(0) * 1000).astype(np.int64))
+
+    frames = column(ents["/250_kmh/wires/contact_wire"], ":strips")
+    every = round(1 / (fps * dt))
+    assert len(frames) == steps // every
+    # frame k is the state after step (k + 1) every - 1: rerun the same variant that far and
+    # compare with the kernel's final displacement (positions are float32 in rerun)
+    k = len(frames) - 1
+    end = run_batch(design, {"speed_kmh": [250.0]}, dt=dt, max_steps=(k + 1) * every, keep_state=True)
+    from warpcat import model as mdl
+    from warpcat.params import make_variants
+    nd = design.catenary.n_spans * len(design.catenary.droppers.positions)
+    prep = mdl.prepare(design, make_variants(design, nd, {"speed_kmh": [250.0]}), "newmark", None)
+    y1 = prep.y1[prep.step1[0]]
+    scale = rec.settings.vscale
+    strip = np.array(frames[k][2][0])
+    assert frames[k][0].total_seconds() == pytest.approx((k + 1) * every * dt, abs=1e-6)
+    np.testing.assert_allclose(strip[:, 0], res.mesh.x, rtol=1e-6)
+    np.testing.assert_allclose(strip[:, 1], (scale * (y1[0::4] + end.u_end[0, 0::4])).astype(np.float32), rtol=1e-6)
+    mw = np.array(column(ents["/250_kmh/wires/messenger_wire"], ":strips")[k][2][0])
+    np.testing.assert_allclose(mw[:, 1], (scale * (y1[2::4] + end.u_end[0, 2::4])).astype(np.float32), rtol=1e-6)
+    # droppers: one segment each, red exactly where the kernel state has the dropper slack
+    drops = column(ents["/250_kmh/wires/droppers"], ":colors")[k][2]
+    s = end.u_end[0, 2::4][res.mesh.dropper_nodes] - end.u_end[0, 0::4][res.mesh.dropper_nodes]
+    slack = prep.e0[prep.step1[0]] + s <= 0
+    assert slack.any() and not slack.all()
+    from warpcat.rerun_geometry import SLACK
+    red = (SLACK[0] << 24) | (SLACK[1] << 16) | (SLACK[2] << 8) | 0xFF
+    np.testing.assert_array_equal(np.array(drops) == red, slack)
+
+
+def test_cli_run_and_validate_write_recordings_with_blueprint(tmp_path):
+    rrd = tmp_path / "v.rrd"
+    assert main(["validate", "--rrd", str(rrd), "--rrd-fps", "10"] + FAST) == 0
+    ents, reader = read(rrd)
+    assert len(reader.blueprints()) == 1
+    for label in ("250_kmh", "300_kmh"):
+        assert f"/{label}/wires/contact_wire" in ents and f"/{label}/statistics" in ents
+    text = column(ents["/250_kmh/statistics"], ":text")[0][2][0]
+    assert "Validation 1, 250 km/h" in text and "pass" in text
+    rrd = tmp_path / "r.rrd"
+    assert main(["run", "--speed", "260", "--rrd", str(rrd)] + FAST) == 0
+    ents, _ = read(rrd)
+    assert "/260_kmh/force/raw" in ents and "/260_kmh/force/en50318/mean_low" not in ents  # no range at 260
+
+
+@pytest.mark.parametrize("option,value", [("--rrd-fps", "0"), ("--rrd-vscale", "-1"), ("--rrd-window", "nan")])
+def test_bad_recording_options_name_the_option(tmp_path, capsys, option, value):
+    assert main(["run", "--rrd", str(tmp_path / "x.rrd"), option, value] + FAST) == 2
+    err = capsys.readouterr().err
+    assert option in err and value in err
