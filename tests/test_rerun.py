@@ -5,6 +5,7 @@ kernel's state at that step."""
 import collections
 
 import numpy as np
+import pyarrow as pa
 import pytest
 
 from warpcat.cli import main
@@ -27,15 +28,16 @@ def read(path):
 
 
 def column(chunks, suffix):
-    """Concatenated values of the component column ending in `suffix`, sorted by time, with
-    the time and position indexes."""
+    """(time [s], position [mm], value) of the component column ending in `suffix`, sorted by
+    time (static rows first)."""
     rows = []
     for c in chunks:
         rb = c.to_record_batch()
         name = next((n for n in rb.schema.names if n.endswith(suffix)), None)
         if name is None:
             continue
-        t = rb.column("time").to_pylist() if "time" in rb.schema.names else [None] * rb.num_rows
+        t = ((np.array(rb.column("time").cast(pa.int64()).to_pylist()) / 1e9).tolist() if "time" in rb.schema.names
+             else [None] * rb.num_rows)
         x = rb.column("position").to_pylist() if "position" in rb.schema.names else [None] * rb.num_rows
         rows += list(zip(t, x, rb.column(name).to_pylist()))
     rows.sort(key=lambda r: (r[0] is not None, r[0]))
@@ -87,7 +89,7 @@ def test_run_recording_reads_back(tmp_path):
     y1 = prep.y1[prep.step1[0]]
     scale = rec.settings.vscale
     strip = np.array(frames[k][2][0])
-    assert frames[k][0].total_seconds() == pytest.approx((k + 1) * every * dt, abs=1e-6)
+    assert frames[k][0] == pytest.approx((k + 1) * every * dt, abs=1e-6)
     np.testing.assert_allclose(strip[:, 0], res.mesh.x, rtol=1e-6)
     np.testing.assert_allclose(strip[:, 1], (scale * (y1[0::4] + end.u_end[0, 0::4])).astype(np.float32), rtol=1e-6)
     mw = np.array(column(ents["/250_kmh/wires/messenger_wire"], ":strips")[k][2][0])
@@ -122,3 +124,48 @@ def test_bad_recording_options_name_the_option(tmp_path, capsys, option, value):
     assert main(["run", "--rrd", str(tmp_path / "x.rrd"), option, value] + FAST) == 2
     err = capsys.readouterr().err
     assert option in err and value in err
+
+
+def test_campaign_recording_has_scatters_and_the_picked_traces(tmp_path):
+    from test_sweep import write
+    path = write(tmp_path, chunk=5, extra="nominal = true")
+    out = tmp_path / "c"
+    assert main(["sweep", str(path), "--out", str(out), "--quiet", "--rrd", "--rrd-worst", "2"]) == 0
+    ents, reader = read(out / "campaign.rrd")
+    assert len(reader.blueprints()) == 1
+    import pyarrow.parquet as pq
+    t = pq.read_table(out / "table.parquet").to_pydict()
+    n = len(t["variant"])  # 4 grid points x (3 samples + the nominal)
+    assert n == 16
+    pts = column(ents["/campaign/scatter/std_N/run.speed_kmh/points"], ":positions")[0][2]
+    assert len(pts) == n
+    assert "/campaign/scatter/sigma_over_fm/catenary.droppers.length_error__rms_of_the_line_/points" in ents
+    traced = sorted({p.strip("/").split("/")[0] for p in ents if p.endswith("/force/raw")})
+    std = np.array(t["std_N"])
+    worst = [t["variant"][i] for i in np.argsort(-std)[:2]]
+    assert f"worst_sigma_1_v{worst[0]}" in traced and f"worst_sigma_2_v{worst[1]}" in traced
+    assert "nominal_v0" in traced and any(x.startswith("best_sigma_over_fm_v") for x in traced)
+    assert len(traced) <= 2 * 2 + 2
+    # a traced variant's recorded force gives the campaign table's statistics
+    from warpcat import en50318 as en
+    name = f"worst_sigma_1_v{worst[0]}"
+    raw = np.array([r[2][0] for r in column(ents[f"/{name}/force/raw"], ":scalars")])
+    filt = en.lowpass(raw, 1000.0, 20.0)
+    assert np.std(filt[len(filt) // 4: 3 * len(filt) // 4]) > 0  # a real trace
+    text = column(ents[f"/{name}/statistics"], ":text")[0][2][0]
+    assert f"{t['std_N'][t['variant'].index(worst[0])]:.2f}" in text
+
+
+def test_view_merges_recordings_aligned_on_position(tmp_path):
+    a, b = tmp_path / "a.rrd", tmp_path / "b.rrd"
+    assert main(["run", "--speed", "250", "--rrd", str(a)] + FAST) == 0
+    assert main(["run", "--speed", "300", "--rrd", str(b)] + FAST) == 0
+    m = tmp_path / "m.rrd"
+    assert main(["view", str(a), str(b), "--out", str(m), "--no-viewer"]) == 0
+    ents, reader = read(m)
+    assert len(reader.blueprints()) == 1
+    assert "/a_250_kmh/force/filtered" in ents and "/b_300_kmh/wires/contact_wire" in ents
+    fa = column(ents["/a_250_kmh/force/raw"], ":scalars")
+    fo = column(read(a)[0]["/250_kmh/force/raw"], ":scalars")
+    assert fa == fo
+    assert main(["view", str(a), str(b), "--variants", "nope", "--out", str(m), "--no-viewer"]) == 2

@@ -1,5 +1,5 @@
 """Command line: ``warpcat validate | run | design show | formfind | convergence | sensitivity |
-formfind-study | bench | sweep | report``."""
+formfind-study | bench | sweep | report | view``."""
 
 from __future__ import annotations
 
@@ -47,14 +47,19 @@ def _recording(args, design, labels: dict[int, str]):
     """The rerun Recording asked for on the command line (--rrd and/or --spawn), or None."""
     if not (args.rrd or args.spawn):
         return None
-    from .rerun_geometry import GeometrySettings
     from .rerun_log import Recording
+    return Recording(labels, path=args.rrd, spawn=args.spawn, settings=_geometry_settings(args), design=design)
+
+
+def _geometry_settings(args):
+    """The --rrd-* options, checked (an error names the option)."""
+    from .rerun_geometry import GeometrySettings
     settings = GeometrySettings(fps=args.rrd_fps, window_m=args.rrd_window, vscale=args.rrd_vscale)
     try:
         settings.check()
-    except DesignError as e:  # named as the option that set it
+    except DesignError as e:
         raise DesignError("--" + e.field.replace("_", "-"), e.value, e.allowed) from None
-    return Recording(labels, path=args.rrd, spawn=args.spawn, settings=settings, design=design)
+    return settings
 
 
 def _close_recording(rec, result, tables: dict[int, str] | None = None) -> None:
@@ -339,10 +344,41 @@ def cmd_formfind_study(args) -> int:
 
 def cmd_sweep(args) -> int:
     from .sweep import describe, sweep
+    if args.rrd is not None or args.spawn:
+        _geometry_settings(args)  # refused before the campaign runs
+        if args.rrd_worst < 0:
+            raise DesignError("--rrd-worst", args.rrd_worst, "must be an integer >= 0")
     s = sweep(args.file, args.out, resume=args.resume, workers=args.workers, scheduler=args.scheduler,
               device=args.device, retry_failed=args.retry_failed, progress=not args.quiet)
     print(describe(s))
+    if args.rrd is not None or args.spawn:
+        from .campaign import load
+        from .rerun_campaign import log_campaign
+        path = (args.rrd or str(s.out / "campaign.rrd")) if args.rrd is not None else None
+        settings = _geometry_settings(args)
+        written = log_campaign(s.out, load(args.file), path, k=args.rrd_worst, spawn=args.spawn, settings=settings)
+        if written is not None:
+            print(f"wrote {written} ({written.stat().st_size / 1e6:.1f} MB)", file=sys.stderr)
     return 0 if s.complete and not s.failed else 1
+
+
+def cmd_view(args) -> int:
+    from .rerun_view import merge, open_viewer
+    if len(args.files) == 1 and not args.variants and not args.out:
+        from pathlib import Path
+        if not Path(args.files[0]).is_file():
+            raise DesignError("FILE", args.files[0], "must be an existing .rrd recording")
+        open_viewer(args.files[0]).wait()
+        return 0
+    out = args.out
+    if out is None:
+        import tempfile
+        out = tempfile.mkstemp(suffix=".rrd", prefix="warpcat-view-")[1]
+    names = merge(args.files, out, args.variants)
+    print(f"wrote {out}: {', '.join(names)} aligned on the position timeline", file=sys.stderr)
+    if not args.no_viewer:
+        open_viewer(out).wait()
+    return 0
 
 
 def cmd_report(args) -> int:
@@ -466,7 +502,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786")
     p.add_argument("--device", default="cpu", help="Warp device of the runs, e.g. cpu or cuda:0")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    g = p.add_argument_group("rerun recording")
+    g.add_argument("--rrd", nargs="?", const="", metavar="FILE.rrd",
+                   help="when done: scatter plots of every variant and full traces of the worst, best and nominal "
+                        "ones (default file DIR/campaign.rrd)")
+    g.add_argument("--rrd-worst", type=int, default=3, metavar="K", help="worst variants traced, by sigma and by "
+                                                                          "the actual minimum (default 3)")
+    g.add_argument("--spawn", action="store_true", help="open the rerun viewer on the campaign when done")
+    g.add_argument("--rrd-fps", type=float, default=25.0, metavar="F", help="geometry frames per simulated second")
+    g.add_argument("--rrd-window", type=float, default=150.0, metavar="M",
+                   help="width of the wire view around the pantograph [m]; 0: the whole line")
+    g.add_argument("--rrd-vscale", type=float, default=50.0, metavar="K", help="vertical exaggeration")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("view", help="open recordings in the rerun viewer; several are merged and aligned on "
+                                    "the position timeline")
+    p.add_argument("files", nargs="+", metavar="FILE.rrd")
+    p.add_argument("--variants", nargs="+", metavar="NAME",
+                   help="only these variants (their labels, e.g. 250_kmh, or FILESTEM_LABEL)")
+    p.add_argument("--out", metavar="FILE.rrd", help="write the merged recording here (default: a temporary file)")
+    p.add_argument("--no-viewer", action="store_true", help="write the merged recording only")
+    p.set_defaults(func=cmd_view)
 
     from .results import RESULTS_DIR
     p = sub.add_parser("report", help="campaign report (with DIR), or copy the tables of the results files "

@@ -72,6 +72,8 @@ class WireSink(SnapshotSink):
         for s in statics:
             name = self.labels[s.variant]
             self.rec.log(f"{name}/wires", rr.TextDocument(self.settings.view_name()), static=True)
+            self.rec.log(f"{name}/wires", rr.AnyValues(fps=self.settings.fps, window_m=self.settings.window_m,
+                                                       vscale=self.settings.vscale), static=True)
 
     def _times(self, st: VariantStatics, t: np.ndarray):
         import rerun as rr

@@ -35,10 +35,13 @@ def label_path(label: str) -> str:
 
 class Recording:
     """One rerun recording: `path` (.rrd) and/or a viewer spawned live (`spawn`). `labels`
-    maps each logged batch variant to its name; the blueprint is sent when the recording opens."""
+    maps each logged batch variant to its name; the blueprint (default: a tab per name) is
+    sent when the recording opens. A campaign logs several batches into one recording: pass
+    their labels to snapshots() and log_result() batch by batch."""
 
     def __init__(self, labels: dict[int, str], path: str | Path | None = None, spawn: bool = False,
-                 settings: GeometrySettings | None = None, design=None, application_id: str = "warpcat"):
+                 settings: GeometrySettings | None = None, design=None, application_id: str = "warpcat",
+                 layout=None):
         import rerun as rr
         self.settings = settings or GeometrySettings()
         self.settings.check()
@@ -53,19 +56,21 @@ class Recording:
             sinks.append(rr.GrpcSink())
         if not sinks:
             raise ValueError("a recording needs a file or a viewer")
-        self.rec.set_sinks(*sinks, default_blueprint=blueprint(list(self.labels.values()), self.settings, design))
-        self.design = design
+        bp = layout if layout is not None else blueprint(list(self.labels.values()), self.settings, design)
+        self.rec.set_sinks(*sinks, default_blueprint=bp)
 
-    def snapshots(self, x0: float):
-        """The SnapshotRequest that logs the geometry of the labelled variants during the run
-        (pantograph start x0 [m])."""
+    def snapshots(self, x0: float, labels: dict[int, str] | None = None):
+        """The SnapshotRequest that logs the geometry of the labelled variants of a batch during
+        its run (pantograph start x0 [m]; default labels: the recording's)."""
         from .snapshots import SnapshotRequest
-        return SnapshotRequest(variants=list(self.labels), sink=WireSink(self.rec, self.labels, x0, self.settings),
+        labels = self.labels if labels is None else {v: label_path(s) for v, s in labels.items()}
+        return SnapshotRequest(variants=list(labels), sink=WireSink(self.rec, labels, x0, self.settings),
                                fps=self.settings.fps)
 
-    def log_result(self, result, tables: dict[int, str] | None = None) -> None:
+    def log_result(self, result, tables: dict[int, str] | None = None, labels: dict[int, str] | None = None) -> None:
         """The traces and statistics of the labelled variants of a BatchResult."""
-        for v, name in self.labels.items():
+        labels = self.labels if labels is None else {v: label_path(s) for v, s in labels.items()}
+        for v, name in labels.items():
             if result.ran(v):
                 log_traces(self.rec, result, v, name, (tables or {}).get(v))
 
@@ -131,9 +136,9 @@ def log_traces(rec, result, v: int, name: str, table: str | None = None) -> None
             static=True)
 
 
-def variant_views(name: str, settings: GeometrySettings, design=None):
-    """The views of one variant: wires on top, force and pantograph, uplift, droppers and
-    statistics below."""
+def wire_view(name: str, settings: GeometrySettings, design=None):
+    """The 2D view of a variant's wires, bounded to its window (or the line) and the wires'
+    exaggerated heights."""
     import rerun.blueprint as rrb
     sc = settings.vscale
     if settings.window_m > 0:
@@ -142,15 +147,20 @@ def variant_views(name: str, settings: GeometrySettings, design=None):
         length = design.catenary.n_spans * design.catenary.span_length if design is not None else 600.0
         x_range = [0.0, length]
     system = design.catenary.encumbrance if design is not None else 1.2
-    wires = rrb.Spatial2DView(origin=f"{name}/wires", name=settings.view_name(),
-                              visual_bounds=rrb.VisualBounds2D(x_range=x_range,
-                                                               y_range=[-sc * 1.0, sc * (system + 0.4)]))
+    return rrb.Spatial2DView(origin=f"{name}/wires", name=f"{name}: {settings.view_name()}",
+                             visual_bounds=rrb.VisualBounds2D(x_range=x_range, y_range=[-sc * 1.0, sc * (system + 0.4)]))
+
+
+def variant_views(name: str, settings: GeometrySettings, design=None):
+    """The views of one variant: wires on top, force and pantograph, uplift, droppers and
+    statistics below."""
+    import rerun.blueprint as rrb
     force = rrb.TimeSeriesView(origin=f"{name}/force", name="contact force [N]")
     panto = rrb.TimeSeriesView(origin=f"{name}/pantograph", name="pantograph stages [mm]")
     uplift = rrb.TimeSeriesView(origin=f"{name}/uplift_mm", name="CW uplift at the masts [mm]")
     drops = rrb.TimeSeriesView(origin=f"{name}/droppers", name="dropper forces near the pantograph [N]")
     stats = rrb.TextDocumentView(origin=f"{name}/statistics", name="EN 50318 statistics")
-    return rrb.Vertical(wires, rrb.Horizontal(force, panto, column_shares=[2, 1]),
+    return rrb.Vertical(wire_view(name, settings, design), rrb.Horizontal(force, panto, column_shares=[2, 1]),
                         rrb.Horizontal(uplift, drops, stats), row_shares=[3, 2, 2], name=name)
 
 
