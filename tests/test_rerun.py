@@ -102,6 +102,16 @@ def test_run_recording_reads_back(tmp_path):
     from warpcat.rerun_geometry import SLACK
     red = (SLACK[0] << 24) | (SLACK[1] << 16) | (SLACK[2] << 8) | 0xFF
     np.testing.assert_array_equal(np.array(drops) == red, slack)
+    # the dropper forces at the same instant, from the same state
+    k_d = design.catenary.droppers.stiffness
+    t_frame = (k + 1) * every * dt
+    x_frame = x0 + 250 / 3.6 * t_frame
+    near = np.flatnonzero(np.abs(res.mesh.x[res.mesh.dropper_nodes] - x_frame) < 20)
+    assert slack[near].any() and not slack[near].all()
+    for j in near:
+        series = column(ents[f"/250_kmh/droppers/force_N/d{j:03d}"], ":scalars")
+        value = next(r[2][0] for r in series if abs(r[0] - t_frame) < 1e-9)
+        assert value == pytest.approx(k_d * max(prep.e0[prep.step1[0]][j] + s[j], 0.0), rel=1e-12, abs=1e-9)
 
 
 def test_cli_run_and_validate_write_recordings_with_blueprint(tmp_path):

@@ -286,6 +286,13 @@ def cmd_formfind(args) -> int:
 
 
 def cmd_bench(args) -> int:
+    if args.rerun_cost:
+        from .rerun_cost import measure, render as render_cost
+        design, _ = _load(args)
+        data = measure(design, log=lambda line: print(line, file=sys.stderr))
+        _save(args, "rerun-cost", data)
+        print(json.dumps(data, indent=1) if args.json else render_cost(data))
+        return 0
     from .bench import bench, check_options, render
     steps = None if args.full_run else args.steps
     check_options(args.batches, steps, args.threads, args.cases, args.integrators)  # before loading
@@ -461,6 +468,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"CPU threads a batch is split over (default all cores: {os.cpu_count() or 1})")
     p.add_argument("--device", default="cpu")
     p.add_argument("--no-reference", action="store_true", help="skip the SciPy reference")
+    p.add_argument("--rerun-cost", action="store_true",
+                   help="only the cost of a rerun recording of the reference run: time and size, with and without "
+                        "geometry (results file rerun-cost)")
     p.add_argument("--full-run", action="store_true",
                    help="run every variant to the end of the line instead of --steps (results file bench-full)")
     p.add_argument("--json", action="store_true", help="print the results file (JSON) instead of the tables")

@@ -61,6 +61,7 @@ class WireSink(SnapshotSink):
     def __init__(self, rec, labels: dict[int, str], x0: float, settings: GeometrySettings):
         self.rec, self.labels, self.x0, self.settings = rec, labels, x0, settings
         self.frames_logged = 0
+        self.pending: dict[tuple[int, int], list] = {}
 
     def start(self, mesh, dt, record_dt, statics: list[VariantStatics]) -> None:
         import rerun as rr
@@ -137,17 +138,29 @@ class WireSink(SnapshotSink):
         self.frames_logged += n
 
     def droppers(self, d: DropperSamples) -> None:
-        import rerun as rr
+        """Dropper forces while the pantograph is near, held per dropper until it has passed
+        (then sent as one column): memory is bounded by the droppers within reach."""
         st = self.statics[d.variant]
-        name = self.labels[d.variant]
-        t = (d.sample + 0.5) * self.record_dt  # the middle of the interval, as the force samples
-        xp, _ = self._times(st, t)
+        t = (d.sample + 1.0) * self.record_dt  # the state at the interval's end
+        xp = self.x0 + st.speed_ms * t
         force = st.k_d * np.maximum(st.e0[None, :] + d.s, 0.0)
         reach = self.settings.dropper_reach_m
         for j in range(force.shape[1]):
             near = np.abs(xp - self.dropper_x[j]) <= reach
-            if not near.any():
-                continue
-            _, idx = self._times(st, t[near])
-            rr.send_columns(f"{name}/droppers/force_N/d{j:03d}", indexes=idx,
-                            columns=rr.Scalars.columns(scalars=force[near, j]), recording=self.rec)
+            key = (d.variant, j)
+            if near.any():
+                self.pending.setdefault(key, []).append((t[near], force[near, j]))
+            elif key in self.pending:
+                self._send_dropper(*key)
+
+    def _send_dropper(self, v: int, j: int) -> None:
+        import rerun as rr
+        parts = self.pending.pop((v, j))
+        t = np.concatenate([p[0] for p in parts])
+        _, idx = self._times(self.statics[v], t)
+        rr.send_columns(f"{self.labels[v]}/droppers/force_N/d{j:03d}", indexes=idx,
+                        columns=rr.Scalars.columns(scalars=np.concatenate([p[1] for p in parts])), recording=self.rec)
+
+    def finish(self) -> None:
+        for key in list(self.pending):
+            self._send_dropper(*key)

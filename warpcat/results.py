@@ -92,8 +92,8 @@ def render(block: str, directory: str | Path = RESULTS_DIR) -> str:
 
 def _load_renderers() -> None:
     # the renderers live next to the studies that produce the data
-    from . import (assumptions, bench, campaign_report, convergence, formfind_study, sensitivity,  # noqa: F401
-                   validation)
+    from . import (assumptions, bench, campaign_report, convergence, formfind_study, rerun_cost,  # noqa: F401
+                   sensitivity, validation)
 
 
 def fmt(x: float, digits: int = 2) -> str:

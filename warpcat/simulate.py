@@ -380,6 +380,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
                 drain.after_chunk(0, nslot, s0, chunk)
             report(min(1.0, (s0 + chunk) / total))
     wp.synchronize_device(dev)
+    if drain is not None:
+        snapshots.sink.finish()
     wall = time.perf_counter() - t0
 
     slot = _slot_of(order, nv)

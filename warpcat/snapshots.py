@@ -72,6 +72,9 @@ class SnapshotSink:
     def droppers(self, samples: DropperSamples) -> None:
         """Called after each chunk of steps, for each logged variant with samples in it."""
 
+    def finish(self) -> None:
+        """Called once after the time loop."""
+
 
 @dataclass
 class SnapshotRequest:
