@@ -27,6 +27,17 @@ def read(path):
     return out, reader
 
 
+def blueprint_views(reader) -> set[tuple[str, str]]:
+    """(view class, space origin) of every view in the recording's blueprint."""
+    out = set()
+    for c in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        rb = c.to_record_batch()
+        if "ViewBlueprint:space_origin" in rb.schema.names:
+            out.add((rb.column("ViewBlueprint:class_identifier").to_pylist()[0][0],
+                     rb.column("ViewBlueprint:space_origin").to_pylist()[0][0]))
+    return out
+
+
 def column(chunks, suffix):
     """(time [s], position [mm], value) of the component column ending in `suffix`, sorted by
     time (static rows first)."""
@@ -60,6 +71,9 @@ def test_run_recording_reads_back(tmp_path):
 
     ents, reader = read(path)
     assert len(reader.recordings()) == 1 and len(reader.blueprints()) == 1
+    assert {("2D", "250_kmh/wires"), ("TimeSeries", "250_kmh/force"), ("TimeSeries", "250_kmh/pantograph"),
+            ("TimeSeries", "250_kmh/uplift_mm"), ("TimeSeries", "250_kmh/droppers"),
+            ("TextDocument", "250_kmh/statistics")} <= blueprint_views(reader)
     for e in ["force/raw", "force/filtered", "force/en50318/mean_low", "force/en50318/min_high",
               "pantograph/stage_0", "pantograph/stage_1", "uplift_mm/mast_05", "statistics",
               "wires/contact_wire", "wires/messenger_wire", "wires/droppers", "wires/pantograph",
@@ -142,7 +156,7 @@ def test_campaign_recording_has_scatters_and_the_picked_traces(tmp_path):
     out = tmp_path / "c"
     assert main(["sweep", str(path), "--out", str(out), "--quiet", "--rrd", "--rrd-worst", "2"]) == 0
     ents, reader = read(out / "campaign.rrd")
-    assert len(reader.blueprints()) == 1
+    assert ("2D", "campaign/scatter/std_N/run.speed_kmh") in blueprint_views(reader)
     import pyarrow.parquet as pq
     t = pq.read_table(out / "table.parquet").to_pydict()
     n = len(t["variant"])  # 4 grid points x (3 samples + the nominal)
@@ -173,7 +187,7 @@ def test_view_merges_recordings_aligned_on_position(tmp_path):
     m = tmp_path / "m.rrd"
     assert main(["view", str(a), str(b), "--out", str(m), "--no-viewer"]) == 0
     ents, reader = read(m)
-    assert len(reader.blueprints()) == 1
+    assert {("2D", "a_250_kmh/wires"), ("2D", "b_300_kmh/wires"), ("TimeSeries", "/")} <= blueprint_views(reader)
     assert "/a_250_kmh/force/filtered" in ents and "/b_300_kmh/wires/contact_wire" in ents
     fa = column(ents["/a_250_kmh/force/raw"], ":scalars")
     fo = column(read(a)[0]["/250_kmh/force/raw"], ":scalars")
