@@ -381,7 +381,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
             report(min(1.0, (s0 + chunk) / total))
     wp.synchronize_device(dev)
     if drain is not None:
-        snapshots.sink.finish()
+        drain.finish()
     wall = time.perf_counter() - t0
 
     slot = _slot_of(order, nv)

@@ -6,6 +6,7 @@ snap_droppers); the rerun sink is warpcat.rerun_geometry."""
 
 from __future__ import annotations
 
+import queue
 import threading
 from dataclasses import dataclass
 
@@ -95,17 +96,39 @@ class SnapshotRequest:
 class Drain:
     """The host side of the ring buffers of one run (built by run_batch): after a chunk of
     steps [s0, s0 + n) of some device slots, `after_chunk` copies the frames and samples of the
-    logged variants among them to the sink. Thread-safe: the CPU workers drain their own packs."""
+    logged variants among them out of the buffers and queues them; one logging thread hands
+    them to the sink, so the time loop goes on while they are logged (the queue is bounded:
+    memory stays a few chunks deep). Thread-safe: the CPU workers drain their own packs."""
+
+    QUEUE_CHUNKS = 8
 
     def __init__(self, request: SnapshotRequest, record, state, logged_slots: np.ndarray,
                  statics: list[VariantStatics], every: int, frame_every: int):
         self.request, self.record, self.state, self.statics = request, record, state, statics
         self.logged_slots = logged_slots
         self.every, self.frame_every = every, frame_every
-        self.lock = threading.Lock()
+        self.queue: queue.Queue = queue.Queue(maxsize=self.QUEUE_CHUNKS * max(1, len(statics)))
+        self.error: BaseException | None = None
+        self.thread = threading.Thread(target=self._log, daemon=True, name="warpcat-snapshots")
+        self.thread.start()
+
+    def _log(self) -> None:
+        sink = self.request.sink
+        while True:
+            item = self.queue.get()
+            if item is None:
+                return
+            if self.error is not None:
+                continue  # keep emptying the queue so the time loop never blocks
+            try:
+                if isinstance(item, Frames):
+                    sink.frames(item)
+                else:
+                    sink.droppers(item)
+            except BaseException as e:  # raised from finish()
+                self.error = e
 
     def after_chunk(self, slot0: int, slot1: int, s0: int, n: int) -> None:
-        sink = self.request.sink
         for k, slot in enumerate(self.logged_slots):
             if not slot0 <= slot < slot1:
                 continue
@@ -115,16 +138,23 @@ class Drain:
                 continue  # a diverged variant's buffers stop at its divergence; it is flagged
             frames = _indices(s0, end, self.frame_every)
             samples = _indices(s0, end, self.every)
-            with self.lock:
-                if len(frames):
-                    w = self.record.snap_w.numpy()[k][frames % self.record.snap_w.shape[1]]
-                    nn = w.shape[1] // 2
-                    yp = self.record.snap_yp.numpy()[k][frames % self.record.snap_yp.shape[1]]
-                    sink.frames(Frames(variant=st.variant, step=(frames + 1) * self.frame_every - 1,
-                                       cw=w[:, :nn], mw=w[:, nn:], stages=yp))
-                if len(samples):
-                    d = self.record.snap_drop.numpy()[k][samples % self.record.snap_drop.shape[1]]
-                    sink.droppers(DropperSamples(variant=st.variant, sample=samples, s=d))
+            if len(frames):  # fancy indexing copies out of the ring buffers
+                w = self.record.snap_w.numpy()[k][frames % self.record.snap_w.shape[1]]
+                nn = w.shape[1] // 2
+                yp = self.record.snap_yp.numpy()[k][frames % self.record.snap_yp.shape[1]]
+                self.queue.put(Frames(variant=st.variant, step=(frames + 1) * self.frame_every - 1,
+                                      cw=w[:, :nn], mw=w[:, nn:], stages=yp))
+            if len(samples):
+                d = self.record.snap_drop.numpy()[k][samples % self.record.snap_drop.shape[1]]
+                self.queue.put(DropperSamples(variant=st.variant, sample=samples, s=d))
+
+    def finish(self) -> None:
+        """Wait for the queued snapshots to be logged, then finish the sink."""
+        self.queue.put(None)
+        self.thread.join()
+        if self.error is not None:
+            raise self.error
+        self.request.sink.finish()
 
 
 def _indices(s0: int, s1: int, every: int) -> np.ndarray:
