@@ -165,14 +165,15 @@ def test_campaign_recording_has_scatters_and_the_picked_traces(tmp_path):
     assert len(pts) == n
     assert "/campaign/scatter/sigma_over_fm/catenary.droppers.length_error__rms_of_the_line_/points" in ents
     traced = sorted({p.strip("/").split("/")[0] for p in ents if p.endswith("/force/raw")})
+    roles = {r: x for x in traced for r in x.rsplit("_v", 1)[0].split("+")}
     std = np.array(t["std_N"])
     worst = [t["variant"][i] for i in np.argsort(-std)[:2]]
-    assert f"worst_sigma_1_v{worst[0]}" in traced and f"worst_sigma_2_v{worst[1]}" in traced
-    assert "nominal_v0" in traced and any(x.startswith("best_sigma_over_fm_v") for x in traced)
-    assert len(traced) <= 2 * 2 + 2
+    assert roles["worst_sigma_1"].endswith(f"_v{worst[0]}") and roles["worst_sigma_2"].endswith(f"_v{worst[1]}")
+    assert roles["nominal"].endswith("_v0") and "best_sigma_over_fm" in roles
+    assert {"worst_min_force_1", "worst_min_force_2"} <= set(roles) and len(traced) <= 2 * 2 + 2
     # a traced variant's recorded force gives the campaign table's statistics
     from warpcat import en50318 as en
-    name = f"worst_sigma_1_v{worst[0]}"
+    name = roles["worst_sigma_1"]
     raw = np.array([r[2][0] for r in column(ents[f"/{name}/force/raw"], ":scalars")])
     filt = en.lowpass(raw, 1000.0, 20.0)
     assert np.std(filt[len(filt) // 4: 3 * len(filt) // 4]) > 0  # a real trace

@@ -25,22 +25,20 @@ in the data's units (rerun's 2D views keep one aspect ratio)."""
 def pick(cols: dict, nominal: bool, k: int = 3) -> dict[int, str]:
     """Campaign variant id -> label of the variants to trace: worst k by sigma, worst k by the
     actual minimum, the best by sigma / Fm, and the nominal (sample 0 of grid point 0) when the
-    campaign has one. A variant picked twice keeps its first label."""
+    campaign has one. A variant picked for several reasons names them all."""
     ok = np.flatnonzero(np.array([s in ("ok", "not_converged") for s in cols["status"]]))
-    out: dict[int, str] = {}
     variant = cols["variant"].astype(int)
+    roles: dict[int, list[str]] = {}
     if nominal:
         first = ok[(cols["sample"][ok] == 0) & (cols["grid_point"][ok] == 0)]
         if len(first):
-            out[int(variant[first[0]])] = f"nominal_v{int(variant[first[0]])}"
+            roles.setdefault(int(variant[first[0]]), []).append("nominal")
     if len(ok):
-        best = ok[np.argmin(cols["sigma_over_fm"][ok])]
-        out.setdefault(int(variant[best]), f"best_sigma_over_fm_v{int(variant[best])}")
+        roles.setdefault(int(variant[ok[np.argmin(cols["sigma_over_fm"][ok])]]), []).append("best_sigma_over_fm")
     for key, order, name in (("std_N", -1, "worst_sigma"), ("min_N", 1, "worst_min_force")):
-        ranked = ok[np.argsort(order * cols[key][ok], kind="stable")][:k]
-        for i, r in enumerate(ranked):
-            out.setdefault(int(variant[r]), f"{name}_{i + 1}_v{int(variant[r])}")
-    return out
+        for i, r in enumerate(ok[np.argsort(order * cols[key][ok], kind="stable")][:k]):
+            roles.setdefault(int(variant[r]), []).append(f"{name}_{i + 1}")
+    return {v: "+".join(r) + f"_v{v}" for v, r in roles.items()}
 
 
 def _ticks(lo: float, hi: float) -> list[float]:
