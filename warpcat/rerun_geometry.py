@@ -29,6 +29,13 @@ FRAME_DROP_M = (0.35, 0.9)
 scale (drawing only; the masses' motion is drawn on top of these offsets)."""
 
 
+def time_columns(t: np.ndarray, x: np.ndarray) -> list:
+    """The two timelines of every logged row: `time` [s] and `position`, the pantograph's
+    position x [m] in whole millimetres."""
+    import rerun as rr
+    return [rr.TimeColumn("time", duration=t), rr.TimeColumn("position", sequence=np.rint(x * 1000.0).astype(np.int64))]
+
+
 @dataclass
 class GeometrySettings:
     fps: float = 25.0
@@ -77,10 +84,8 @@ class WireSink(SnapshotSink):
                                                        vscale=self.settings.vscale), static=True)
 
     def _times(self, st: VariantStatics, t: np.ndarray):
-        import rerun as rr
         xp = self.x0 + st.speed_ms * t
-        return xp, [rr.TimeColumn("time", duration=t),
-                    rr.TimeColumn("position", sequence=np.rint(xp * 1000.0).astype(np.int64))]
+        return xp, time_columns(t, xp)
 
     def frames(self, f: Frames) -> None:
         import rerun as rr

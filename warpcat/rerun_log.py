@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from . import en50318 as en
-from .rerun_geometry import GeometrySettings, WireSink
+from .rerun_geometry import GeometrySettings, WireSink, time_columns
 
 RANGE_LINES = ("mean_N", "max_N", "min_N")
 """EN 50318 quantities in newtons whose ranges are drawn on the force plot."""
@@ -79,11 +79,6 @@ class Recording:
         self.rec.disconnect()
 
 
-def _indexes(t: np.ndarray, x: np.ndarray):
-    import rerun as rr
-    return [rr.TimeColumn("time", duration=t), rr.TimeColumn("position", sequence=np.rint(x * 1000.0).astype(np.int64))]
-
-
 def log_traces(rec, result, v: int, name: str, table: str | None = None) -> None:
     """Variant v's contact force (raw, filtered, EN ranges), pantograph stages, uplift at the
     masts and statistics, under `name`."""
@@ -102,7 +97,7 @@ def log_traces(rec, result, v: int, name: str, table: str | None = None) -> None
     for part, values, color, width in (("raw", fc, (170, 170, 170), 1.0), ("filtered", filtered, (230, 90, 30), 2.0)):
         path = f"{name}/force/{part}"
         rec.log(path, rr.SeriesLines(names=f"{part} [N]", colors=[color], widths=[width]), static=True)
-        rr.send_columns(path, indexes=_indexes(t_mid, x_mid), columns=rr.Scalars.columns(scalars=values),
+        rr.send_columns(path, indexes=time_columns(t_mid, x_mid), columns=rr.Scalars.columns(scalars=values),
                         recording=rec)
     speed = en.tabulated_speed(float(result.speed_kmh[v]))
     if speed is not None:
@@ -115,14 +110,14 @@ def log_traces(rec, result, v: int, name: str, table: str | None = None) -> None
                 path = f"{name}/force/en50318/{key.removesuffix('_N')}_{side}"
                 rec.log(path, rr.SeriesLines(names=f"EN {key.removesuffix('_N')} {side} {value:g} N",
                                              colors=[(90, 90, 200)], widths=[1.0]), static=True)
-                rr.send_columns(path, indexes=_indexes(t_lines, np.array([a0, a1])),
+                rr.send_columns(path, indexes=time_columns(t_lines, np.array([a0, a1])),
                                 columns=rr.Scalars.columns(scalars=[float(value)] * 2), recording=rec)
     for k in range(result.panto.shape[2]):
-        rr.send_columns(f"{name}/pantograph/stage_{k}", indexes=_indexes(t_end, x_end),
+        rr.send_columns(f"{name}/pantograph/stage_{k}", indexes=time_columns(t_end, x_end),
                         columns=rr.Scalars.columns(scalars=1000.0 * result.panto[v, :n, k].astype(np.float64)),
                         recording=rec)
     for k in range(result.mast.shape[2]):
-        rr.send_columns(f"{name}/uplift_mm/mast_{k:02d}", indexes=_indexes(t_end, x_end),
+        rr.send_columns(f"{name}/uplift_mm/mast_{k:02d}", indexes=time_columns(t_end, x_end),
                         columns=rr.Scalars.columns(scalars=1000.0 * result.mast[v, :n, k].astype(np.float64)),
                         recording=rec)
     if table is None:
