@@ -6,7 +6,8 @@ u_{n+1} = u_n + dt v_{n+1/2}. Stiffness-proportional damping enters as K (u + be
 
 One pass over the mesh per step, row by row, shared by the lanes of a pack: the beam and
 steady-arm forces from the assembled band rows of K on a sliding window of the old state,
-the droppers' at their rows, and each row updated as soon as its force is complete. The
+the droppers' (computed from the old state before the pass) at their rows, and each row
+updated as soon as its force is complete. The
 contact force of each lane (computed from the old state before the pass) acts on the four
 dofs of that lane's element; since the update is linear in the force it is added after the
 pass, lane by lane: v += dt F / m, u += dt^2 F / m.
@@ -46,6 +47,8 @@ def explicit_kernel(lanes: int):
         """Steps of the pack's longest run, shape (npack,)."""
         fc: wp.array(dtype=f64)
         """Work: each lane's contact force of the step [N], shape (nv,)."""
+        fd: wp.array2d(dtype=vec)
+        """Work: each dropper's force change of the step [N], shape (npack, max(1, ndropper))."""
 
     @wp.func
     def dropper_change(kd: f64, e0: vec, s: vec) -> vec:
@@ -99,13 +102,14 @@ def explicit_kernel(lanes: int):
             w8 = ps.u[pk, 2] + beta * ps.v[pk, 2]
             w9 = ps.u[pk, 3] + beta * ps.v[pk, 3]
             w10 = ps.u[pk, 4] + beta * ps.v[pk, 4]
-            nd = int(0)
-            nd_all = m.dropper_node.shape[0]
-            next_cw = int(-1)
-            if nd_all > 0:
-                next_cw = 4 * m.dropper_node[0]
-            pending = zero
-            for i in range(ndof):
+            # the droppers' force changes from the old state (their rows are still unvisited), added
+            # to their CW row and taken from their MW row through the per-dof maps: no branch in the
+            # pass, whose while loop (not range()) lets the compiler drop the arrays' negative-index wrap
+            for d in range(m.dropper_node.shape[0]):
+                node = m.dropper_node[d]
+                ps.fd[pk, d] = dropper_change(kd, ps.e0[pk, d], ps.u[pk, 4 * node + 2] - ps.u[pk, 4 * node])
+            i = int(0)
+            while i < ndof:
                 w0 = w1
                 w1 = w2
                 w2 = w3
@@ -118,19 +122,12 @@ def explicit_kernel(lanes: int):
                 w9 = w10
                 w10 = ps.u[pk, i + 5] + beta * ps.v[pk, i + 5]  # five zero rows past the end
                 fi = -band_row(p.stiffness, grp, i, w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10)
-                if i == next_cw:  # a dropper's CW dof; its MW dof is two rows on
-                    pending = dropper_change(kd, ps.e0[pk, nd], ps.u[pk, i + 2] - ps.u[pk, i])
-                    fi = fi + pending
-                elif i == next_cw + 2:
-                    fi = fi - pending
-                    nd += 1
-                    next_cw = -1
-                    if nd < nd_all:
-                        next_cw = 4 * m.dropper_node[nd]
+                fi = fi + p.drop_sign[i] * ps.fd[pk, p.drop_row[i]]  # +1 CW, -1 MW, 0 elsewhere: exact
                 vi = ps.v[pk, i]
                 vi = vi + p.moving[i] * dt * (fi / p.lumped_mass[grp, i] - p.alpha * vi)
                 ps.v[pk, i] = vi
                 ps.u[pk, i] = ps.u[pk, i] + p.moving[i] * dt * vi
+                i += 1
             # lane by lane: the contact on the catenary and the head, the pantograph, the recorder
             for l in range(lanes):
                 v = pk * lanes + l

@@ -68,6 +68,10 @@ class Params:
     [N/m, N, N m], shape (ngroup, ndof, 11) (Newmark: (1, 1, 11))."""
     moving: wp.array(dtype=f64)
     """1 for dofs that move, 0 for the held ones, shape (ndof,)."""
+    drop_row: wp.array(dtype=int)
+    """Explicit: the dropper acting on each dof (0 where none), shape (ndof,) (Newmark: (1,))."""
+    drop_sign: wp.array(dtype=f64)
+    """Explicit: +1 on a dropper's CW dof, -1 on its MW dof, 0 elsewhere, shape (ndof,)."""
     stage_m: wp.array2d(dtype=f64)
     """Pantograph stage masses [kg], head first, shape (1 or nv, nstage)."""
     stage_k: wp.array2d(dtype=f64)

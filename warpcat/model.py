@@ -315,6 +315,13 @@ def device_params(prep: Prepared, order: np.ndarray, device) -> ks.Params:
     moving = np.ones(prep.mesh.ndof)
     moving[prep.mesh.fixed_dofs] = 0.0
     p.moving = arr(moving)
+    drop_row = np.zeros(prep.mesh.ndof if explicit else 1, dtype=np.int32)
+    drop_sign = np.zeros(len(drop_row))
+    if explicit:
+        for d, node in enumerate(prep.mesh.dropper_nodes):
+            drop_row[[4 * node, 4 * node + 2]] = d
+            drop_sign[[4 * node, 4 * node + 2]] = (1.0, -1.0)
+    p.drop_row, p.drop_sign = arr(drop_row, int), arr(drop_sign)
     p.stage_m = arr(per_variant("stage_mass"))
     p.stage_k = arr(per_variant("stage_stiffness"))
     p.stage_r = arr(per_variant("stage_damping"))

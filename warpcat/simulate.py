@@ -334,6 +334,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         ps.e0 = wp.array(np.ascontiguousarray(e0.reshape(npack, lanes, -1).transpose(0, 2, 1)), dtype=vec, device=dev)
         ps.group, ps.nsteps = pack_group, pack_steps
         ps.fc = wp.zeros(nslot, dtype=wp.float64, device=dev)
+        ps.fd = wp.zeros((npack, max(1, len(mesh.dropper_nodes))), dtype=vec, device=dev)
         extra = [ps]
 
         def launch(k0, count, step0, n):
