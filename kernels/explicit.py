@@ -7,10 +7,9 @@ u_{n+1} = u_n + dt v_{n+1/2}. Stiffness-proportional damping enters as K (u + be
 One pass over the mesh per step, row by row, shared by the lanes of a pack: the beam and
 steady-arm forces from the assembled band rows of K on a sliding window of the old state,
 the droppers' (computed from the old state before the pass) at their rows, and each row
-updated as soon as its force is complete. The
-contact force of each lane (computed from the old state before the pass) acts on the four
-dofs of that lane's element; since the update is linear in the force it is added after the
-pass, lane by lane: v += dt F / m, u += dt^2 F / m.
+updated as soon as its force is complete. The contact force of each lane (also from the old
+state before the pass) acts on the four dofs of that lane's element; since the update is
+linear in the force it is added after the pass, lane by lane: v += dt F / m, u += dt^2 F / m.
 """
 
 import functools
