@@ -67,15 +67,19 @@ def test_explicit_step_comes_from_the_design_not_the_batch():
     assert "stability limit" in batch.messages[1] and "run.dt" in batch.messages[1]
 
 
-def test_mixed_packs_give_the_scalar_result_when_every_variant_has_its_own_tensions():
+@pytest.mark.parametrize("own_mass", [False, True])
+def test_mixed_packs_give_the_scalar_result_when_every_variant_has_its_own_tensions(own_mass):
     """Tensions drawn per variant: every variant its own matrix group. The default packing is
-    then mixed packs (lanes of different groups), bitwise equal to a variant a thread."""
+    then mixed packs (lanes of different groups), bitwise equal to a variant a thread; with
+    the CW density drawn too, each lane also reads its own mass rows (MIXED_ALL)."""
     design = preset("en50318-2002")
     rng = np.random.default_rng(5)
     nv = 16
     ov = {"cw_tension": 20000.0 * (1 + rng.uniform(-0.02, 0.02, nv)),
           "mw_tension": 16000.0 * (1 + rng.uniform(-0.02, 0.02, nv)),
           "dropper_offset": rng.normal(0.0, 0.005, (nv, 90)), "speed_kmh": rng.uniform(240.0, 260.0, nv)}
+    if own_mass:
+        ov["cw_density"] = design.catenary.contact_wire.linear_density * (1 + rng.uniform(-0.02, 0.02, nv))
     mixed = run_batch(design, ov, max_steps=1500)
     scalar = run_batch(design, ov, max_steps=1500, lanes=1)
     assert mixed.packing == "mixed" and scalar.packing == "scalar"

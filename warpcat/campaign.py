@@ -186,14 +186,14 @@ class Campaign:
             out[inp.path] = x if isinstance(x, (str, np.ndarray)) else x.item() if hasattr(x, "item") else x
         return out
 
-    def chunks(self, table: dict | None = None) -> list[Chunk]:
+    def chunks(self, table: dict | None = None, variants=None) -> list[Chunk]:
         """The campaign's batches: variants with the same mesh-changing fields together, sorted
-        by their matrix group, cut into pieces of `chunk` variants."""
+        by their matrix group, cut into pieces of `chunk` variants. `variants`: only these ids."""
         table = self.table() if table is None else table
         split = [i.path for i in self.inputs if i.kernel is None]
         matrix = [i.path for i in self.inputs if i.kernel in MATRIX_KEYS]
         groups: dict[tuple, list[int]] = {}
-        for k in range(self.nvariant):
+        for k in (range(self.nvariant) if variants is None else (int(v) for v in variants)):
             groups.setdefault(tuple(_key(table[p][k]) for p in split), []).append(k)
         out: list[Chunk] = []
         for members in groups.values():

@@ -123,7 +123,7 @@ def log_campaign(out: str | Path, camp: cp.Campaign, path: str | Path | None, *,
                         picked)
     full = camp.table()
     ids = np.array(sorted(picked), dtype=int)
-    for chunk in _chunks_of(camp, full, ids):
+    for chunk in camp.chunks(full, variants=ids):
         job = camp.job(chunk, full, threads=threads)
         labels = {j: picked[int(v)] for j, v in enumerate(job.variants)}
         x0, _ = job.design.run.span_range(job.design.catenary)
@@ -132,11 +132,3 @@ def log_campaign(out: str | Path, camp: cp.Campaign, path: str | Path | None, *,
     rec.close()
     return rec.path
 
-
-def _chunks_of(camp: cp.Campaign, table: dict, ids: np.ndarray) -> list[cp.Chunk]:
-    """The picked variants as batches that share the fields the kernels cannot vary."""
-    split = [i.path for i in camp.inputs if i.kernel is None]
-    groups: dict[tuple, list[int]] = {}
-    for v in ids:
-        groups.setdefault(tuple(cp._key(table[p][v]) for p in split), []).append(int(v))
-    return [cp.Chunk(index=-1, variants=np.array(m)) for m in groups.values()]

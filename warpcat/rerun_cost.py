@@ -11,7 +11,9 @@ from pathlib import Path
 
 from .results import fmt, renders
 
-CASES = (("none", None), ("traces", "traces"), ("geometry, 150 m window", 150.0), ("geometry, whole line", 0.0))
+CASES = (("none", False, None), ("traces", False, 150.0), ("geometry, 150 m window", True, 150.0),
+         ("geometry, whole line", True, 0.0))
+"""(name, geometry logged, window [m]; None: no recording)."""
 
 
 def measure(design=None, repeats: int = 3, log=print) -> dict:
@@ -28,14 +30,14 @@ def measure(design=None, repeats: int = 3, log=print) -> dict:
     best: dict[str, dict] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(repeats):  # the cases in turn, so that the machine's drift hits them alike
-            for name, window in CASES:
+            for name, geometry, window in CASES:
                 path = Path(tmp) / f"r{rep}.rrd"
                 t0 = time.perf_counter()
                 rec = snaps = None
                 if window is not None:
-                    settings = GeometrySettings(window_m=150.0 if window == "traces" else window)
-                    rec = Recording({0: "250_kmh"}, path=path, settings=settings, design=design)
-                    snaps = None if window == "traces" else rec.snapshots(x0)
+                    rec = Recording({0: "250_kmh"}, path=path, settings=GeometrySettings(window_m=window),
+                                    design=design)
+                    snaps = rec.snapshots(x0) if geometry else None
                 r = run_batch(design, ov, snapshots=snaps)
                 if rec is not None:
                     rec.log_result(r)
@@ -46,7 +48,7 @@ def measure(design=None, repeats: int = 3, log=print) -> dict:
                                   "bytes": path.stat().st_size if rec is not None else 0,
                                   "frames": snaps.sink.frames_logged if snaps is not None else 0}
                 log(f"rerun cost: {name}: {total:.2f} s")
-    rows = [best[name] for name, _ in CASES]
+    rows = [best[name] for name, _, _ in CASES]
     base = rows[0]["total_s"]
     for row in rows:
         row["overhead_pct"] = 100.0 * (row["total_s"] - base) / base

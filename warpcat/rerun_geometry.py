@@ -72,14 +72,13 @@ class WireSink(SnapshotSink):
 
     def start(self, mesh, dt, record_dt, statics: list[VariantStatics]) -> None:
         import rerun as rr
-        self.mesh, self.dt, self.record_dt = mesh, dt, record_dt
+        self.mesh, self.dt, self.record_dt = mesh, dt, record_dt  # the settings go with the geometry (warpcat view)
         self.statics = {s.variant: s for s in statics}
         self.x = mesh.x
         self.mast_x = mesh.x[mesh.mast_nodes]
         self.dropper_x = mesh.x[mesh.dropper_nodes]
         for s in statics:
             name = self.labels[s.variant]
-            self.rec.log(f"{name}/wires", rr.TextDocument(self.settings.view_name()), static=True)
             self.rec.log(f"{name}/wires", rr.AnyValues(fps=self.settings.fps, window_m=self.settings.window_m,
                                                        vscale=self.settings.vscale), static=True)
 
@@ -96,7 +95,8 @@ class WireSink(SnapshotSink):
         xp, idx = self._times(st, t)
         cw = st.y1[0::4][None, :] + f.cw
         mw = st.y1[2::4][None, :] + f.mw
-        nd = len(self.mesh.dropper_nodes)
+        nodes = self.mesh.dropper_nodes
+        nd = len(nodes)
         cw_strips, mw_strips, drops, drop_colors, drop_n = [], [], [], [], []
         panto, contact, masts, mast_n = [], [], [], []
         half = self.settings.window_m / 2
@@ -106,7 +106,6 @@ class WireSink(SnapshotSink):
             xs = self.x[inside] - ref
             cw_strips.append(np.column_stack([xs, sc * cw[k, inside]]))
             mw_strips.append(np.column_stack([xs, sc * mw[k, inside]]))
-            nodes = self.mesh.dropper_nodes
             s = f.mw[k, nodes] - f.cw[k, nodes]
             near = np.abs(self.dropper_x - xp[k]) <= half if half > 0 else np.ones(nd, bool)
             for j in np.flatnonzero(near):

@@ -14,12 +14,11 @@ from .rerun_geometry import GeometrySettings
 from .rerun_log import label_path, variant_views, wire_view
 
 
-def variants_in(path: str | Path) -> dict[str, GeometrySettings]:
-    """Variant labels of a warpcat recording (the entities with a force trace), with the
-    geometry settings they were logged with (defaults when no geometry was logged)."""
-    from rerun.chunk import RrdReader
+def _variants(chunks) -> dict[str, GeometrySettings]:
+    """Variant labels of a warpcat recording's chunks (the entities with a force trace), with
+    the geometry settings they were logged with (defaults when no geometry was logged)."""
     found: dict[str, GeometrySettings] = {}
-    for c in RrdReader(str(path)).stream().to_chunks():
+    for c in chunks:
         parts = c.entity_path.strip("/").split("/")
         if len(parts) >= 3 and parts[1] == "force" and parts[2] == "raw":
             found.setdefault(parts[0], GeometrySettings())
@@ -54,20 +53,22 @@ def merge(files: list[str | Path], out: str | Path, variants: list[str] | None =
         if not f.is_file():
             raise DesignError("FILE", str(f), "must be an existing .rrd recording")
     prefixes = _prefixes(files)
+    chunks = {f: RrdReader(str(f)).stream().to_chunks() for f in files}  # each file read once
+    found = {f: _variants(chunks[f]) for f in files}
     chosen: dict[str, tuple[Path, str, GeometrySettings]] = {}
     for f, pre in zip(files, prefixes):
-        for label, st in variants_in(f).items():
+        for label, st in found[f].items():
             name = f"{pre}_{label}" if pre else label
             if variants is None or label in variants or name in variants:
                 chosen[name] = (f, label, st)
     if not chosen:
         raise DesignError("--variants", variants, "must name variants in the recordings, e.g. "
-                          + ", ".join(sorted(n for f in files for n in variants_in(f))))
+                          + ", ".join(sorted(n for f in files for n in found[f])))
     names = list(chosen)
     rec = rr.RecordingStream("warpcat")
     rec.save(str(out), default_blueprint=compare_blueprint(names, {n: chosen[n][2] for n in names}))
     for name, (f, label, _) in chosen.items():
-        for c in RrdReader(str(f)).stream().to_chunks():
+        for c in chunks[f]:
             parts = c.entity_path.strip("/").split("/")
             if parts[0] == label:
                 rr.send_chunks(c.with_entity_path("/" + "/".join([name] + parts[1:])), recording=rec)

@@ -297,8 +297,9 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         mode = 0
         if mixed:  # lanes of different groups: their own factor, and their own mass rows unless all agree
             table, row = infl.mass.numpy(), infl.mass_row.numpy()
-            masses = np.stack([table[g, row[g]] for g in range(len(row))])
-            mode = MIXED_FACTOR if all(np.array_equal(masses[0], x) for x in masses[1:]) else MIXED_ALL
+            # equal mass matrices have equal distinct-row tables and indices (influence.row_table)
+            same = all(np.array_equal(table[0], table[g]) and np.array_equal(row[0], row[g]) for g in range(1, len(row)))
+            mode = MIXED_FACTOR if same else MIXED_ALL
         vec, Pack, newmark_steps = newmark_kernel(lanes, damped, mode)
         nd = len(mesh.dropper_nodes)
         ps = Pack()
@@ -312,6 +313,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         if mixed:  # each lane's own factor (and mass rows), interleaved per pack
             ps.band = wp.array(_interleave(infl.band.numpy(), slot_group, lanes), dtype=vec, device=dev)
         if mode == MIXED_ALL:
+            masses = np.stack([table[g, row[g]] for g in range(len(row))])
             ps.mass = wp.array(_interleave(masses, slot_group, lanes), dtype=vec, device=dev)
         ps.s0 = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
         ps.c = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
