@@ -4,12 +4,14 @@ variants of one matrix group.
 Leapfrog form: a_n = M^-1 (f(u_n, v_{n-1/2})) - alpha v_{n-1/2}; v_{n+1/2} = v_{n-1/2} + dt a_n;
 u_{n+1} = u_n + dt v_{n+1/2}. Stiffness-proportional damping enters as K (u + beta v).
 
-One pass over the mesh per step, row by row, shared by the lanes of a pack: the beam and
-steady-arm forces from the assembled band rows of K on a sliding window of the old state,
-the droppers' (computed from the old state before the pass) at their rows, and each row
-updated as soon as its force is complete. The contact force of each lane (also from the old
-state before the pass) acts on the four dofs of that lane's element; since the update is
-linear in the force it is added after the pass, lane by lane: v += dt F / m, u += dt^2 F / m.
+One pass over the mesh per step, node by node, shared by the lanes of a pack: the beam and
+steady-arm forces of the node's four rows from the six nonzero entries of each assembled band
+row of K (the wires are coupled only by the droppers, so a row of wire c acts on c's
+deflection and rotation at the nodes before, at and after it) on a sliding window of the old
+state, the droppers' (computed from the old state before the pass) at their node, and the
+node updated as soon as its forces are complete. The contact force of each lane (also from
+the old state before the pass) acts on the four dofs of that lane's element; since the update
+is linear in the force it is added after the pass, lane by lane: v += dt F / m, u += dt^2 F / m.
 """
 
 import functools
@@ -17,7 +19,7 @@ import functools
 import warp as wp
 
 from .elements import chain_apply, contact_force, dropper_tension, hermite, locate
-from .lanes import band_row, lane_add, lane_get
+from .lanes import lane_add, lane_get, wire_row
 from .recorder import record_step
 from .structs import CPU_OPTIONS_UNFUSED, STATUS_DIVERGED, Model, Params, Record, State
 
@@ -25,8 +27,10 @@ f64 = wp.float64
 
 
 @functools.cache
-def explicit_kernel(lanes: int):
-    """The explicit kernel and its pack-state struct for packs of `lanes` variants."""
+def explicit_kernel(lanes: int, damped: bool = True):
+    """The explicit kernel and its pack-state struct for packs of `lanes` variants; `damped`
+    False (alpha = beta = 0) drops the Rayleigh terms: the pass reads no velocity ahead of its
+    row and multiplies none by 1 - dt alpha (the same result: u + 0 v == u, 1 v == v)."""
     vec = wp.types.vector(length=lanes, dtype=f64)
 
     @wp.struct
@@ -47,7 +51,8 @@ def explicit_kernel(lanes: int):
         fc: wp.array(dtype=f64)
         """Work: each lane's contact force of the step [N], shape (nv,)."""
         fd: wp.array2d(dtype=vec)
-        """Work: each dropper's force change of the step [N], shape (npack, max(1, ndropper))."""
+        """Work: slot 0 zero, slot d + 1 dropper d's force change of the step [N], shape
+        (npack, 1 + ndropper)."""
 
     @wp.func
     def dropper_change(kd: f64, e0: vec, s: vec) -> vec:
@@ -56,6 +61,24 @@ def explicit_kernel(lanes: int):
         for l in range(lanes):
             out[l] = dropper_tension(kd, e0[l] + s[l]) - dropper_tension(kd, e0[l])
         return out
+
+    @wp.func
+    def window(ps: Pack, pk: int, i: int, beta: f64) -> vec:
+        """The state the stiffness acts on at row i: u + beta v (u when undamped)."""
+        if wp.static(damped):
+            return ps.u[pk, i] + beta * ps.v[pk, i]
+        return ps.u[pk, i]
+
+    @wp.func
+    def advance(p: Params, ps: Pack, pk: int, grp: int, i: int, f: vec, decay: f64, dt: f64):
+        """Row i from its force f: v += dt (f / m - alpha v) as (1 - dt alpha) v + (dt / m) f (two
+        operations after the force; the held dofs have dt / m = 0, so they stay at rest), u += dt v."""
+        vi = ps.v[pk, i]
+        if wp.static(damped):
+            vi = decay * vi
+        vi = vi + p.gain[grp, i] * f
+        ps.v[pk, i] = vi
+        ps.u[pk, i] = ps.u[pk, i] + dt * vi
 
     @wp.func
     def cw_height(m: Model, p: Params, ps: Pack, pk: int, l: int, v: int, e: int, n: wp.vec4d) -> f64:
@@ -71,10 +94,11 @@ def explicit_kernel(lanes: int):
         """Advance packs pack0 + tid by up to `nsteps` steps of size dt [s] from step `step0`."""
         pk = pack0 + wp.tid()
         grp = ps.group[pk]
-        ndof = 4 * m.x.shape[0]
+        nnode = m.x.shape[0]
         ns = s.yp.shape[1]
         kd = p.k_d[grp]
         beta = p.beta
+        decay = f64(1.0) - dt * p.alpha
         zero = vec()
         last = wp.min(step0 + nsteps, ps.nsteps[pk])
         for step in range(step0, last):
@@ -88,45 +112,45 @@ def explicit_kernel(lanes: int):
                 h = m.x[e + 1] - m.x[e]
                 n = hermite((xp - m.x[e]) / h, h)
                 ps.fc[v] = contact_force(p.k_c[v % p.k_c.shape[0]], s.yp[v, 0] - cw_height(m, p, ps, pk, l, v, e, n))
-            # one pass, row by row: f_i = -sum_k K[i, i-5+k] z_(i-5+k) (z = u + beta v, old values on a
-            # sliding window of 11 rows) plus the droppers; each row updated as soon as its force is complete
-            w0 = zero
-            w1 = zero
-            w2 = zero
-            w3 = zero
-            w4 = zero
-            w5 = zero
-            w6 = ps.u[pk, 0] + beta * ps.v[pk, 0]
-            w7 = ps.u[pk, 1] + beta * ps.v[pk, 1]
-            w8 = ps.u[pk, 2] + beta * ps.v[pk, 2]
-            w9 = ps.u[pk, 3] + beta * ps.v[pk, 3]
-            w10 = ps.u[pk, 4] + beta * ps.v[pk, 4]
-            # the droppers' force changes from the old state (their rows are still unvisited), added
-            # to their CW row and taken from their MW row through the per-dof maps: no branch in the
-            # pass, whose while loop (not range()) lets the compiler drop the arrays' negative-index wrap
+            # the droppers' force changes from the old state (their rows are still unvisited): slot
+            # d + 1 of fd, added to the CW row of their node and taken from its MW row
             for d in range(m.dropper_node.shape[0]):
                 node = m.dropper_node[d]
-                ps.fd[pk, d] = dropper_change(kd, ps.e0[pk, d], ps.u[pk, 4 * node + 2] - ps.u[pk, 4 * node])
-            i = int(0)
-            while i < ndof:
-                w0 = w1
-                w1 = w2
-                w2 = w3
-                w3 = w4
-                w4 = w5
-                w5 = w6
-                w6 = w7
-                w7 = w8
-                w8 = w9
-                w9 = w10
-                w10 = ps.u[pk, i + 5] + beta * ps.v[pk, i + 5]  # five zero rows past the end
-                fi = -band_row(p.stiffness, grp, i, w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10)
-                fi = fi + p.drop_sign[i] * ps.fd[pk, p.drop_row[i]]  # +1 CW, -1 MW, 0 elsewhere: exact
-                vi = ps.v[pk, i]
-                vi = vi + p.moving[i] * dt * (fi / p.lumped_mass[grp, i] - p.alpha * vi)
-                ps.v[pk, i] = vi
-                ps.u[pk, i] = ps.u[pk, i] + p.moving[i] * dt * vi
-                i += 1
+                ps.fd[pk, d + 1] = dropper_change(kd, ps.e0[pk, d], ps.u[pk, 4 * node + 2] - ps.u[pk, 4 * node])
+            # one pass, node by node: the beam and steady-arm force of each of the node's four rows
+            # (CW w, CW rotation, MW w, MW rotation) from the old z = u + beta v of the same wire at
+            # the nodes before (a), at (b) and after (c) it, plus the dropper at the node (slot 0 of fd
+            # is zero); the node updated as soon as its forces are complete. The while loop (not
+            # range()) lets the compiler drop the arrays' negative-index wrap.
+            cwa = zero
+            cta = zero
+            mwa = zero
+            mta = zero
+            cwb = window(ps, pk, 0, beta)
+            ctb = window(ps, pk, 1, beta)
+            mwb = window(ps, pk, 2, beta)
+            mtb = window(ps, pk, 3, beta)
+            node = int(0)
+            while node < nnode:
+                i = 4 * node
+                cwc = window(ps, pk, i + 4, beta)  # zero rows past the end
+                ctc = window(ps, pk, i + 5, beta)
+                mwc = window(ps, pk, i + 6, beta)
+                mtc = window(ps, pk, i + 7, beta)
+                fd = ps.fd[pk, p.drop_slot[node]]
+                advance(p, ps, pk, grp, i, fd - wire_row(p.stiffness, grp, i, cwa, cta, cwb, ctb, cwc, ctc), decay, dt)
+                advance(p, ps, pk, grp, i + 1, -wire_row(p.stiffness, grp, i + 1, cwa, cta, cwb, ctb, cwc, ctc), decay, dt)
+                advance(p, ps, pk, grp, i + 2, -wire_row(p.stiffness, grp, i + 2, mwa, mta, mwb, mtb, mwc, mtc) - fd, decay, dt)
+                advance(p, ps, pk, grp, i + 3, -wire_row(p.stiffness, grp, i + 3, mwa, mta, mwb, mtb, mwc, mtc), decay, dt)
+                cwa = cwb
+                cta = ctb
+                mwa = mwb
+                mta = mtb
+                cwb = cwc
+                ctb = ctc
+                mwb = mwc
+                mtb = mtc
+                node += 1
             # lane by lane: the contact on the catenary and the head, the pantograph, the recorder
             for l in range(lanes):
                 v = pk * lanes + l
@@ -140,7 +164,7 @@ def explicit_kernel(lanes: int):
                     for j in range(4):
                         i = 4 * e + j + 2 * (j // 2)
                         if m.fixed[i] == 0:
-                            dv = dt * fc * n[j] / p.lumped_mass[grp, i]
+                            dv = p.gain[grp, i] * fc * n[j]
                             lane_add(ps.v, pk, i, l, dv)
                             lane_add(ps.u, pk, i, l, dt * dv)
                 if step < s.nsteps[v] and (s.status[v] & STATUS_DIVERGED) == 0:

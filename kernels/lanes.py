@@ -36,6 +36,15 @@ def band_row(b: wp.array3d(dtype=f64), g: int, i: int, x0: Any, x1: Any, x2: Any
 
 
 @wp.func
+def wire_row(k: wp.array3d(dtype=f64), g: int, i: int, aw: Any, at: Any, bw: Any, bt: Any, cw: Any, ct: Any):
+    """sum_k k[g, i, k] x_k over the six entries of a beam row: the deflection and rotation of
+    the same wire at the nodes before (a), at (b) and after (c) the row's node. In band_row's
+    tree with its zero entries left out, so the sum is the same to the last bit."""
+    return ((k[g, i, 0] * aw + k[g, i, 1] * at) + (k[g, i, 2] * bw + k[g, i, 3] * bt)) \
+        + (k[g, i, 4] * cw + k[g, i, 5] * ct)
+
+
+@wp.func
 def band_row_lanes(b: Any, pk: int, i: int, x0: Any, x1: Any, x2: Any, x3: Any, x4: Any, x5: Any, x6: Any,
                    x7: Any, x8: Any, x9: Any, x10: Any):
     """band_row with each lane's own band entries: b[pk, i, k] is a vector of lanes (mixed

@@ -61,17 +61,16 @@ class Params:
     """Step-1 dropper elongation [m] (< 0: slack), shape (nstep1, ndropper)."""
     y1: wp.array2d(dtype=f64)
     """Step-1 geometry [m, rad], shape (nstep1, ndof)."""
-    lumped_mass: wp.array2d(dtype=f64)
-    """Explicit: HRZ-lumped diagonal mass incl. point masses [kg, kg m^2], shape (ngroup, ndof)."""
+    gain: wp.array2d(dtype=f64)
+    """Explicit: dt / m_i, the step over the HRZ-lumped diagonal mass incl. point masses
+    [s/kg, s/(kg m^2)], 0 on the held dofs, shape (ngroup, ndof) (Newmark: (1, 1))."""
     stiffness: wp.array3d(dtype=f64)
-    """Explicit: band rows of K (beam and steady arm), stiffness[g, i, k] = K[i, i - 5 + k]
-    [N/m, N, N m], shape (ngroup, ndof, 11) (Newmark: (1, 1, 11))."""
-    moving: wp.array(dtype=f64)
-    """1 for dofs that move, 0 for the held ones, shape (ndof,)."""
-    drop_row: wp.array(dtype=int)
-    """Explicit: the dropper acting on each dof (0 where none), shape (ndof,) (Newmark: (1,))."""
-    drop_sign: wp.array(dtype=f64)
-    """Explicit: +1 on a dropper's CW dof, -1 on its MW dof, 0 elsewhere, shape (ndof,)."""
+    """Explicit: the nonzero band entries of each row of K (beam and steady arm): on row i of
+    wire c at node n, the entries of the deflection and rotation of c at nodes n - 1, n, n + 1
+    [N/m, N, N m] (the wires are coupled only by the droppers), shape (ngroup, ndof, 6)
+    (Newmark: (1, 1, 6))."""
+    drop_slot: wp.array(dtype=int)
+    """Explicit: 1 + the dropper at each node, 0 where none, shape (nnode,) (Newmark: (1,))."""
     stage_m: wp.array2d(dtype=f64)
     """Pantograph stage masses [kg], head first, shape (1 or nv, nstage)."""
     stage_k: wp.array2d(dtype=f64)

@@ -53,6 +53,30 @@ def test_band_rows_reproduce_the_assembled_matrices():
         assert np.allclose(prod, want, rtol=1e-13, atol=1e-9 * np.max(np.abs(want)))
 
 
+def test_wire_rows_are_the_band_rows_nonzero_entries():
+    """The explicit pass multiplies each row of K by the six dofs of its own wire at the three
+    nodes around it: those entries equal the band rows' there, every other band entry of K is
+    zero, and a matrix that couples the wires (K with the droppers) is refused."""
+    from warpcat.influence import WIRE_ROW_ENTRIES, band_rows, wire_rows
+    from warpcat.mesh import CW, MW, build_mesh, dof
+    from warpcat.params import make_variants
+    from warpcat.presets import preset
+    design = preset("en50318-2002")
+    mesh = build_mesh(design.catenary, 4)
+    vd = asm.variant_data(design, make_variants(design, 90), 0)
+    K = asm.stiffness(mesh, vd)
+    rows, full = wire_rows(mesh, K), band_rows(mesh, K, keep_fixed=True)
+    for i in (dof(7, CW), dof(7, CW, True), dof(7, MW), dof(7, MW, True)):
+        cols = list(WIRE_ROW_ENTRIES[i % 2])
+        assert np.array_equal(rows[i], full[i, cols])
+        assert np.all(np.delete(full[i], cols) == 0)
+        wire = (i % 4) // 2
+        assert {i - 5 + k for k in cols} == {dof(n, wire, r) for n in (6, 7, 8) for r in (False, True)}
+    B = asm.dropper_incidence(mesh)
+    with pytest.raises(ValueError, match="couples"):
+        wire_rows(mesh, (K + B.T @ B).tocsr())
+
+
 def test_banded_ldlt_matches_scipy():
     import scipy.sparse as sp
     rng = np.random.default_rng(2)

@@ -92,6 +92,26 @@ def band_rows(mesh: Mesh, A: sp.spmatrix, p: int = HALF_BANDWIDTH, keep_fixed: b
     return out
 
 
+WIRE_ROW_ENTRIES = ((1, 2, 5, 6, 9, 10), (0, 1, 4, 5, 8, 9))
+"""Band entries (of band_rows, p = 5) of a deflection row and of a rotation row that act on the
+same wire's deflection and rotation at the nodes before, at and after the row's node."""
+
+
+def wire_rows(mesh: Mesh, A: sp.spmatrix) -> np.ndarray:
+    """The six band entries of each row of a matrix that couples each wire to itself only
+    (beam and steady arm, not the droppers), in the order of WIRE_ROW_ENTRIES, shape (ndof, 6).
+    Raises ValueError when another band entry is nonzero."""
+    full = band_rows(mesh, A, keep_fixed=True)
+    out = np.empty((full.shape[0], 6))
+    for r, cols in enumerate(WIRE_ROW_ENTRIES):
+        rows = slice(r, None, 2)  # deflection rows are even, rotation rows odd (dof order)
+        rest = np.delete(full[rows], cols, axis=1)
+        if np.any(rest != 0):
+            raise ValueError("the matrix couples a wire's row to dofs other than its own wire's neighbours")
+        out[rows] = full[rows][:, cols]
+    return out
+
+
 def row_table(rows: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """Band rows of several groups as a table of each group's distinct rows and an index:
     rows[g][i] == table[g, index[g, i]] bitwise. A uniform mesh repeats the same few hundred

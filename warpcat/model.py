@@ -22,7 +22,7 @@ from . import assembly as asm
 from . import laws
 from .kernels import structs as ks
 from .errors import DesignError, SolveError
-from .influence import band_rows
+from .influence import wire_rows
 from .mesh import CW, HALF_BANDWIDTH, Mesh, build_mesh, dof
 from .params import Variants
 from .spec import Design
@@ -286,7 +286,7 @@ def device_model(mesh: Mesh, device) -> ks.Model:
     return dm
 
 
-def device_params(prep: Prepared, order: np.ndarray, device) -> ks.Params:
+def device_params(prep: Prepared, order: np.ndarray, device, dt: float) -> ks.Params:
     """Parameters of the device variants `order` (indices into the batch; a variant may appear
     more than once, to fill a pack): tables by matrix group and step-1 row, the rest with a
     leading dimension of 1 (shared) or one row per device variant."""
@@ -309,19 +309,18 @@ def device_params(prep: Prepared, order: np.ndarray, device) -> ks.Params:
     p.e0 = arr(prep.e0)
     p.y1 = arr(prep.y1)
     explicit = prep.integrator == "explicit"
-    p.lumped_mass = arr(np.stack([g.lumped for g in grp]) if explicit else np.ones((1, 1)))
-    p.stiffness = arr(np.stack([band_rows(prep.mesh, g.K, keep_fixed=True) for g in grp]) if explicit
-                      else np.zeros((1, 1, 11)))
-    moving = np.ones(prep.mesh.ndof)
-    moving[prep.mesh.fixed_dofs] = 0.0
-    p.moving = arr(moving)
-    drop_row = np.zeros(prep.mesh.ndof if explicit else 1, dtype=np.int32)
-    drop_sign = np.zeros(len(drop_row))
+    mesh = prep.mesh
+    stiffness, gain, drop_slot = np.zeros((1, 1, 6)), np.zeros((1, 1)), np.zeros(1, dtype=np.int32)
     if explicit:
-        for d, node in enumerate(prep.mesh.dropper_nodes):
-            drop_row[[4 * node, 4 * node + 2]] = d
-            drop_sign[[4 * node, 4 * node + 2]] = (1.0, -1.0)
-    p.drop_row, p.drop_sign = arr(drop_row, int), arr(drop_sign)
+        stiffness = np.stack([wire_rows(mesh, g.K) for g in grp])
+        moving = np.ones(mesh.ndof)
+        moving[mesh.fixed_dofs] = 0.0
+        gain = np.stack([moving * dt / g.lumped for g in grp])
+        drop_slot = np.zeros(len(mesh.x), dtype=np.int32)
+        drop_slot[mesh.dropper_nodes] = 1 + np.arange(len(mesh.dropper_nodes))
+        if len(np.unique(mesh.dropper_nodes)) != len(mesh.dropper_nodes):
+            raise ValueError("two droppers share a node")
+    p.stiffness, p.gain, p.drop_slot = arr(stiffness), arr(gain), arr(drop_slot, int)
     p.stage_m = arr(per_variant("stage_mass"))
     p.stage_k = arr(per_variant("stage_stiffness"))
     p.stage_r = arr(per_variant("stage_damping"))

@@ -256,7 +256,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     nslot = len(order)
     dev = get_device(device)
     dm = mdl.device_model(mesh, dev)
-    params = mdl.device_params(prep, order, dev)
+    params = mdl.device_params(prep, order, dev, dt)
     u0 = np.zeros((nslot, ndof))
     yp0 = np.zeros((nslot, ns))
     for k, v in enumerate(order):
@@ -328,7 +328,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
                               run.max_iterations])
     else:
         from .kernels.explicit import explicit_kernel
-        vec, Pack, explicit_steps = explicit_kernel(lanes)
+        vec, Pack, explicit_steps = explicit_kernel(lanes, damped or design.catenary.damping.alpha != 0)
         ps = Pack()
         ps.u = wp.array(packed, dtype=vec, device=dev)
         ps.v = wp.zeros((npack, ndof + PAD), dtype=vec, device=dev)
@@ -336,7 +336,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         ps.e0 = wp.array(np.ascontiguousarray(e0.reshape(npack, lanes, -1).transpose(0, 2, 1)), dtype=vec, device=dev)
         ps.group, ps.nsteps = pack_group, pack_steps
         ps.fc = wp.zeros(nslot, dtype=wp.float64, device=dev)
-        ps.fd = wp.zeros((npack, max(1, len(mesh.dropper_nodes))), dtype=vec, device=dev)
+        ps.fd = wp.zeros((npack, 1 + len(mesh.dropper_nodes)), dtype=vec, device=dev)
         extra = [ps]
 
         def launch(k0, count, step0, n):
