@@ -21,7 +21,7 @@ import warp as wp
 from .elements import chain_apply, contact_force, dropper_tension, hermite, locate
 from .lanes import lane_add, lane_get, wire_row
 from .recorder import record_step
-from .structs import CPU_OPTIONS_UNFUSED, STATUS_DIVERGED, Model, Params, Record, State
+from .structs import CPU_OPTIONS, STATUS_DIVERGED, Model, Params, Record, State
 
 f64 = wp.float64
 
@@ -88,7 +88,7 @@ def explicit_kernel(lanes: int, damped: bool = True):
         return n[0] * (p.y1[iy, i0] + lane_get(ps.u, pk, i0, l)) + n[1] * (p.y1[iy, i0 + 1] + lane_get(ps.u, pk, i0 + 1, l)) \
             + n[2] * (p.y1[iy, i0 + 4] + lane_get(ps.u, pk, i0 + 4, l)) + n[3] * (p.y1[iy, i0 + 5] + lane_get(ps.u, pk, i0 + 5, l))
 
-    @wp.kernel(module="unique", enable_backward=False, module_options=CPU_OPTIONS_UNFUSED)
+    @wp.kernel(module="unique", enable_backward=False, module_options=CPU_OPTIONS)
     def explicit_steps(m: Model, p: Params, s: State, ps: Pack, r: Record, pack0: int, step0: int,
                        nsteps: int, dt: f64):
         """Advance packs pack0 + tid by up to `nsteps` steps of size dt [s] from step `step0`."""

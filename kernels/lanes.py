@@ -45,6 +45,15 @@ def wire_row(k: wp.array3d(dtype=f64), g: int, i: int, aw: Any, at: Any, bw: Any
 
 
 @wp.func
+def wire_row_lanes(k: Any, pk: int, i: int, aw: Any, at: Any, bw: Any, bt: Any, cw: Any, ct: Any):
+    """wire_row with each lane's own entries: k[pk, i, j] is a vector of lanes (mixed packs),
+    multiplied lane by lane in the same tree."""
+    return (wp.cw_mul(k[pk, i, 0], aw) + wp.cw_mul(k[pk, i, 1], at)) + (wp.cw_mul(k[pk, i, 2], bw)
+                                                                       + wp.cw_mul(k[pk, i, 3], bt)) \
+        + (wp.cw_mul(k[pk, i, 4], cw) + wp.cw_mul(k[pk, i, 5], ct))
+
+
+@wp.func
 def band_row_lanes(b: Any, pk: int, i: int, x0: Any, x1: Any, x2: Any, x3: Any, x4: Any, x5: Any, x6: Any,
                    x7: Any, x8: Any, x9: Any, x10: Any):
     """band_row with each lane's own band entries: b[pk, i, k] is a vector of lanes (mixed

@@ -7,8 +7,10 @@ dropper j when it is slack (load vector q_j = e_cw - e_mw at its node), f_c the 
 force and n the CW shape vector at the pantograph. The linear part is one pass over the
 mesh each way, shared by the lanes of a pack:
 
-1. right-hand side r = M (a0 u + a2 v + a) + C (a1 u + v) from the assembled band rows of M
-   and K, fused with the forward substitution y = L^-1 r;
+1. right-hand side r = M (a0 u + a2 v + a) + C (a1 u + v) from the assembled rows of M and
+   K, node by node (each row's six entries on its own wire's dofs at the nodes before, at and
+   after its node: the wires are coupled only by the droppers), fused with the forward
+   substitution y = L^-1 r (the factor has the full band: A holds the taut droppers);
 2. backward substitution w0 = L^-T D^-1 y, fused with the Newmark update as if w = w0.
 
 The nonlinear part lives on a small set of unknowns, resolved lane by lane: the dropper
@@ -32,7 +34,7 @@ import warp as wp
 
 from .elements import (chain_apply, chain_diagonal, chain_upper, contact_force, dropper_correction_solve,
                        hermite, locate)
-from .lanes import band_row, band_row_lanes, lane_add, lane_get
+from .lanes import lane_add, lane_get, wire_row, wire_row_lanes
 from .recorder import record_step
 from .structs import CPU_OPTIONS, STATUS_DIVERGED, STATUS_NOT_CONVERGED, Model, Params, Record, State
 
@@ -56,14 +58,15 @@ class Influence:
     g: wp.array3d(dtype=f64)
     """G[g, j, k] = q_(j - R + k)^T t_j [m/N], shape (ngroup, ndropper, >= 2 R + 1)."""
     mass: wp.array3d(dtype=f64)
-    """The distinct band rows of the consistent mass with the point masses: row i of group g
-    is M[i, i - 5 + k] = mass[g, mass_row[g, i], k], zero rows on the held dofs [kg, kg m,
-    kg m^2], shape (ngroup, distinct rows, 11) (influence.row_table)."""
+    """The distinct wire rows of the consistent mass with the point masses: the six entries of
+    row i of group g on its wire's dofs at the nodes before, at and after its node
+    (influence.wire_rows) are mass[g, mass_row[g, i]], zero rows on the held dofs [kg, kg m,
+    kg m^2], shape (ngroup, distinct rows, 6) (influence.row_table)."""
     mass_row: wp.array2d(dtype=int)
     """Index of each dof's mass row in `mass`, shape (ngroup, ndof)."""
     stiffness: wp.array3d(dtype=f64)
     """The same for K (beam and steady arm, for C = alpha M + beta K) [N/m, N, N m], shape
-    (ngroup, distinct rows, 11), or (1, 1, 11) when beta = 0."""
+    (ngroup, distinct rows, 6), or (1, 1, 6) when beta = 0."""
     stiffness_row: wp.array2d(dtype=int)
     """Index of each dof's stiffness row in `stiffness`, shape (ngroup, ndof) or (1, 1)."""
 
@@ -109,7 +112,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
         """Mixed packs: each lane's factor rows (as Influence.band), shape (npack, ndof + 5, 6);
         otherwise (1, 1, 1)."""
         mass: wp.array3d(dtype=vec)
-        """MIXED_ALL: each lane's mass band rows (as Influence.mass), shape (npack, ndof, 11);
+        """MIXED_ALL: each lane's mass wire rows (as Influence.mass), shape (npack, ndof, 6);
         otherwise (1, 1, 1)."""
         nsteps: wp.array(dtype=int)
         """Steps of the pack's longest run, shape (npack,)."""
@@ -132,6 +135,27 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
         ps.v[pk, i] = a1 * u + v
         ps.a[pk, i] = a0 * (u + dt * v) + a
         return cm_u * u + cm_v * v + a
+
+    @wp.func
+    def mass_row(f: Influence, ps: Pack, grp: int, pk: int, i: int, aw: vec, at: vec, bw: vec, bt: vec,
+                 cw: vec, ct: vec) -> vec:
+        """sum_j M_ij z_j of row i on its wire's six dofs (wire_row): the group's distinct rows, or
+        each lane's own (MIXED_ALL)."""
+        if wp.static(own_mass):
+            return wire_row_lanes(ps.mass, pk, i, aw, at, bw, bt, cw, ct)
+        return wire_row(f.mass, grp, f.mass_row[grp, i], aw, at, bw, bt, cw, ct)
+
+    @wp.func
+    def forward_row(f: Influence, ps: Pack, grp: int, pk: int, i: int, ri: vec, y1: vec, y2: vec, y3: vec,
+                    y4: vec, y5: vec) -> vec:
+        """y_i = r_i - sum_j L[i, i - j] y_(i-j): the group's factor, or each lane's (mixed);
+        summed as a tree, so the rows' chains overlap instead of queueing on one accumulator."""
+        if wp.static(mixed != 0):
+            older = (wp.cw_mul(ps.band[pk, i, 5], y5) + wp.cw_mul(ps.band[pk, i, 4], y4)) \
+                + (wp.cw_mul(ps.band[pk, i, 3], y3) + wp.cw_mul(ps.band[pk, i, 2], y2))
+            return (ri - older) - wp.cw_mul(ps.band[pk, i, 1], y1)
+        older = (f.band[grp, i, 5] * y5 + f.band[grp, i, 4] * y4) + (f.band[grp, i, 3] * y3 + f.band[grp, i, 2] * y2)
+        return (ri - older) - f.band[grp, i, 1] * y1
 
     @wp.func
     def splat(x: f64) -> vec:
@@ -347,8 +371,8 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
         """Advance packs pack0 + tid by up to `nsteps` Newmark steps of size dt [s]."""
         pk = pack0 + wp.tid()
         grp = ps.group[pk]
-        nel = m.x.shape[0] - 1
-        ndof = 4 * (nel + 1)
+        nnode = m.x.shape[0]
+        ndof = 4 * nnode
         a0 = f64(4.0) / (dt * dt)
         a1 = f64(2.0) / dt
         a2 = f64(4.0) / dt
@@ -360,37 +384,32 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
         zero = vec()
         last = wp.min(step0 + nsteps, ps.nsteps[pk])
         for step in range(step0, last):
-            # pass 1: rhs_i = sum_k M[i, i-5+k] z_(i-5+k) (+ K zk when beta > 0), z = cm_u u + cm_v v + a,
-            # zk = ck_u u + ck_v v, row by row on a sliding window of 11 rows, fused with y = L^-1 rhs.
-            # In place: a row's (u, v, a) become (y, P, Q) once taken (take_row)
-            k0 = zero
-            k1 = zero
-            k2 = zero
-            k3 = zero
-            k4 = zero
-            k5 = zero
-            k6 = zero
-            k7 = zero
-            k8 = zero
-            k9 = zero
-            k10 = zero
+            # pass 1, node by node: rhs_i = sum_j M_ij z_j (+ K_ij zk_j when beta > 0) over the
+            # six dofs of row i's wire at the nodes before (a), at (b) and after (c) its node (the
+            # wires are coupled only by the droppers, which are not in M or K), z = cm_u u + cm_v v + a,
+            # zk = ck_u u + ck_v v, fused with y = L^-1 rhs row by row. In place: a row's (u, v, a)
+            # become (y, P, Q) once taken (take_row), a node ahead of its substitution
+            cka = zero
+            ctka = zero
+            mka = zero
+            mtka = zero
+            ckb = zero
+            ctkb = zero
+            mkb = zero
+            mtkb = zero
             if wp.static(damped):
-                k6 = ck_u * ps.u[pk, 0] + ck_v * ps.v[pk, 0]
-                k7 = ck_u * ps.u[pk, 1] + ck_v * ps.v[pk, 1]
-                k8 = ck_u * ps.u[pk, 2] + ck_v * ps.v[pk, 2]
-                k9 = ck_u * ps.u[pk, 3] + ck_v * ps.v[pk, 3]
-                k10 = ck_u * ps.u[pk, 4] + ck_v * ps.v[pk, 4]
-            z0 = zero
-            z1 = zero
-            z2 = zero
-            z3 = zero
-            z4 = zero
-            z5 = zero
-            z6 = take_row(ps, pk, 0, cm_u, cm_v, a0, a1, dt)
-            z7 = take_row(ps, pk, 1, cm_u, cm_v, a0, a1, dt)
-            z8 = take_row(ps, pk, 2, cm_u, cm_v, a0, a1, dt)
-            z9 = take_row(ps, pk, 3, cm_u, cm_v, a0, a1, dt)
-            z10 = take_row(ps, pk, 4, cm_u, cm_v, a0, a1, dt)
+                ckb = ck_u * ps.u[pk, 0] + ck_v * ps.v[pk, 0]
+                ctkb = ck_u * ps.u[pk, 1] + ck_v * ps.v[pk, 1]
+                mkb = ck_u * ps.u[pk, 2] + ck_v * ps.v[pk, 2]
+                mtkb = ck_u * ps.u[pk, 3] + ck_v * ps.v[pk, 3]
+            cza = zero
+            ctza = zero
+            mza = zero
+            mtza = zero
+            czb = take_row(ps, pk, 0, cm_u, cm_v, a0, a1, dt)
+            ctzb = take_row(ps, pk, 1, cm_u, cm_v, a0, a1, dt)
+            mzb = take_row(ps, pk, 2, cm_u, cm_v, a0, a1, dt)
+            mtzb = take_row(ps, pk, 3, cm_u, cm_v, a0, a1, dt)
             y1 = zero
             y2 = zero
             y3 = zero
@@ -398,54 +417,56 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
             y5 = zero
             # while loops, not range(): the compiler then knows i >= 0 and drops the
             # negative-index wrap of every array access in the pass
-            i = int(0)
-            while i < ndof:
-                if wp.static(damped):
-                    k0 = k1
-                    k1 = k2
-                    k2 = k3
-                    k3 = k4
-                    k4 = k5
-                    k5 = k6
-                    k6 = k7
-                    k7 = k8
-                    k8 = k9
-                    k9 = k10
-                    k10 = ck_u * ps.u[pk, i + 5] + ck_v * ps.v[pk, i + 5]
-                z0 = z1
-                z1 = z2
-                z2 = z3
-                z3 = z4
-                z4 = z5
-                z5 = z6
-                z6 = z7
-                z7 = z8
-                z8 = z9
-                z9 = z10
-                z10 = take_row(ps, pk, i + 5, cm_u, cm_v, a0, a1, dt)  # five zero rows past the end
-                # summed as a tree: the rows' chains overlap instead of queueing on one accumulator
-                if wp.static(mixed != 0):
-                    if wp.static(own_mass):
-                        ri = band_row_lanes(ps.mass, pk, i, z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
+            node = int(0)
+            while node < nnode:
+                i = 4 * node
+                ckc = zero
+                ctkc = zero
+                mkc = zero
+                mtkc = zero
+                if wp.static(damped):  # before take_row replaces v
+                    ckc = ck_u * ps.u[pk, i + 4] + ck_v * ps.v[pk, i + 4]
+                    ctkc = ck_u * ps.u[pk, i + 5] + ck_v * ps.v[pk, i + 5]
+                    mkc = ck_u * ps.u[pk, i + 6] + ck_v * ps.v[pk, i + 6]
+                    mtkc = ck_u * ps.u[pk, i + 7] + ck_v * ps.v[pk, i + 7]
+                czc = take_row(ps, pk, i + 4, cm_u, cm_v, a0, a1, dt)  # zero rows past the end
+                ctzc = take_row(ps, pk, i + 5, cm_u, cm_v, a0, a1, dt)
+                mzc = take_row(ps, pk, i + 6, cm_u, cm_v, a0, a1, dt)
+                mtzc = take_row(ps, pk, i + 7, cm_u, cm_v, a0, a1, dt)
+                for j in range(4):
+                    if j < 2:
+                        ri = mass_row(f, ps, grp, pk, i + j, cza, ctza, czb, ctzb, czc, ctzc)
+                        if wp.static(damped):
+                            ri = ri + wire_row(f.stiffness, grp, f.stiffness_row[grp, i + j], cka, ctka, ckb, ctkb, ckc, ctkc)
                     else:
-                        ri = band_row(f.mass, grp, f.mass_row[grp, i], z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
-                    older = (wp.cw_mul(ps.band[pk, i, 5], y5) + wp.cw_mul(ps.band[pk, i, 4], y4)) \
-                        + (wp.cw_mul(ps.band[pk, i, 3], y3) + wp.cw_mul(ps.band[pk, i, 2], y2))
-                    yi = (ri - older) - wp.cw_mul(ps.band[pk, i, 1], y1)
-                else:
-                    ri = band_row(f.mass, grp, f.mass_row[grp, i], z0, z1, z2, z3, z4, z5, z6, z7, z8, z9, z10)
-                    if wp.static(damped):
-                        ri = ri + band_row(f.stiffness, grp, f.stiffness_row[grp, i], k0, k1, k2, k3, k4, k5, k6, k7, k8, k9, k10)
-                    older = (f.band[grp, i, 5] * y5 + f.band[grp, i, 4] * y4) \
-                        + (f.band[grp, i, 3] * y3 + f.band[grp, i, 2] * y2)
-                    yi = (ri - older) - f.band[grp, i, 1] * y1
-                ps.u[pk, i] = yi  # row i's u was taken five rows ago
-                y5 = y4
-                y4 = y3
-                y3 = y2
-                y2 = y1
-                y1 = yi
-                i += 1
+                        ri = mass_row(f, ps, grp, pk, i + j, mza, mtza, mzb, mtzb, mzc, mtzc)
+                        if wp.static(damped):
+                            ri = ri + wire_row(f.stiffness, grp, f.stiffness_row[grp, i + j], mka, mtka, mkb, mtkb, mkc, mtkc)
+                    yi = forward_row(f, ps, grp, pk, i + j, ri, y1, y2, y3, y4, y5)
+                    ps.u[pk, i + j] = yi  # row i + j's u was taken a node ago
+                    y5 = y4
+                    y4 = y3
+                    y3 = y2
+                    y2 = y1
+                    y1 = yi
+                cza = czb
+                ctza = ctzb
+                mza = mzb
+                mtza = mtzb
+                czb = czc
+                ctzb = ctzc
+                mzb = mzc
+                mtzb = mtzc
+                if wp.static(damped):
+                    cka = ckb
+                    ctka = ctkb
+                    mka = mkb
+                    mtka = mtkb
+                    ckb = ckc
+                    ctkb = ctkc
+                    mkb = mkc
+                    mtkb = mtkc
+                node += 1
             # pass 2: w0 = L^-T D^-1 y, fused with the Newmark update v = a1 w - P, a = a0 w - Q
             w1 = zero
             w2 = zero

@@ -60,8 +60,8 @@ def record_step(m: Model, p: Params, s: State, r: Record, u: Any, pk: int, l: in
             r.fc[v, j] = s.fc_sum[v] / f64(r.every)
             for k in range(s.yp.shape[1]):
                 r.panto[v, j, k] = wp.float32(s.yp[v, k])
-            for k in range(m.mast_node.shape[0]):
-                r.mast[v, j, k] = wp.float32(u[pk, 4 * m.mast_node[k]][l])
+            for k in range(r.mast_node.shape[0]):
+                r.mast[v, j, k] = wp.float32(u[pk, 4 * r.mast_node[k]][l])
         s.fc_sum[v] = f64(0.0)
         snap_droppers(m, r, u, pk, l, v, (step + 1) // r.every - 1)
         y = wp.abs(s.yp[v, 0]) + wp.abs(u[pk, 4 * s.elem[v]][l])

@@ -15,13 +15,12 @@ f64 = wp.float64
 
 _CPU_FLAGS = ("-march=native -mprefer-vector-width=512 -mllvm=-inline-threshold=9000 "
               "-mllvm=-inline-cold-callsite-threshold=3000")
-CPU_OPTIONS = {"optimization_level": 3, "cpu_compiler_flags": _CPU_FLAGS + " -ffp-contract=fast"}
-"""Module options of the Newmark kernel: -O3, 512-bit vectors (a pack of 8 float64 lanes) and
-multiply-adds fused; a test checks that every lane and the scalar kernel still do the same
-arithmetic, so a variant's result does not depend on its pack."""
-CPU_OPTIONS_UNFUSED = {"optimization_level": 3, "cpu_compiler_flags": _CPU_FLAGS}
-"""The same without fused multiply-adds: the explicit kernel's (with them, the vectoriser
-fused one lane of eight differently, and a variant's result depended on its lane)."""
+CPU_OPTIONS = {"optimization_level": 3, "cpu_compiler_flags": _CPU_FLAGS}
+"""Module options of the drivers: -O3 and 512-bit vectors (a pack of 8 float64 lanes), multiply
+and add not fused: with fused multiply-adds the compiler paired products and sums differently
+in a pack's vector code, the scalar kernel and the mixed packs' lane-by-lane products, so a
+variant's result depended on its pack (a test checks that every lane and the scalar kernel do
+the same arithmetic)."""
 
 STATUS_DIVERGED = 1
 """A displacement became NaN or exceeded DIVERGENCE_LIMIT."""
@@ -130,7 +129,9 @@ class Record:
     panto: wp.array3d(dtype=wp.float32)
     """Pantograph stage positions at the end of each interval [m], shape (nv, nrec, nstage)."""
     mast: wp.array3d(dtype=wp.float32)
-    """CW displacement from step 1 at every mast [m], shape (nv, nrec, nmast)."""
+    """CW displacement from step 1 at the recorded masts [m], shape (nv, nrec, len(mast_node))."""
+    mast_node: wp.array(dtype=int)
+    """Node of each recorded mast, shape (nmast recorded,)."""
     snap_every: int
     """Steps per geometry frame of the logged variants (0: none logged)."""
     snap_slot: wp.array(dtype=int)

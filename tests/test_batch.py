@@ -88,3 +88,27 @@ def test_mixed_packs_give_the_scalar_result_when_every_variant_has_its_own_tensi
         assert np.array_equal(getattr(mixed, name), getattr(scalar, name)), name
     # and a pack of one group still runs as one
     assert run_batch(design, {"speed_kmh": np.linspace(240.0, 260.0, 16)}, max_steps=2).packing == "group"
+
+
+def test_recording_the_analysis_masts_only_keeps_their_traces_and_the_uplift():
+    """masts='analysis' (studies) records the CW at the analysis section's masts only: the
+    same traces as a run recording every mast, the same statistics, less memory; a bad
+    value is refused by name."""
+    import copy
+
+    from warpcat.en50318 import analysis_masts, run_statistics
+    from warpcat.errors import DesignError
+    design = copy.deepcopy(preset("en50318-2002"))
+    design.run.analysis_start, design.run.analysis_end = 40.0, 120.0  # reached by a short run
+    ov = {"speed_kmh": [250.0, 280.0]}
+    every = run_batch(design, ov, integrator="explicit", elements=15, max_steps=2000)
+    some = run_batch(design, ov, integrator="explicit", elements=15, max_steps=2000, masts="analysis")
+    inside = analysis_masts(every.mesh, design)
+    assert 0 < len(inside) < len(every.masts) and np.array_equal(some.masts, inside)
+    assert np.array_equal(some.mast, every.mast[:, :, inside])
+    assert np.array_equal(some.fc, every.fc)
+    for v in range(2):
+        assert run_statistics(some, v) == run_statistics(every, v)
+    assert some.device_bytes < every.device_bytes
+    with pytest.raises(DesignError, match="masts"):
+        run_batch(design, ov, max_steps=2, masts="some")

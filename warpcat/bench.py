@@ -38,6 +38,9 @@ MONTE_CARLO_SIGMA_M = 0.005
 MONTE_CARLO_SEED = 50318
 MONTE_CARLO_BATCH = 1024
 """Batch size whose full Monte Carlo run time the benchmark projects."""
+RECORDED_MASTS = "analysis"
+"""The recorder of the measured batches holds the CW at the analysis section's masts, as a
+study's does (warpcat sweep): the statistics need no others."""
 TENSION_DRIFT = 0.02
 """Half-width of the tension drift of the tolerance case [-]."""
 
@@ -147,7 +150,7 @@ def bench(design=None, batches: list[int] | None = None, steps: int | None = 200
                       "monte-carlo": lambda: monte_carlo_overrides(design, nv),
                       "tolerance": lambda: tolerance_overrides(design, nv)}[case]()
                 r = run_batch(design, ov, integrator=integ, max_steps=steps, device=device, threads=threads,
-                              lanes=lanes)
+                              lanes=lanes, masts=RECORDED_MASTS)
                 n = int(np.sum(r.nsteps))  # variants refused by the checks run no steps
                 rate = n / r.wall_s if r.wall_s > 0 else float("inf")
                 rows.append({
@@ -190,7 +193,7 @@ def bench(design=None, batches: list[int] | None = None, steps: int | None = 200
             "cpu_count": os.cpu_count(), "batches": batches, "cases": cases, "integrators": integrators,
             "monte_carlo": {"sigma_m": MONTE_CARLO_SIGMA_M, "seed": MONTE_CARLO_SEED,
                             "speed_kmh": MONTE_CARLO_SPEED_KMH},
-            "reference": ref, "rows": rows, "projection": projection}
+            "reference": ref, "rows": rows, "projection": projection, "recorded_masts": RECORDED_MASTS}
 
 
 def _ceiling(design, log, steps: int = 200) -> dict | None:
@@ -261,7 +264,10 @@ def render(data: dict) -> str:
                   f"every variant its own draw (seed {mc['seed']}); tolerance: the same with both tensions "
                   f"off by up to ±{100 * TENSION_DRIFT:.0f} % (every variant its own matrix group); packing: "
                   "group (packs of 8 of one matrix group), mixed (packs of 8 of any groups) or scalar (a "
-                  "variant a thread)."]
+                  "variant a thread)."
+                  + (" memory: the batch's device arrays per variant, the recorder holding the CW at the "
+                     "analysis section's masts only, as a study's does." if data.get("recorded_masts") == "analysis"
+                     else "")]
     if data.get("projection"):
         ph = ["integrator", "case", "packing", "variants", "from batch", "steps per variant", "setup s",
               "time loop s", "total (projected)"]

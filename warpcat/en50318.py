@@ -46,6 +46,14 @@ def force_statistics(filtered: np.ndarray) -> dict[str, float]:
             "max_N": float(np.max(filtered)), "min_N": float(np.min(filtered))}
 
 
+def analysis_masts(mesh, design) -> np.ndarray:
+    """The masts (indices into mesh.mast_nodes) inside the analysis section, where the uplift
+    is taken."""
+    a0, a1 = design.run.analysis_range(design.catenary)
+    x = mesh.x[mesh.mast_nodes]
+    return np.flatnonzero((x >= a0 - 1e-9) & (x <= a1 + 1e-9))
+
+
 def run_statistics(result, v: int, zero_phase: bool = True) -> dict[str, float]:
     """All eight Validation-1 quantities of variant v of a BatchResult (SPEC §4); zero_phase=False
     filters in one forward pass instead (for comparison only)."""
@@ -56,8 +64,7 @@ def run_statistics(result, v: int, zero_phase: bool = True) -> dict[str, float]:
     x = result.sample_x(v)
     window = (x >= a0) & (x <= a1)
     out = force_statistics(filtered[window])
-    mast_x = result.mesh.x[result.mesh.mast_nodes]
-    inside = (mast_x >= a0 - 1e-9) & (mast_x <= a1 + 1e-9)
+    inside = np.isin(result.masts, analysis_masts(result.mesh, d))
     out["uplift_mm"] = 1000.0 * float(np.max(result.mast[v, :n][:, inside]))
     out["contact_loss_pct"] = 100.0 * float(result.n_loss[v]) / max(1, int(result.n_analysis[v]))
     return out

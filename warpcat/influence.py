@@ -97,11 +97,12 @@ WIRE_ROW_ENTRIES = ((1, 2, 5, 6, 9, 10), (0, 1, 4, 5, 8, 9))
 same wire's deflection and rotation at the nodes before, at and after the row's node."""
 
 
-def wire_rows(mesh: Mesh, A: sp.spmatrix) -> np.ndarray:
+def wire_rows(mesh: Mesh, A: sp.spmatrix, keep_fixed: bool = True) -> np.ndarray:
     """The six band entries of each row of a matrix that couples each wire to itself only
-    (beam and steady arm, not the droppers), in the order of WIRE_ROW_ENTRIES, shape (ndof, 6).
-    Raises ValueError when another band entry is nonzero."""
-    full = band_rows(mesh, A, keep_fixed=True)
+    (M, or K of the beams and steady arm, not the droppers), in the order of WIRE_ROW_ENTRIES,
+    zero on the held dofs' rows unless keep_fixed, shape (ndof, 6). Raises ValueError when
+    another band entry is nonzero."""
+    full = band_rows(mesh, A, keep_fixed=keep_fixed)
     out = np.empty((full.shape[0], 6))
     for r, cols in enumerate(WIRE_ROW_ENTRIES):
         rows = slice(r, None, 2)  # deflection rows are even, rotation rows odd (dof order)
@@ -128,7 +129,7 @@ def row_table(rows: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
 def device_influence(mesh: Mesh, matrices: list[sp.csr_matrix], masses: list[sp.spmatrix],
                      stiffnesses: list[sp.spmatrix] | None, device):
     """The kernel's Influence struct for the step matrices of the matrix groups: the band
-    factor (1/D on the diagonal), the responses (padded to the widest group) and the band
+    factor (1/D on the diagonal), the responses (padded to the widest group) and the wire
     rows of M and K (K only when stiffness-proportional damping needs it)."""
     from .kernels.banded import ldlt_factor
     from .kernels.newmark import Influence
@@ -154,13 +155,13 @@ def device_influence(mesh: Mesh, matrices: list[sp.csr_matrix], masses: list[sp.
     f.t = wp.array(t, dtype=wp.float64, device=device)
     f.reach = wp.array(np.array([i.reach for i in infl], dtype=np.int32), dtype=int, device=device)
     f.g = wp.array(g, dtype=wp.float64, device=device)
-    mass, f_mass_row = row_table([band_rows(mesh, M) for M in masses])
+    mass, f_mass_row = row_table([wire_rows(mesh, M, keep_fixed=False) for M in masses])
     f.mass = wp.array(mass, dtype=wp.float64, device=device)
     f.mass_row = wp.array(f_mass_row, dtype=int, device=device)
     if stiffnesses:
-        stiff, stiff_row = row_table([band_rows(mesh, K) for K in stiffnesses])
+        stiff, stiff_row = row_table([wire_rows(mesh, K, keep_fixed=False) for K in stiffnesses])
     else:
-        stiff, stiff_row = np.zeros((1, 1, 2 * HALF_BANDWIDTH + 1)), np.zeros((1, 1), dtype=np.int32)
+        stiff, stiff_row = np.zeros((1, 1, 6)), np.zeros((1, 1), dtype=np.int32)
     f.stiffness = wp.array(stiff, dtype=wp.float64, device=device)
     f.stiffness_row = wp.array(stiff_row, dtype=int, device=device)
     return f, max(i.window for i in infl)

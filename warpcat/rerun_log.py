@@ -117,7 +117,7 @@ def log_traces(rec, result, v: int, name: str, table: str | None = None) -> None
                         columns=rr.Scalars.columns(scalars=1000.0 * result.panto[v, :n, k].astype(np.float64)),
                         recording=rec)
     for k in range(result.mast.shape[2]):
-        rr.send_columns(f"{name}/uplift_mm/mast_{k:02d}", indexes=time_columns(t_end, x_end),
+        rr.send_columns(f"{name}/uplift_mm/mast_{result.masts[k]:02d}", indexes=time_columns(t_end, x_end),
                         columns=rr.Scalars.columns(scalars=1000.0 * result.mast[v, :n, k].astype(np.float64)),
                         recording=rec)
     if table is None:

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import warp as wp
 
+from . import en50318 as en
 from . import model as mdl
 from .errors import DesignError, SolveError
 from .kernels import structs as ks
@@ -24,6 +25,8 @@ LANES = 8
 """Variants per pack: one AVX-512 register of float64."""
 PAD = 5
 """Zero rows past the end of the packed state (the half-bandwidth), read by the passes."""
+MAST_CHOICES = ("all", "analysis")
+"""run_batch(masts=...): the CW recorded at every mast, or at the analysis section's only."""
 
 
 def init_warp(quiet: bool = True) -> None:
@@ -56,7 +59,7 @@ class BatchResult:
     panto: np.ndarray
     """Pantograph stage positions [m], shape (nv, nrec, nstage)."""
     mast: np.ndarray
-    """CW displacement at every mast from step 1 [m], shape (nv, nrec, nmast)."""
+    """CW displacement from step 1 at the recorded masts [m], shape (nv, nrec, len(masts))."""
     n_analysis: np.ndarray
     """Steps inside the analysis section, shape (nv,)."""
     n_loss: np.ndarray
@@ -84,6 +87,12 @@ class BatchResult:
     u_end: np.ndarray | None = None
     """With run_batch(keep_state=True): catenary displacement from step 1 after the last step
     [m, rad], shape (nv, ndof)."""
+    masts: np.ndarray | None = None
+    """The mast (0 .. n_spans, index into mesh.mast_nodes) of each column of `mast`; None: all."""
+
+    def __post_init__(self):
+        if self.masts is None:
+            self.masts = np.arange(len(self.mesh.mast_nodes))
 
     @property
     def nvariant(self) -> int:
@@ -180,7 +189,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
               dt: float | None = None, elements: int | None = None, device: str = "cpu",
               threads: int | None = None, progress=False, max_steps: int | None = None,
               lanes: int | None = None, mixed: bool | None = None, snapshots=None,
-              keep_state: bool = False) -> BatchResult:
+              keep_state: bool = False, masts: str = "all") -> BatchResult:
     """Run all variants of a batch through steps 1-3 and return the recorded traces.
 
     `overrides` maps parameter names of warpcat.params.PARAMETERS to one value per variant.
@@ -192,6 +201,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     `snapshots` (warpcat.snapshots.SnapshotRequest): variants whose wire geometry and dropper
     elongations the kernels also record, handed to its sink after every chunk of steps.
     `keep_state`: return each variant's final catenary displacement (BatchResult.u_end).
+    `masts`: 'all' records the CW at every mast; 'analysis' only at those of the analysis
+    section, which is all the statistics need (studies: it is most of a variant's recorder).
     """
     init_warp()
     t_prep = time.perf_counter()
@@ -202,6 +213,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         raise DesignError("lanes", lanes, "must be an integer >= 1")
     if not (isinstance(threads, int) and threads >= 1):
         raise DesignError("threads", threads, "must be an integer >= 1")
+    if masts not in MAST_CHOICES:
+        raise DesignError("masts", masts, f"must be one of {MAST_CHOICES}")
     if max_steps is not None and not (isinstance(max_steps, int) and max_steps >= 1):
         raise DesignError("max_steps", max_steps, "must be an integer >= 1")
     if dt is not None and not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
@@ -223,7 +236,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     record_dt = every * dt
     nv, ndof = variants.nvariant, mesh.ndof
     ns = len(design.pantograph.stages)
-    nmast = len(mesh.mast_nodes)
+    mast_ids = np.arange(len(mesh.mast_nodes)) if masts == "all" else en.analysis_masts(mesh, design)
     x0, x1 = run.span_range(design.catenary)
 
     status = np.zeros(nv, dtype=np.int32)
@@ -280,7 +293,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     rec.every = every
     rec.fc = wp.zeros((nslot, nrec), dtype=wp.float64, device=dev)
     rec.panto = wp.zeros((nslot, nrec, ns), dtype=wp.float32, device=dev)
-    rec.mast = wp.zeros((nslot, nrec, nmast), dtype=wp.float32, device=dev)
+    rec.mast = wp.zeros((nslot, nrec, len(mast_ids)), dtype=wp.float32, device=dev)
+    rec.mast_node = wp.array(mesh.mast_nodes[mast_ids].astype(np.int32), dtype=int, device=dev)
     rec.snap_every = 0  # no variant logged unless run_batch(snapshots=...): _snapshot_drain
     rec.snap_slot = wp.array(np.array([-1], dtype=np.int32), dtype=int, device=dev)
     rec.snap_w = rec.snap_yp = rec.snap_drop = wp.zeros((1, 1, 1), dtype=wp.float64, device=dev)
@@ -413,7 +427,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
                        n_loss=gather(st.n_loss.numpy()), max_iterations=gather(st.max_iter.numpy()),
                        status=status, messages=messages, static_contact_force=fc_static, wall_s=wall,
                        prepare_s=prepare_s, device_bytes=device_bytes, bad_step=bad_step,
-                       packing="scalar" if lanes == 1 else "mixed" if mixed else "group", u_end=u_end)
+                       packing="scalar" if lanes == 1 else "mixed" if mixed else "group", u_end=u_end,
+                       masts=mast_ids)
 
 
 def _snapshot_drain(request, prep: mdl.Prepared, rec, st, order: np.ndarray, run_ok: np.ndarray,

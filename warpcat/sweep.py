@@ -81,7 +81,8 @@ def _entry(job: cp.Job, attempt: int, status: str, seconds: float, message: str 
 def _run(job: cp.Job, progress=None) -> dict:
     from .kernels import structs as ks
     from .simulate import run_batch
-    r = run_batch(job.design, job.overrides, device=job.device, threads=job.threads, progress=progress or False)
+    r = run_batch(job.design, job.overrides, device=job.device, threads=job.threads, progress=progress or False,
+                  masts="analysis")  # the statistics need no other masts
     rows = []
     for k in range(len(job.variants)):
         extra = {"integrator": r.integrator, "dt_s": r.dt, "elements": r.mesh.elements_between_droppers,
