@@ -38,6 +38,8 @@ MONTE_CARLO_SIGMA_M = 0.005
 MONTE_CARLO_SEED = 50318
 MONTE_CARLO_BATCH = 1024
 """Batch size whose full Monte Carlo run time the benchmark projects."""
+WARMUP_BATCH = 16
+"""Largest batch of the warm-up runs (every packing of a case appears from 16 variants on)."""
 RECORDED_MASTS = "analysis"
 """The recorder of the measured batches holds the CW at the analysis section's masts, as a
 study's does (warpcat sweep): the statistics need no others."""
@@ -140,31 +142,39 @@ def bench(design=None, batches: list[int] | None = None, steps: int | None = 200
                "sim_s_per_wall_s": rate * r.dt, "setup_s": r.prepare_s, "threads": 1}
         log(f"bench: scipy reference: {n} steps in {r.wall_s:.2f} s")
 
+    def overrides(case: str, nv: int) -> dict:
+        return {"speed-spread": lambda: speed_spread_overrides(nv),
+                "monte-carlo": lambda: monte_carlo_overrides(design, nv),
+                "tolerance": lambda: tolerance_overrides(design, nv)}[case]()
+
     rows = []
     for integ in integrators:
-        run_batch(design, integrator=integ, max_steps=2, device=device, threads=threads)  # compile / load kernels
-        for case, nv, lanes in [(c, nv, lanes) for c in cases for nv in batches
-                                for lanes in ([None, 1] if c == "tolerance" and integ == "newmark" and nv > 1
-                                              else [None])]:
-                ov = {"speed-spread": lambda: speed_spread_overrides(nv),
-                      "monte-carlo": lambda: monte_carlo_overrides(design, nv),
-                      "tolerance": lambda: tolerance_overrides(design, nv)}[case]()
-                r = run_batch(design, ov, integrator=integ, max_steps=steps, device=device, threads=threads,
-                              lanes=lanes, masts=RECORDED_MASTS)
-                n = int(np.sum(r.nsteps))  # variants refused by the checks run no steps
-                rate = n / r.wall_s if r.wall_s > 0 else float("inf")
-                rows.append({
-                    "integrator": integ, "case": case, "packing": r.packing, "batch": nv,
-                    "elements": r.mesh.elements_between_droppers,
-                    "dt_s": r.dt, "steps": int(np.max(r.nsteps)), "variants_run": int(np.count_nonzero(r.nsteps)),
-                    "wall_s": r.wall_s, "variant_steps_per_s": _finite(rate), "sim_s_per_wall_s": _finite(rate * r.dt),
-                    "setup_s": r.prepare_s, "setup_per_variant_ms": 1e3 * r.prepare_s / nv,
-                    "memory_per_variant_KiB": r.device_bytes / nv / 1024,
-                    "vs_scipy": _finite(rate * r.dt / ref["sim_s_per_wall_s"]) if ref else None,
-                    # host threads the batch is split over (a GPU runs it from one)
-                    "threads": min(threads, nv) if dev.is_cpu else None})
-                log(f"bench: {integ} {case} batch {nv} ({r.packing}): setup {r.prepare_s:.2f} s, "
-                    f"time loop {r.wall_s:.2f} s")
+        configs = [(c, nv, lanes) for c in cases for nv in batches
+                   for lanes in ([None, 1] if c == "tolerance" and integ == "newmark" and nv > 1 else [None])]
+        # compile / load every kernel the measurements use (the packing depends on the case and on
+        # whether the batch is a lone variant), so no timed loop includes a compilation
+        for case, lanes in dict.fromkeys((c, lanes) for c, _, lanes in configs):
+            for nv in sorted({min(nv, WARMUP_BATCH) for c, nv, la in configs if (c, la) == (case, lanes)}):
+                run_batch(design, overrides(case, nv), integrator=integ, max_steps=2, device=device,
+                          threads=threads, lanes=lanes, masts=RECORDED_MASTS)
+        for case, nv, lanes in configs:
+            ov = overrides(case, nv)
+            r = run_batch(design, ov, integrator=integ, max_steps=steps, device=device, threads=threads,
+                          lanes=lanes, masts=RECORDED_MASTS)
+            n = int(np.sum(r.nsteps))  # variants refused by the checks run no steps
+            rate = n / r.wall_s if r.wall_s > 0 else float("inf")
+            rows.append({
+                "integrator": integ, "case": case, "packing": r.packing, "batch": nv,
+                "elements": r.mesh.elements_between_droppers,
+                "dt_s": r.dt, "steps": int(np.max(r.nsteps)), "variants_run": int(np.count_nonzero(r.nsteps)),
+                "wall_s": r.wall_s, "variant_steps_per_s": _finite(rate), "sim_s_per_wall_s": _finite(rate * r.dt),
+                "setup_s": r.prepare_s, "setup_per_variant_ms": 1e3 * r.prepare_s / nv,
+                "memory_per_variant_KiB": r.device_bytes / nv / 1024,
+                "vs_scipy": _finite(rate * r.dt / ref["sim_s_per_wall_s"]) if ref else None,
+                # host threads the batch is split over (a GPU runs it from one)
+                "threads": min(threads, nv) if dev.is_cpu else None})
+            log(f"bench: {integ} {case} batch {nv} ({r.packing}): setup {r.prepare_s:.2f} s, "
+                f"time loop {r.wall_s:.2f} s")
 
     projection = []
     for integ, case, packing in [(i, c, p) for i in integrators for c in ("monte-carlo", "tolerance")
@@ -230,6 +240,13 @@ def _num(x, spec: str) -> str:
     return "–" if x is None or x != x else format(x, spec)
 
 
+def full_run_name(integrators: list[str]) -> str:
+    """Results file of a --full-run: bench-full-INTEGRATOR for one integrator, else bench-full."""
+    return f"bench-full-{integrators[0]}" if len(integrators) == 1 else "bench-full"
+
+
+@renders("bench-full-newmark", "bench-full-newmark")
+@renders("bench-full-explicit", "bench-full-explicit")
 @renders("bench-full", "bench-full")
 @renders("bench", "bench")
 def render(data: dict) -> str:

@@ -293,14 +293,14 @@ def cmd_bench(args) -> int:
         _save(args, "rerun-cost", data)
         print(json.dumps(data, indent=1) if args.json else render_cost(data))
         return 0
-    from .bench import bench, check_options, render
+    from .bench import bench, check_options, full_run_name, render
     steps = None if args.full_run else args.steps
     check_options(args.batches, steps, args.threads, args.cases, args.integrators)  # before loading
     design, _ = _load(args)
     data = bench(design, batches=args.batches, steps=steps, device=args.device, reference=not args.no_reference,
                  threads=args.threads, cases=args.cases, integrators=args.integrators,
                  log=lambda line: print(line, file=sys.stderr))
-    _save(args, "bench-full" if args.full_run else "bench", data)  # the figures first: a long study is never lost
+    _save(args, full_run_name(data["integrators"]) if args.full_run else "bench", data)  # the figures first
     if args.json:
         from .results import command_line, provenance
         print(json.dumps({"provenance": provenance(command_line()), **data}, indent=1, allow_nan=False))
@@ -472,7 +472,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="only the cost of a rerun recording of the reference run: time and size, with and without "
                         "geometry (results file rerun-cost)")
     p.add_argument("--full-run", action="store_true",
-                   help="run every variant to the end of the line instead of --steps (results file bench-full)")
+                   help="run every variant to the end of the line instead of --steps (results file "
+                        "bench-full-INTEGRATOR; bench-full for both)")
     p.add_argument("--json", action="store_true", help="print the results file (JSON) instead of the tables")
     _results(p)
     p.set_defaults(func=cmd_bench)
