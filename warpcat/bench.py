@@ -303,8 +303,9 @@ def render(data: dict) -> str:
                       f"core; fp64 FMA peak measured {c0['fma_peak_gflops']:.1f} GFLOP/s per core. Warp: the "
                       "Newmark kernel on one thread, one variant (scalar) or one pack of 8. Flops and bytes "
                       "are the C step's, counted from its loops (element-by-element rhs + forward pass, "
-                      "backward pass + update, contact window); the Warp kernel forms the rhs from band "
-                      "rows and also resolves droppers and contact lane by lane.", "",
+                      "backward pass + update, contact window); the Warp kernel forms the rhs from the "
+                      "six nonzero entries of each row of M, does not fuse multiply-adds, and also "
+                      "resolves droppers and contact lane by lane.", "",
                   "| " + " | ".join(ch) + " |", "|" + "---|" * len(ch)]
         for k, c in data["ceiling"].items():
             lines.append(f"| {k.split('_')[1]} | {c['flops_per_variant_step']:.3g} | {c['bytes_per_variant_step']:.3g} | "

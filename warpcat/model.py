@@ -289,7 +289,8 @@ def device_model(mesh: Mesh, device) -> ks.Model:
 def device_params(prep: Prepared, order: np.ndarray, device, dt: float) -> ks.Params:
     """Parameters of the device variants `order` (indices into the batch; a variant may appear
     more than once, to fill a pack): tables by matrix group and step-1 row, the rest with a
-    leading dimension of 1 (shared) or one row per device variant."""
+    leading dimension of 1 (shared) or one row per device variant. dt [s]: the time step (the
+    explicit gains dt / m)."""
     var, design = prep.variants, prep.design
     order = np.asarray(order, dtype=int)
 
@@ -316,10 +317,10 @@ def device_params(prep: Prepared, order: np.ndarray, device, dt: float) -> ks.Pa
         moving = np.ones(mesh.ndof)
         moving[mesh.fixed_dofs] = 0.0
         gain = np.stack([moving * dt / g.lumped for g in grp])
+        if len(np.unique(mesh.dropper_nodes)) != len(mesh.dropper_nodes):
+            raise ValueError("the mesh puts two droppers on one node")  # the pass holds one per node
         drop_slot = np.zeros(len(mesh.x), dtype=np.int32)
         drop_slot[mesh.dropper_nodes] = 1 + np.arange(len(mesh.dropper_nodes))
-        if len(np.unique(mesh.dropper_nodes)) != len(mesh.dropper_nodes):
-            raise ValueError("two droppers share a node")
     p.stiffness, p.gain, p.drop_slot = arr(stiffness), arr(gain), arr(drop_slot, int)
     p.stage_m = arr(per_variant("stage_mass"))
     p.stage_k = arr(per_variant("stage_stiffness"))
