@@ -89,6 +89,13 @@ class Prepared:
     step2_error: list[str | None]
     """Why a step-2 row failed."""
 
+    def release_displacements(self) -> None:
+        """Drop every variant's step-2 displacement (StaticState.u2, ndof float64 each, the
+        largest per-variant host array) once the device holds it."""
+        for st in self.statics:
+            if st is not None:
+                st.u2 = None
+
     def state(self, v: int) -> StaticState | None:
         """Static state of variant v (None: invalid or its statics failed)."""
         r = self.step2[v]

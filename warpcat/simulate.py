@@ -270,12 +270,15 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     dev = get_device(device)
     dm = mdl.device_model(mesh, dev)
     params = mdl.device_params(prep, order, dev, dt)
-    u0 = np.zeros((nslot, ndof))
+    # the step-2 states straight into the packed layout (rows past the end stay zero); each
+    # variant's own copy is dropped once packed (with 10 000 variants, 0.9-1.8 GB each way)
+    packed = np.zeros((npack, ndof + PAD, lanes))
     yp0 = np.zeros((nslot, ns))
     for k, v in enumerate(order):
         if run_ok[v]:
             st0 = prep.state(v)
-            u0[k], yp0[k] = st0.u2, st0.y_panto
+            packed[k // lanes, :ndof, k % lanes], yp0[k] = st0.u2, st0.y_panto
+    prep.release_displacements()
     st = ks.State()
     st.yp = wp.array(yp0, dtype=wp.float64, device=dev)
     st.vp = wp.zeros((nslot, ns), dtype=wp.float64, device=dev)
@@ -298,8 +301,6 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     rec.snap_every = 0  # no variant logged unless run_batch(snapshots=...): _snapshot_drain
     rec.snap_slot = wp.array(np.array([-1], dtype=np.int32), dtype=int, device=dev)
     rec.snap_w = rec.snap_yp = rec.snap_drop = wp.zeros((1, 1, 1), dtype=wp.float64, device=dev)
-    packed = np.zeros((npack, ndof + PAD, lanes))  # rows past the end stay zero
-    packed[:, :ndof] = u0.reshape(npack, lanes, ndof).transpose(0, 2, 1)
     pack_group = wp.array(np.maximum(prep.groups[order[::lanes]], 0).astype(np.int32), dtype=int, device=dev)
     pack_steps = wp.array(nsteps[order].reshape(npack, lanes).max(axis=1).astype(np.int32), dtype=int, device=dev)
 
@@ -356,6 +357,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         def launch(k0, count, step0, n):
             wp.launch(explicit_steps, dim=count, device=dev,
                       inputs=[dm, params, st, ps, rec, k0, step0, n, wp.float64(dt)])
+    del packed  # on the device now
     units = npack
     prepare_s = time.perf_counter() - t_prep
     device_bytes = sum(_bytes(x) for x in [dm, params, st, rec] + extra)

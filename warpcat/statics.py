@@ -43,8 +43,9 @@ class StaticState:
     """Unstressed dropper lengths used (design + offset) [m], shape (ndropper,)."""
     e0: np.ndarray
     """Step-1 dropper elongation y_mw - y_cw - l0 [m] (< 0: slack), shape (ndropper,)."""
-    u2: np.ndarray
-    """Step-2 displacement from step 1 [m, rad], shape (ndof,)."""
+    u2: np.ndarray | None
+    """Step-2 displacement from step 1 [m, rad], shape (ndof,); None once run_batch has put it
+    on the device (Prepared.release_displacements)."""
     y_panto: np.ndarray
     """Step-2 pantograph stage positions, head first [m], shape (nstage,)."""
     contact_force: float
