@@ -325,3 +325,20 @@ def test_non_convergence_names_the_load_step_and_residual(design, monkeypatch):
         nl.solve(model, lengths, load_steps=2, max_cuts=0)
     msg = str(e.value)
     assert "load step 1/2" in msg and "largest residual" in msg and "tolerance" in msg
+
+
+def test_batched_lengths_in_several_launches_equal_one_launch(design, monkeypatch):
+    """The step-1 kernel's rows are launched a bounded number at a time (its band workspace);
+    a row's state does not depend on which launch held it."""
+    import warpcat.batch_statics as bs
+    rng = np.random.default_rng(11)
+    mesh = build_mesh(design.catenary, 8)
+    from warpcat.model import make_group
+    grp = make_group(mesh, design, asm.variant_data(design, make_variants(design, 90), 0))
+    lengths = grp.lengths[None] + rng.normal(0.0, 0.005, (7, 90))
+    one = bs.static_states(design, lengths, elements=8)
+    monkeypatch.setattr(bs, "WORKSPACE_BYTES_CPU", 3 * 8 * mesh.ndof * (bs.HALF_BANDWIDTH + 2))
+    three = bs.static_states(design, lengths, elements=8)  # three launches
+    for a, b in zip(one, three):
+        assert np.array_equal(a, b)
+    assert np.all(one[2] > 0)

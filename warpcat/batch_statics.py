@@ -13,6 +13,12 @@ from .mesh import HALF_BANDWIDTH, Mesh, build_mesh
 from .params import make_variants
 from .spec import Design
 
+WORKSPACE_BYTES_CPU = 256 * 2**20
+"""Band factors and solutions one launch of the step-1 kernel may hold on a CPU (a few hundred
+rows: enough to keep every core busy)."""
+WORKSPACE_BYTES_CUDA = 4 * 2**30
+"""The same on a GPU, where a launch needs thousands of rows to fill the device."""
+
 
 def step1_rows(mesh: Mesh, design: Design, groups: list, row_group: np.ndarray, lengths: np.ndarray,
                device: str = "cpu") -> tuple[np.ndarray, np.ndarray, list[str | None], np.ndarray]:
@@ -32,6 +38,9 @@ def step1_rows(mesh: Mesh, design: Design, groups: list, row_group: np.ndarray, 
     dev = get_device(device)
     fixed, fvals = mesh.fixed_dofs, lin._fixed_values(mesh, design)
     B = asm.dropper_incidence(mesh)
+    # each row factors its own band: launches of a bounded number of rows bound that workspace
+    budget = WORKSPACE_BYTES_CUDA if dev.is_cuda else WORKSPACE_BYTES_CPU
+    rows_per_launch = max(1, budget // (8 * mesh.ndof * (HALF_BANDWIDTH + 2)))
     for g in np.unique(row_group):
         rows = np.flatnonzero(row_group == g)
         grp = groups[g]
@@ -42,24 +51,25 @@ def step1_rows(mesh: Mesh, design: Design, groups: list, row_group: np.ndarray, 
         f0 = grp.gravity - grp.K[:, fixed] @ fvals
         f0[fixed] = fvals
         band0 = wp.array(to_band(hold_fixed(mesh, grp.K), HALF_BANDWIDTH)[None], dtype=wp.float64, device=dev)
-        n = len(rows)
-        band = wp.zeros((n, mesh.ndof, HALF_BANDWIDTH + 1), dtype=wp.float64, device=dev)
-        y = wp.zeros((n, mesh.ndof), dtype=wp.float64, device=dev)
-        active = wp.zeros((n, nd), dtype=int, device=dev)
-        status = wp.zeros(n, dtype=int, device=dev)
-        wp.launch(static_lengths, dim=n, device=dev,
-                  inputs=[band0, wp.array(f0, dtype=wp.float64, device=dev),
-                          wp.array(mesh.dropper_nodes.astype(np.int32), dtype=int, device=dev),
-                          wp.float64(grp.data.k_d), wp.array(lengths[rows], dtype=wp.float64, device=dev),
-                          band, y, active, status])
-        yr = y.numpy()
-        y1[rows] = yr
-        e0[rows] = (B @ yr.T).T - lengths[rows]
-        passes[rows] = status.numpy()
-        for r, st in zip(rows, status.numpy()):
-            if st < 0 or not np.all(np.isfinite(y1[r])):
+        f0 = wp.array(f0, dtype=wp.float64, device=dev)
+        nodes = wp.array(mesh.dropper_nodes.astype(np.int32), dtype=int, device=dev)
+        for chunk in np.array_split(rows, -(-len(rows) // rows_per_launch)):
+            n = len(chunk)
+            band = wp.zeros((n, mesh.ndof, HALF_BANDWIDTH + 1), dtype=wp.float64, device=dev)
+            y = wp.zeros((n, mesh.ndof), dtype=wp.float64, device=dev)
+            active = wp.zeros((n, nd), dtype=int, device=dev)
+            status = wp.zeros(n, dtype=int, device=dev)
+            wp.launch(static_lengths, dim=n, device=dev,
+                      inputs=[band0, f0, nodes, wp.float64(grp.data.k_d),
+                              wp.array(lengths[chunk], dtype=wp.float64, device=dev), band, y, active, status])
+            y1[chunk] = y.numpy()
+            passes[chunk] = status.numpy()
+            del band, y
+        e0[rows] = (B @ y1[rows].T).T - lengths[rows]
+        for r in rows:
+            if passes[r] < 0 or not np.all(np.isfinite(y1[r])):
                 errors[r] = ("static solve failed: step 1 (gravity and tension): active set did not "
-                             "settle" if st < 0 else "static solve failed: step 1 solution is not finite")
+                             "settle" if passes[r] < 0 else "static solve failed: step 1 solution is not finite")
     return y1, e0, errors, passes
 
 

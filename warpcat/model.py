@@ -315,7 +315,9 @@ def device_params(prep: Prepared, order: np.ndarray, device, dt: float) -> ks.Pa
     p.speed = arr(per_variant("speed_kmh") / 3.6)
     p.k_d = arr(np.array([g.data.k_d for g in grp]))
     p.e0 = arr(prep.e0)
-    p.y1 = arr(prep.y1)
+    # step-1 heights and slopes of every step-1 row (read at the contact point only): on a CPU
+    # the host's array itself, not a second copy of it
+    p.y1 = wp.array(prep.y1, dtype=wp.float64, device=device, copy=not wp.get_device(device).is_cpu)
     explicit = prep.integrator == "explicit"
     mesh = prep.mesh
     stiffness, gain, drop_slot = np.zeros((1, 1, 6)), np.zeros((1, 1)), np.zeros(1, dtype=np.int32)

@@ -270,15 +270,23 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     dev = get_device(device)
     dm = mdl.device_model(mesh, dev)
     params = mdl.device_params(prep, order, dev, dt)
-    # the step-2 states straight into the packed layout (rows past the end stay zero); each
-    # variant's own copy is dropped once packed (with 10 000 variants, 0.9-1.8 GB each way)
-    packed = np.zeros((npack, ndof + PAD, lanes))
     yp0 = np.zeros((nslot, ns))
     for k, v in enumerate(order):
         if run_ok[v]:
-            st0 = prep.state(v)
-            packed[k // lanes, :ndof, k % lanes], yp0[k] = st0.u2, st0.y_panto
-    prep.release_displacements()
+            yp0[k] = prep.state(v).y_panto
+
+    def initial_displacements(vec):
+        """The step-2 states in the packed layout (rows past the end stay zero), written in
+        place on a CPU; each variant's own copy is dropped once packed (10 000 variants: 0.9 to
+        1.8 GB that would otherwise be held twice, or three times)."""
+        u = wp.zeros((npack, ndof + PAD), dtype=vec, device=dev) if dev.is_cpu else None
+        host = u.numpy() if u is not None else np.zeros((npack, ndof + PAD, lanes))
+        for k, v in enumerate(order):
+            if run_ok[v]:
+                host[k // lanes, :ndof, k % lanes] = prep.state(v).u2
+        prep.release_displacements()
+        return u if u is not None else wp.array(host, dtype=vec, device=dev)
+
     st = ks.State()
     st.yp = wp.array(yp0, dtype=wp.float64, device=dev)
     st.vp = wp.zeros((nslot, ns), dtype=wp.float64, device=dev)
@@ -318,7 +326,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         vec, Pack, newmark_steps = newmark_kernel(lanes, damped, mode)
         nd = len(mesh.dropper_nodes)
         ps = Pack()
-        ps.u = wp.array(packed, dtype=vec, device=dev)
+        ps.u = initial_displacements(vec)
         ps.v = wp.zeros((npack, ndof + PAD), dtype=vec, device=dev)
         ps.a = wp.zeros((npack, ndof + PAD), dtype=vec, device=dev)
         ps.group, ps.nsteps = pack_group, pack_steps
@@ -345,7 +353,7 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         from .kernels.explicit import explicit_kernel
         vec, Pack, explicit_steps = explicit_kernel(lanes, damped or design.catenary.damping.alpha != 0)
         ps = Pack()
-        ps.u = wp.array(packed, dtype=vec, device=dev)
+        ps.u = initial_displacements(vec)
         ps.v = wp.zeros((npack, ndof + PAD), dtype=vec, device=dev)
         e0 = prep.e0[np.maximum(prep.step1[order], 0)]
         ps.e0 = wp.array(np.ascontiguousarray(e0.reshape(npack, lanes, -1).transpose(0, 2, 1)), dtype=vec, device=dev)
@@ -357,7 +365,6 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
         def launch(k0, count, step0, n):
             wp.launch(explicit_steps, dim=count, device=dev,
                       inputs=[dm, params, st, ps, rec, k0, step0, n, wp.float64(dt)])
-    del packed  # on the device now
     units = npack
     prepare_s = time.perf_counter() - t_prep
     device_bytes = sum(_bytes(x) for x in [dm, params, st, rec] + extra)
