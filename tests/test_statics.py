@@ -113,3 +113,27 @@ def test_step2_contact_force_is_the_series_spring_closed_form(presag, x0, uplift
     assert n @ st.u2 == pytest.approx(c * fc + u_s, rel=5e-14, abs=0)
     y_head = y_cw0 + c * fc + u_s + fc / vd.k_c
     assert st.y_panto == pytest.approx([y_head, y_head + fc / k1], rel=0, abs=2e-15)
+
+
+def test_step2_variants_with_the_same_matrices_share_their_factors():
+    """Step-2 factors are reused across variants whose matrices and active set agree: each
+    variant's state equals its own solve bitwise, and dropper-offset variants build one factor
+    per active set met (the set each starts from, the set it settles on), not one per solve.
+    At 300 N the dropper by x0 goes slack in every one of these variants: 2 factors for 12
+    solves."""
+    d, m, vd = _setup(overrides={"uplift_force": [300.0]})
+    ell = statics.design_lengths(m, d, vd)
+    B = asm.dropper_incidence(m)
+    rng = np.random.default_rng(3)
+    shared = statics.Factors()
+    x0 = 30.0
+    met = set()
+    for k in range(6):
+        y1, e0 = statics.step1(m, d, vd, ell + rng.normal(0.0, 0.005, len(ell)))
+        alone = statics.step2(m, d, vd, y1, e0, x0)
+        again = statics.step2(m, d, vd, y1, e0, x0, factors=shared, matrices=("group 0",))
+        for a, b in zip(alone, again):
+            assert np.array_equal(a, b)
+        met.add(np.concatenate([e0 > 0, [True]]).tobytes())
+        met.add(np.concatenate([e0 + B @ alone[0] > 0, [alone[2] > 0]]).tobytes())
+    assert shared.built == len(met) == 2

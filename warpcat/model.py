@@ -152,7 +152,7 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int |
     per distinct input: step 1 of all rows in one launch of the batched static kernel."""
     from .batch_statics import step1_rows
     from .params import MATRIX_KEYS, STEP1_KEYS, STEP2_KEYS
-    from .statics import step2
+    from .statics import Factors, step2
     n = next(x for x in (elements, design.run.elements_between_droppers, DEFAULT_ELEMENTS[integrator])
              if x is not None)
     mesh = build_mesh(design.catenary, n)
@@ -171,6 +171,7 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int |
             lengths[r] = base + np.atleast_1d(variants.get("dropper_offset", v))
     y1, e0, s1err, _ = step1_rows(mesh, design, group, s1g, lengths, device)
     statics, s2err = [], []
+    factors = Factors()
     for v in s2reps:
         r1, g = step1[v], group[groups[v]]
         if g.error or s1err[r1]:
@@ -179,7 +180,8 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int |
             continue
         vd = asm.variant_data(design, variants, v)
         try:
-            u2, yp, fc = step2(mesh, design, vd, y1[r1], e0[r1], x0, K=g.K)
+            u2, yp, fc = step2(mesh, design, vd, y1[r1], e0[r1], x0, K=g.K, factors=factors,
+                               matrices=(groups[v], vd.stage_k.tobytes(), float(vd.k_c)))
             statics.append(StaticState(y1=y1[r1], lengths=lengths[r1], e0=e0[r1], u2=u2, y_panto=yp,
                                        contact_force=fc))
             s2err.append(None)

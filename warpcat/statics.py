@@ -31,6 +31,8 @@ from .mesh import CW, MW, Mesh, dof
 from .spec import Design
 
 MAX_ACTIVE_SET_ITERATIONS = 50
+FACTORS_KEPT = 16
+"""Step-2 factors kept for reuse (Factors)."""
 
 
 @dataclass
@@ -80,6 +82,46 @@ def _solve_fixed(K: sp.csr_matrix, b: np.ndarray, fixed: np.ndarray, values: np.
     if not np.all(np.isfinite(x)):
         raise SolveError("static solve: the solution is not finite")
     return x
+
+
+def _fixed_factor(A: sp.csr_matrix, fixed: np.ndarray):
+    """Factor A with the dofs `fixed` held at zero; returns solve(b) -> x (x[fixed] = 0)."""
+    n = A.shape[0]
+    free = np.setdiff1d(np.arange(n), fixed)
+    try:
+        lu = spla.splu(A[free][:, free].tocsc())
+    except RuntimeError:  # SciPy: "Factor is exactly singular"
+        raise SolveError("static solve: the stiffness matrix is singular") from None
+
+    def solve(b: np.ndarray) -> np.ndarray:
+        x = np.zeros(n)
+        x[free] = lu.solve(b[free])
+        if not np.all(np.isfinite(x)):
+            raise SolveError("static solve: the solution is not finite")
+        return x
+    return solve
+
+
+class Factors:
+    """The step-2 factors made last, by key (matrices and active set): the variants of a
+    dropper Monte Carlo study share their matrices and mostly their active set, so one factor
+    serves them all. Holds at most `kept` (each a few MB), dropping the least recently used."""
+
+    def __init__(self, kept: int = FACTORS_KEPT):
+        self.kept = kept
+        self.made: dict = {}
+        self.built = 0
+        """Factors built (misses)."""
+
+    def get(self, key, build):
+        f = self.made.pop(key, None)
+        if f is None:
+            f = build()
+            self.built += 1
+        self.made[key] = f  # most recently used last
+        while len(self.made) > self.kept:
+            self.made.pop(next(iter(self.made)))
+        return f
 
 
 def _fixed_values(mesh: Mesh, design: Design) -> np.ndarray:
@@ -154,9 +196,12 @@ def step1(mesh: Mesh, design: Design, vd: asm.VariantData, lengths: np.ndarray,
 
 
 def step2(mesh: Mesh, design: Design, vd: asm.VariantData, y1: np.ndarray, e0: np.ndarray,
-          x0: float, K: sp.csr_matrix | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+          x0: float, K: sp.csr_matrix | None = None, factors: Factors | None = None,
+          matrices: tuple = ()) -> tuple[np.ndarray, np.ndarray, float]:
     """Pantograph pressed on at x0: returns (u2, y_panto, contact force). K: the variant's
-    asm.stiffness, when already assembled."""
+    asm.stiffness, when already assembled. `factors`: factors made for earlier variants, reused
+    where `matrices` (a key naming K, k_d, the pantograph springs and k_c) and the active set
+    agree."""
     K = asm.stiffness(mesh, vd) if K is None else K
     B = asm.dropper_incidence(mesh)
     n = asm.contact_vector(mesh, x0)
@@ -169,21 +214,27 @@ def step2(mesh: Mesh, design: Design, vd: asm.VariantData, y1: np.ndarray, e0: n
     fixed = mesh.fixed_dofs
     ndof = mesh.ndof
 
-    def solve(active):
-        drop, contact = active[:nd], bool(active[nd])
+    factors = Factors() if factors is None else factors
+    c = np.zeros(ndof + ns)  # penetration = y_head - (y_cw0 + n u) = c x - y_cw0
+    c[:ndof], c[ndof] = -n, 1.0
+
+    def factor(drop, contact):
         Ka = K + vd.k_d * B.T @ sp.diags(drop.astype(float)) @ B
         Kfull = sp.bmat([[Ka, None], [None, sp.csr_matrix(Kp)]]).tocsr()
+        if contact:
+            cs = sp.csr_matrix(c)
+            Kfull = Kfull + vd.k_c * (cs.T @ cs)
+        return _fixed_factor(Kfull.tocsr(), fixed)
+
+    def solve(active):
+        drop, contact = active[:nd], bool(active[nd])
         b = np.zeros(ndof + ns)
         # dropper force change: k_d (e0 + B u) on active, 0 on slack, minus the step-1 force
         b[:ndof] = -B.T @ (vd.k_d * drop * e0 - laws.dropper_tension(vd.k_d, e0))
         b[ndof:] = fp
         if contact:
-            c = np.zeros(ndof + ns)  # penetration = y_head - (y_cw0 + n u) = c x - y_cw0
-            c[:ndof], c[ndof] = -n, 1.0
-            cs = sp.csr_matrix(c)
-            Kfull = Kfull + vd.k_c * (cs.T @ cs)
             b += vd.k_c * y_cw0 * c
-        x = _solve_fixed(Kfull.tocsr(), b, fixed, np.zeros(len(fixed)))
+        x = factors.get(matrices + (active.tobytes(),), lambda: factor(drop, contact))(b)
         u, yp = x[:ndof], x[ndof:]
         pen = yp[0] - (y_cw0 + n @ u)
         return x, np.concatenate([laws.dropper_is_taut(e0 + B @ u), [pen > 0]])
