@@ -46,6 +46,7 @@ def test_json_has_a_row_per_case_and_batch_with_positive_figures(tiny):
             assert _positive(r[key]), (key, r)
         assert r["steps"] == 3 and r["variants_run"] == r["batch"] and r["elements"] >= 1
         assert r["threads"] == min(2, r["batch"])
+        assert r["host_peak_GiB"] is None or _positive(r["host_peak_GiB"])
         assert math.isclose(r["sim_s_per_wall_s"], r["variant_steps_per_s"] * r["dt_s"])
         assert math.isclose(r["variant_steps_per_s"], r["batch"] * 3 / r["wall_s"])
         assert math.isclose(r["setup_per_variant_ms"], 1e3 * r["setup_s"] / r["batch"])
@@ -87,6 +88,7 @@ def test_results_file_renders_both_tables(tiny):
     (["bench", "--threads", "-3"], "--threads = -3: must be an integer >= 1"),
     (["bench", "--steps", "0"], "--steps = 0: must be an integer >= 1"),
     (["bench", "--batches", "4", "0"], "--batches = 0: each must be an integer >= 1"),
+    (["bench", "--name", "../bench"], "--name = '../bench': must be a file name"),
 ])
 def test_bad_options_are_refused_by_name(argv, words, capsys):
     assert main(argv) == 2
@@ -102,3 +104,18 @@ def test_tolerance_case_runs_mixed_packs_and_the_scalar_comparison():
         ("tolerance", "mixed", 16), ("tolerance", "scalar", 16)]
     assert {(p["case"], p["packing"]) for p in data["projection"]} == {("tolerance", "mixed"),
                                                                        ("tolerance", "scalar")}
+
+
+def test_host_peak_memory_is_the_high_water_mark_since_the_reset():
+    import numpy as np
+    from warpcat import bench as b
+    b._reset_peak_memory()
+    before = b._peak_memory_GiB()
+    if before is None:
+        pytest.skip("no /proc/self/status VmHWM on this system")
+    big = np.ones(2**28 // 8)  # 256 MiB, touched
+    del big
+    after = b._peak_memory_GiB()
+    assert after - before > 0.24  # the freed array still counts: a high-water mark
+    b._reset_peak_memory()
+    assert b._peak_memory_GiB() < after - 0.2  # a new mark from the current size

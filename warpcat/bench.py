@@ -105,6 +105,25 @@ def check_options(batches, steps, threads, cases, integrators) -> None:
                 raise DesignError(option, x, f"each must be one of {', '.join(allowed)}")
 
 
+def _reset_peak_memory() -> None:
+    """Start a new high-water mark of the process's resident memory (Linux; elsewhere a no-op)."""
+    try:
+        with open("/proc/self/clear_refs", "w") as fh:
+            fh.write("5")
+    except OSError:
+        pass
+
+
+def _peak_memory_GiB() -> float | None:
+    """The process's peak resident memory since the last reset [GiB] (Linux VmHWM; None elsewhere)."""
+    try:
+        with open("/proc/self/status") as fh:
+            kib = next(int(line.split()[1]) for line in fh if line.startswith("VmHWM:"))
+    except (OSError, StopIteration, ValueError):
+        return None
+    return kib / 2**20
+
+
 def _finite(x):
     """x as a float, or None where it is not a finite number (strict JSON)."""
     x = float(x)
@@ -113,10 +132,10 @@ def _finite(x):
 
 def bench(design=None, batches: list[int] | None = None, steps: int | None = 200, device: str = "cpu",
           reference: bool = True, threads: int | None = None, cases: list[str] | None = None,
-          integrators: list[str] | None = None, log=None) -> dict:
+          integrators: list[str] | None = None, log=None, ceiling: bool = True) -> dict:
     """Measure and return the results-file content: one row per integrator, case and batch,
-    the SciPy reference and the projected Monte Carlo run. `log(str)` gets a line per
-    measurement (progress)."""
+    the SciPy reference, the projected Monte Carlo run and (`ceiling`, on a CPU with gcc) the
+    plain-C ceiling. `log(str)` gets a line per measurement (progress)."""
     from .reference import reference_run
     from .simulate import get_device, run_batch
 
@@ -159,6 +178,7 @@ def bench(design=None, batches: list[int] | None = None, steps: int | None = 200
                           threads=threads, lanes=lanes, masts=RECORDED_MASTS)
         for case, nv, lanes in configs:
             ov = overrides(case, nv)
+            _reset_peak_memory()
             r = run_batch(design, ov, integrator=integ, max_steps=steps, device=device, threads=threads,
                           lanes=lanes, masts=RECORDED_MASTS)
             n = int(np.sum(r.nsteps))  # variants refused by the checks run no steps
@@ -169,7 +189,7 @@ def bench(design=None, batches: list[int] | None = None, steps: int | None = 200
                 "dt_s": r.dt, "steps": int(np.max(r.nsteps)), "variants_run": int(np.count_nonzero(r.nsteps)),
                 "wall_s": r.wall_s, "variant_steps_per_s": _finite(rate), "sim_s_per_wall_s": _finite(rate * r.dt),
                 "setup_s": r.prepare_s, "setup_per_variant_ms": 1e3 * r.prepare_s / nv,
-                "memory_per_variant_KiB": r.device_bytes / nv / 1024,
+                "memory_per_variant_KiB": r.device_bytes / nv / 1024, "host_peak_GiB": _peak_memory_GiB(),
                 "vs_scipy": _finite(rate * r.dt / ref["sim_s_per_wall_s"]) if ref else None,
                 # host threads the batch is split over (a GPU runs it from one)
                 "threads": min(threads, nv) if dev.is_cpu else None})
@@ -197,7 +217,7 @@ def bench(design=None, batches: list[int] | None = None, steps: int | None = 200
                            "dt_s": src["dt_s"], "full_run_steps": full, "setup_s": setup,
                            "time_loop_s": loop, "total_s": setup + loop, "projected": True})
 
-    ceiling = _ceiling(design, log) if (dev.is_cpu and "newmark" in integrators) else None
+    ceiling = _ceiling(design, log) if (ceiling and dev.is_cpu and "newmark" in integrators) else None
     return {"format": FORMAT, "device": f"{dev.alias} ({dev.name})", "steps": steps, "threads": threads,
             "ceiling": ceiling,
             "cpu_count": os.cpu_count(), "batches": batches, "cases": cases, "integrators": integrators,
@@ -249,13 +269,14 @@ def full_run_name(integrators: list[str]) -> str:
 @renders("bench-full-explicit", "bench-full-explicit")
 @renders("bench-full", "bench-full")
 @renders("bench", "bench")
+@renders("bench-10000", "bench-10000")
 def render(data: dict) -> str:
     """The throughput table and the projected Monte Carlo run."""
     if data.get("format", 1) < 2:
         return _render_v1(data)
     mc = data["monte_carlo"]
     head = ["integrator", "case", "packing", "batch", "threads", "elements", "dt [s]", "wall s", "variant-steps/s",
-            "sim s / wall s", "vs scipy", "setup s", "setup ms / variant", "memory KiB / variant"]
+            "sim s / wall s", "vs scipy", "setup s", "setup ms / variant", "memory KiB / variant", "host peak GiB"]
     per = "whole runs (every variant to the end of the line)" if data["steps"] is None else \
         f"{data['steps']} steps per measurement"
     lines = [f"`warpcat bench` on {data['device']}, {per}, "
@@ -265,14 +286,14 @@ def render(data: dict) -> str:
     if ref:
         lines.append(f"| {ref['integrator']} | {ref['case']} | – | 1 | 1 | {ref['elements']} | {ref['dt_s']:.2e} | "
                      f"{ref['wall_s']:.3g} | {ref['variant_steps_per_s']:.0f} | {ref['sim_s_per_wall_s']:.3f} | "
-                     f"1.0 | {ref['setup_s']:.3g} | {1e3 * ref['setup_s']:.0f} | – |")
+                     f"1.0 | {ref['setup_s']:.3g} | {1e3 * ref['setup_s']:.0f} | – | – |")
     for r in data["rows"]:
         lines.append(f"| {r['integrator']} | {r['case']} | {r.get('packing', '–')} | {r['batch']} | "
                      f"{_num(r['threads'], 'd')} | "
                      f"{r['elements']} | {r['dt_s']:.2e} | {r['wall_s']:.3g} | "
                      f"{_num(r['variant_steps_per_s'], '.0f')} | {_num(r['sim_s_per_wall_s'], '.3f')} | "
                      f"{_num(r['vs_scipy'], '.1f')} | {r['setup_s']:.3g} | {r['setup_per_variant_ms']:.1f} | "
-                     f"{r['memory_per_variant_KiB']:.0f} |")
+                     f"{r['memory_per_variant_KiB']:.0f} | {_num(r.get('host_peak_GiB'), '.2f')} |")
     lines += ["", "wall s: the time loop; setup s: statics, matrices and device arrays (`prepare_s`); "
                   "vs scipy: simulated seconds per wall second relative to the SciPy reference (each "
                   "integrator on its own default mesh and step); speed-spread: speeds "
@@ -284,7 +305,10 @@ def render(data: dict) -> str:
                   "variant a thread)."
                   + (" memory: the batch's device arrays per variant, the recorder holding the CW at the "
                      "analysis section's masts only, as a study's does." if data.get("recorded_masts") == "analysis"
-                     else "")]
+                     else "")
+                  + (" host peak: the process's peak resident memory while the row was set up and run "
+                     "(Linux VmHWM, reset before each row; on a CPU it includes the device arrays)."
+                     if any(r.get("host_peak_GiB") is not None for r in data["rows"]) else "")]
     if data.get("projection"):
         ph = ["integrator", "case", "packing", "variants", "from batch", "steps per variant", "setup s",
               "time loop s", "total (projected)"]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import re
 import sys
 import time
 
@@ -295,12 +296,15 @@ def cmd_bench(args) -> int:
         return 0
     from .bench import bench, check_options, full_run_name, render
     steps = None if args.full_run else args.steps
+    if args.name is not None and not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", args.name):
+        raise DesignError("--name", args.name, "must be a file name of letters, digits, '_', '.' and '-'")
     check_options(args.batches, steps, args.threads, args.cases, args.integrators)  # before loading
     design, _ = _load(args)
     data = bench(design, batches=args.batches, steps=steps, device=args.device, reference=not args.no_reference,
                  threads=args.threads, cases=args.cases, integrators=args.integrators,
-                 log=lambda line: print(line, file=sys.stderr))
-    _save(args, full_run_name(data["integrators"]) if args.full_run else "bench", data)  # the figures first
+                 log=lambda line: print(line, file=sys.stderr), ceiling=not args.no_ceiling)
+    name = args.name or (full_run_name(data["integrators"]) if args.full_run else "bench")
+    _save(args, name, data)  # the figures first
     if args.json:
         from .results import command_line, provenance
         print(json.dumps({"provenance": provenance(command_line()), **data}, indent=1, allow_nan=False))
@@ -474,6 +478,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--full-run", action="store_true",
                    help="run every variant to the end of the line instead of --steps (results file "
                         "bench-full-INTEGRATOR; bench-full for both)")
+    p.add_argument("--no-ceiling", action="store_true", help="skip the plain-C ceiling")
+    p.add_argument("--name", metavar="NAME",
+                   help="results file NAME.json (default bench, or bench-full-INTEGRATOR with --full-run; "
+                        "the README's 10 000-variant memory check: bench-10000)")
     p.add_argument("--json", action="store_true", help="print the results file (JSON) instead of the tables")
     _results(p)
     p.set_defaults(func=cmd_bench)
