@@ -62,10 +62,11 @@ def step1_rows(mesh: Mesh, design: Design, groups: list, row_group: np.ndarray, 
             wp.launch(static_lengths, dim=n, device=dev,
                       inputs=[band0, f0, nodes, wp.float64(grp.data.k_d),
                               wp.array(lengths[chunk], dtype=wp.float64, device=dev), band, y, active, status])
-            y1[chunk] = y.numpy()
+            yc = y.numpy()
+            y1[chunk] = yc
+            e0[chunk] = (B @ yc.T).T - lengths[chunk]
             passes[chunk] = status.numpy()
-            del band, y
-        e0[rows] = (B @ y1[rows].T).T - lengths[rows]
+            del band, y, yc  # before the next launch allocates its own
         for r in rows:
             if passes[r] < 0 or not np.all(np.isfinite(y1[r])):
                 errors[r] = ("static solve failed: step 1 (gravity and tension): active set did not "

@@ -88,13 +88,17 @@ class Prepared:
     """Static state (steps 1 and 2) of each step-2 row (None: failed)."""
     step2_error: list[str | None]
     """Why a step-2 row failed."""
+    u2: np.ndarray | None = None
+    """Step-2 displacements of the rows, shape (nstep2, ndof): each StaticState.u2 is a row of
+    it (one block, so that releasing it gives the memory back)."""
 
     def release_displacements(self) -> None:
-        """Drop every variant's step-2 displacement (StaticState.u2, ndof float64 each, the
-        largest per-variant host array) once the device holds it."""
+        """Drop the step-2 displacements (StaticState.u2, ndof float64 a row: the largest host
+        array after the step-1 geometry) once the device holds them."""
         for st in self.statics:
             if st is not None:
                 st.u2 = None
+        self.u2 = None
 
     def state(self, v: int) -> StaticState | None:
         """Static state of variant v (None: invalid or its statics failed)."""
@@ -172,7 +176,8 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int |
     y1, e0, s1err, _ = step1_rows(mesh, design, group, s1g, lengths, device)
     statics, s2err = [], []
     factors = Factors()
-    for v in s2reps:
+    u2_rows = np.zeros((len(s2reps), mesh.ndof))
+    for r2, v in enumerate(s2reps):
         r1, g = step1[v], group[groups[v]]
         if g.error or s1err[r1]:
             statics.append(None)
@@ -182,7 +187,8 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int |
         try:
             u2, yp, fc = step2(mesh, design, vd, y1[r1], e0[r1], x0, K=g.K, factors=factors,
                                matrices=(groups[v], vd.stage_k.tobytes(), float(vd.k_c)))
-            statics.append(StaticState(y1=y1[r1], lengths=lengths[r1], e0=e0[r1], u2=u2, y_panto=yp,
+            u2_rows[r2] = u2
+            statics.append(StaticState(y1=y1[r1], lengths=lengths[r1], e0=e0[r1], u2=u2_rows[r2], y_panto=yp,
                                        contact_force=fc))
             s2err.append(None)
         except (SolveError, DesignError, np.linalg.LinAlgError) as e:  # flagged; the batch goes on
@@ -190,7 +196,7 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int |
             s2err.append(f"static solve failed: {e}")
     return Prepared(design=design, mesh=mesh, variants=variants, integrator=integrator, groups=groups,
                     step1=step1, step2=step2_rows, group=group, step1_group=s1g, y1=y1, e0=e0,
-                    lengths=lengths, step1_error=s1err, statics=statics, step2_error=s2err)
+                    lengths=lengths, step1_error=s1err, statics=statics, step2_error=s2err, u2=u2_rows)
 
 
 def hold_fixed(mesh: Mesh, A: sp.spmatrix) -> sp.csr_matrix:

@@ -417,6 +417,8 @@ def run_batch(design: Design, overrides: dict | None = None, *, integrator: str 
     blank = slot < 0
 
     def gather(a):
+        if not blank.any() and np.array_equal(take, np.arange(len(take))):
+            return a[:len(take)]  # the recorder's own array (on a CPU: no copy of the traces)
         out = a[take]
         out[blank] = 0
         return out
