@@ -270,6 +270,7 @@ def full_run_name(integrators: list[str]) -> str:
 @renders("bench-full", "bench-full")
 @renders("bench", "bench")
 @renders("bench-10000", "bench-10000")
+@renders("bench-xeon", "bench-xeon")
 def render(data: dict) -> str:
     """The throughput table and the projected Monte Carlo run."""
     if data.get("format", 1) < 2:
@@ -279,7 +280,8 @@ def render(data: dict) -> str:
             "sim s / wall s", "vs scipy", "setup s", "setup ms / variant", "memory KiB / variant", "host peak GiB"]
     per = "whole runs (every variant to the end of the line)" if data["steps"] is None else \
         f"{data['steps']} steps per measurement"
-    lines = [f"`warpcat bench` on {data['device']}, {per}, "
+    cpu = (data.get("provenance") or {}).get("processor")
+    lines = [f"`warpcat bench` on {data['device']}{f', {cpu}' if cpu else ''}, {per}, "
              f"up to {data['threads']} threads:", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     ref = data.get("reference")

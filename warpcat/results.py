@@ -44,7 +44,19 @@ def provenance(command: str) -> dict:
         commit = None
     return {"command": command, "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
             "warpcat": __version__, "commit": commit, "python": platform.python_version(),
-            "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
+            "machine": f"{platform.machine()}, {os.cpu_count()} cores", "processor": processor()}
+
+
+def processor() -> str | None:
+    """The CPU's model name (timings differ between processors of the same machine kind)."""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or None
 
 
 def command_line() -> str:
