@@ -195,6 +195,7 @@ def bench(design=None, batches: list[int] | None = None, steps: int | None = 200
                 "threads": min(threads, nv) if dev.is_cpu else None})
             log(f"bench: {integ} {case} batch {nv} ({r.packing}): setup {r.prepare_s:.2f} s, "
                 f"time loop {r.wall_s:.2f} s")
+            del r  # its traces would stay in memory through the next row (and in its host peak)
 
     projection = []
     for integ, case, packing in [(i, c, p) for i in integrators for c in ("monte-carlo", "tolerance")
