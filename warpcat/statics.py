@@ -241,7 +241,7 @@ def step2(mesh: Mesh, design: Design, vd: asm.VariantData, y1: np.ndarray, e0: n
 
     x, _ = _active_set(solve, np.concatenate([laws.dropper_is_taut(e0), [True]]),
                        "step 2 (pantograph pressed on)")
-    u, yp = x[:ndof], x[ndof:]
+    u, yp = x[:ndof], x[ndof:].copy()  # a view would keep all of x alive with the few stage heights
     fc = laws.contact_force(vd.k_c, yp[0] - (y_cw0 + n @ u))
     return u, yp, fc
 
