@@ -113,8 +113,11 @@ def test_host_peak_memory_is_the_high_water_mark_since_the_reset():
     before = b._peak_memory_GiB()
     if before is None:
         pytest.skip("no /proc/self/status VmHWM on this system")
-    big = np.ones(2**28 // 8)  # 256 MiB, touched
-    del big
+    # 256 MiB of fresh pages, touched, then unmapped (a heap allocation could reuse resident memory)
+    import mmap
+    big = mmap.mmap(-1, 2**28)
+    np.frombuffer(big, dtype=np.uint8)[:] = 1
+    big.close()
     after = b._peak_memory_GiB()
     assert after - before > 0.24  # the freed array still counts: a high-water mark
     b._reset_peak_memory()

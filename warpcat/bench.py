@@ -132,9 +132,9 @@ def _finite(x):
 
 def bench(design=None, batches: list[int] | None = None, steps: int | None = 200, device: str = "cpu",
           reference: bool = True, threads: int | None = None, cases: list[str] | None = None,
-          integrators: list[str] | None = None, log=None, ceiling: bool = True) -> dict:
+          integrators: list[str] | None = None, log=None, with_ceiling: bool = True) -> dict:
     """Measure and return the results-file content: one row per integrator, case and batch,
-    the SciPy reference, the projected Monte Carlo run and (`ceiling`, on a CPU with gcc) the
+    the SciPy reference, the projected Monte Carlo run and (`with_ceiling`, on a CPU with gcc) the
     plain-C ceiling. `log(str)` gets a line per measurement (progress)."""
     from .reference import reference_run
     from .simulate import get_device, run_batch
@@ -218,7 +218,7 @@ def bench(design=None, batches: list[int] | None = None, steps: int | None = 200
                            "dt_s": src["dt_s"], "full_run_steps": full, "setup_s": setup,
                            "time_loop_s": loop, "total_s": setup + loop, "projected": True})
 
-    ceiling = _ceiling(design, log) if (ceiling and dev.is_cpu and "newmark" in integrators) else None
+    ceiling = _ceiling(design, log) if (with_ceiling and dev.is_cpu and "newmark" in integrators) else None
     return {"format": FORMAT, "device": f"{dev.alias} ({dev.name})", "steps": steps, "threads": threads,
             "ceiling": ceiling,
             "cpu_count": os.cpu_count(), "batches": batches, "cases": cases, "integrators": integrators,

@@ -302,7 +302,7 @@ def cmd_bench(args) -> int:
     design, _ = _load(args)
     data = bench(design, batches=args.batches, steps=steps, device=args.device, reference=not args.no_reference,
                  threads=args.threads, cases=args.cases, integrators=args.integrators,
-                 log=lambda line: print(line, file=sys.stderr), ceiling=not args.no_ceiling)
+                 log=lambda line: print(line, file=sys.stderr), with_ceiling=not args.no_ceiling)
     name = args.name or (full_run_name(data["integrators"]) if args.full_run else "bench")
     _save(args, name, data)  # the figures first
     if args.json:

@@ -17,7 +17,6 @@ absolute (its springs are unstretched at y = 0, SPEC §2).
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,19 +67,9 @@ def presag_targets(mesh: Mesh, design: Design) -> np.ndarray:
 
 
 def _solve_fixed(K: sp.csr_matrix, b: np.ndarray, fixed: np.ndarray, values: np.ndarray) -> np.ndarray:
-    n = K.shape[0]
-    free = np.setdiff1d(np.arange(n), fixed)
-    x = np.zeros(n)
+    """K x = b with the dofs `fixed` held at `values`."""
+    x = _fixed_factor(K, fixed)(b - K[:, fixed] @ values)
     x[fixed] = values
-    rhs = b[free] - K[free][:, fixed] @ values
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", spla.MatrixRankWarning)
-        try:
-            x[free] = spla.spsolve(K[free][:, free].tocsc(), rhs)
-        except spla.MatrixRankWarning:
-            raise SolveError("static solve: the stiffness matrix is singular") from None
-    if not np.all(np.isfinite(x)):
-        raise SolveError("static solve: the solution is not finite")
     return x
 
 
