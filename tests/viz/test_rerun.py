@@ -56,7 +56,7 @@ def column(chunks, suffix):
             if "time" in rb.schema.names
             else [None] * rb.num_rows
         )
-        x = rb.column("position").to_pylist() if "position" in rb.schema.names else [None] * rb.num_rows
+        x = rb.column("position_mm").to_pylist() if "position_mm" in rb.schema.names else [None] * rb.num_rows
         rows += list(zip(t, x, rb.column(name).to_pylist()))
     rows.sort(key=lambda r: (r[0] is not None, r[0]))
     return rows
@@ -90,23 +90,27 @@ def test_run_recording_reads_back(tmp_path):
     for e in [
         "force/raw",
         "force/filtered",
-        "force/en50318/mean_low",
-        "force/en50318/min_high",
-        "pantograph/stage_0",
-        "pantograph/stage_1",
+        "force/en50318/actual_max",
+        "force/en50318/actual_min",
+        "force/analysis_section",
+        "pantograph/head",
+        "pantograph/frame",
         "uplift_mm/mast_05",
         "statistics",
+        "view",
         "wires/contact_wire",
         "wires/messenger_wire",
         "wires/droppers",
         "wires/pantograph",
         "wires/contact_point",
         "wires/masts",
-        "droppers/force_N/d000",
+        "wires/scale/lines",
+        "wires/scale/labels",
+        "droppers/span_01/dropper_5",
     ]:
         assert f"/250_kmh/{e}" in ents, e
     for c in ents["/250_kmh/force/raw"] + ents["/250_kmh/wires/contact_wire"]:
-        assert c.is_static or set(c.timeline_names) == {"time", "position"}
+        assert c.is_static or set(c.timeline_names) == {"time", "position_mm"}
 
     n = res.nrec(0)
     raw = column(ents["/250_kmh/force/raw"], ":scalars")
@@ -117,24 +121,29 @@ def test_run_recording_reads_back(tmp_path):
 
     frames = column(ents["/250_kmh/wires/contact_wire"], ":strips")
     every = round(1 / (fps * dt))
-    assert len(frames) == steps // every
-    # frame k is the state after step (k + 1) every - 1: rerun the same variant that far and
+    assert len(frames) == steps // every + 1  # the static state at time 0, then a frame every `every` steps
+    assert frames[0][0] == 0.0 and frames[0][1] == round(1000 * x0)
+    # frame k is the state after step k every - 1: rerun the same variant that far and
     # compare with the kernel's final displacement (positions are float32 in rerun)
     k = len(frames) - 1
-    end = run_batch(design, {"speed_kmh": [250.0]}, dt=dt, max_steps=(k + 1) * every, keep_state=True)
+    end = run_batch(design, {"speed_kmh": [250.0]}, dt=dt, max_steps=k * every, keep_state=True)
     from warpcat.design.variants import make_variants
     from warpcat.dynamics import prepare as mdl
 
     nd = design.catenary.n_spans * len(design.catenary.droppers.positions)
     prep = mdl.prepare(design, make_variants(design, nd, {"speed_kmh": [250.0]}), "newmark", None)
     y1 = prep.y1[prep.step1[0]]
-    scale = rec.settings.vscale
+    scale = rec.frame.vscale  # heights are logged as -vscale * h (rerun's 2D y points down)
     strip = np.array(frames[k][2][0])
-    assert frames[k][0] == pytest.approx((k + 1) * every * dt, abs=1e-6)
+    assert frames[k][0] == pytest.approx(k * every * dt, abs=1e-6)
     np.testing.assert_allclose(strip[:, 0], res.mesh.x, rtol=1e-6)
-    np.testing.assert_allclose(strip[:, 1], (scale * (y1[0::4] + end.u_end[0, 0::4])).astype(np.float32), rtol=1e-6)
+    np.testing.assert_allclose(strip[:, 1], (-scale * (y1[0::4] + end.u_end[0, 0::4])).astype(np.float32), rtol=1e-6)
     mw = np.array(column(ents["/250_kmh/wires/messenger_wire"], ":strips")[k][2][0])
-    np.testing.assert_allclose(mw[:, 1], (scale * (y1[2::4] + end.u_end[0, 2::4])).astype(np.float32), rtol=1e-6)
+    np.testing.assert_allclose(mw[:, 1], (-scale * (y1[2::4] + end.u_end[0, 2::4])).astype(np.float32), rtol=1e-6)
+    # the frame at time 0 is the static state of step 2
+    state = prep.state(0)
+    first = np.array(frames[0][2][0])
+    np.testing.assert_allclose(first[:, 1], (-scale * (y1[0::4] + state.u2[0::4])).astype(np.float32), rtol=1e-6)
     # droppers: one segment each, red exactly where the kernel state has the dropper slack
     drops = column(ents["/250_kmh/wires/droppers"], ":colors")[k][2]
     s = end.u_end[0, 2::4][res.mesh.dropper_nodes] - end.u_end[0, 0::4][res.mesh.dropper_nodes]
@@ -146,12 +155,15 @@ def test_run_recording_reads_back(tmp_path):
     np.testing.assert_array_equal(np.array(drops) == red, slack)
     # the dropper forces at the same instant, from the same state
     k_d = design.catenary.droppers.stiffness
-    t_frame = (k + 1) * every * dt
+    t_frame = k * every * dt
     x_frame = x0 + 250 / 3.6 * t_frame
-    near = np.flatnonzero(np.abs(res.mesh.x[res.mesh.dropper_nodes] - x_frame) < 20)
+    near = np.flatnonzero(np.abs(res.mesh.x[res.mesh.dropper_nodes] - x_frame) < rec.settings.dropper_reach_m)
     assert slack[near].any() and not slack[near].all()
+    from warpcat.viz.geometry import dropper_names, dropper_path
+
+    names = dropper_names(res.mesh)
     for j in near:
-        series = column(ents[f"/250_kmh/droppers/force_N/d{j:03d}"], ":scalars")
+        series = column(ents[f"/250_kmh/droppers/{dropper_path(names[j])}"], ":scalars")
         value = next(r[2][0] for r in series if abs(r[0] - t_frame) < 1e-9)
         assert value == pytest.approx(k_d * max(prep.e0[prep.step1[0]][j] + s[j], 0.0), rel=1e-12, abs=1e-9)
 
@@ -164,11 +176,11 @@ def test_cli_run_and_validate_write_recordings_with_blueprint(tmp_path):
     for label in ("250_kmh", "300_kmh"):
         assert f"/{label}/wires/contact_wire" in ents and f"/{label}/statistics" in ents
     text = column(ents["/250_kmh/statistics"], ":text")[0][2][0]
-    assert "Validation 1, 250 km/h" in text and "pass" in text
+    assert "Validation 1, 250 km/h" in text and "| pass |" in text
     rrd = tmp_path / "r.rrd"
     assert main(["run", "--speed", "260", "--rrd", str(rrd)] + FAST) == 0
     ents, _ = read(rrd)
-    assert "/260_kmh/force/raw" in ents and "/260_kmh/force/en50318/mean_low" not in ents  # no range at 260
+    assert "/260_kmh/force/raw" in ents and "/260_kmh/force/en50318/actual_max" not in ents  # no range at 260
 
 
 @pytest.mark.parametrize("option,value", [("--rrd-fps", "0"), ("--rrd-vscale", "-1"), ("--rrd-window", "nan")])

@@ -58,9 +58,9 @@ def _rerun_options(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--rrd-vscale",
         type=float,
-        default=50.0,
+        default=None,
         metavar="K",
-        help="vertical exaggeration of the wire view (default 50)",
+        help="vertical exaggeration of the wire view (default: the one that fills the panel, e.g. 20 for 150 m)",
     )
 
 
@@ -167,6 +167,7 @@ def cmd_validate(args) -> int:
     flagged = _warn_flagged(result, labels)
     data = validation_data(result, source)
     tables, all_pass, missing = [], not flagged, False
+    shown = {}  # the recording's tables (Markdown)
     for v, row in enumerate(data["rows"]):
         if "stats" not in row:
             print(f"warpcat: {labels[v]}: no statistics: {row['flag']}", file=sys.stderr)
@@ -175,6 +176,7 @@ def cmd_validate(args) -> int:
         all_pass &= all(ok for _, _, ok in row["ranges"].values())
         paper = en.PAPER_250 if row["speed_kmh"] == 250 and source == "en50318-2002" else None
         tables.append(en.format_table(row["speed_kmh"], row["stats"], paper))
+        shown[v] = en.markdown_table(row["speed_kmh"], row["stats"], paper)
     if args.json:
         print(json.dumps(data["rows"], indent=2))
     else:
@@ -190,7 +192,7 @@ def cmd_validate(args) -> int:
         if source == "en50318-2002":
             print("assumed inputs (docs/model.md §3): " + ", ".join(sorted(ASSUMED)))
     _save(args, f"validation-{result.integrator}", data)
-    _close_recording(rec, result, {k: t for k, t in enumerate(tables)} if not missing else None)
+    _close_recording(rec, result, shown if not missing else None)
     if missing:
         return 2
     return 1 if (args.strict and not all_pass) else 0
@@ -694,7 +696,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="M",
         help="width of the wire view around the pantograph [m]; 0: the whole line",
     )
-    g.add_argument("--rrd-vscale", type=float, default=50.0, metavar="K", help="vertical exaggeration")
+    g.add_argument(
+        "--rrd-vscale", type=float, default=None, metavar="K", help="vertical exaggeration (default: fills the panel)"
+    )
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser(

@@ -24,7 +24,7 @@ from warpcat.dynamics.layout import PAD, Layout, make_layout
 from warpcat.dynamics.newmark import NewmarkIntegrator
 from warpcat.dynamics.prepare import Prepared, prepare
 from warpcat.dynamics.result import BatchResult, not_converged_message
-from warpcat.dynamics.snapshots import attach_snapshots
+from warpcat.dynamics.snapshots import attach_snapshots, snapshot_statics
 from warpcat.errors import DesignError
 from warpcat.kernels import structs as ks
 from warpcat.post.en50318 import analysis_masts
@@ -116,6 +116,7 @@ def run_batch(
     prep = _prepare(design, overrides, opts, device)
     plan = _plan(prep, scheme, opts)
     dev = get_device(device)
+    logged = snapshot_statics(snapshots, prep, plan.run_ok, plan.nsteps, plan.speeds)  # before put_batch frees u2
     batch = put_batch(
         prep,
         plan.layout,
@@ -131,7 +132,7 @@ def run_batch(
     prepare_s = time.perf_counter() - t_prep
     device_bytes = batch.nbytes(*scheme.extra)
     chunk = _chunk(plan)
-    drain = attach_snapshots(snapshots, prep, batch, plan.run_ok, plan.nsteps, plan.speeds, plan.dt, plan.every, chunk)
+    drain = attach_snapshots(snapshots, logged, prep, batch, plan.dt, plan.every, chunk)
     wall = _integrate(scheme, batch, plan, chunk, opts.threads, progress, drain)
     result = _collect(prep, scheme, batch, plan, keep_state)
     result.wall_s, result.prepare_s, result.device_bytes = wall, prepare_s, device_bytes

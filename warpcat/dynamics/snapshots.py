@@ -33,6 +33,10 @@ class VariantStatics:
     """Pantograph speed [m/s]."""
     nsteps: int
     """Steps the variant runs."""
+    u2: np.ndarray
+    """Step-2 displacement from step 1 [m, rad], shape (ndof,): the state at time 0."""
+    y_panto: np.ndarray
+    """Step-2 pantograph stage positions, head first [m], shape (nstage,)."""
 
 
 @dataclass
@@ -189,52 +193,63 @@ def buffer_length(chunk: int, every: int) -> int:
     return chunk // every + 2
 
 
-def attach_snapshots(
-    request: SnapshotRequest | None,
-    prep,
-    batch,
-    run_ok: np.ndarray,
-    nsteps: np.ndarray,
-    speeds: np.ndarray,
-    dt: float,
-    every: int,
-    chunk: int,
-) -> Drain | None:
-    """Have the recorder's snapshot buffers sized for the requested variants (the runnable
-    ones; warpcat.dynamics.device_io.put_snapshot_buffers) and return the Drain that hands them
-    to the request's sink (None: no request). `prep`: the batch's Prepared, `batch` its
-    DeviceBatch."""
+def snapshot_statics(request: SnapshotRequest | None, prep, run_ok: np.ndarray, nsteps: np.ndarray, speeds) -> list:
+    """The VariantStatics of the requested variants that run ([] without a request), taken
+    before the step-2 displacements go to the device (they are the frames at time 0)."""
     if request is None:
-        return None
-
-    rec, st, mesh = batch.record, batch.state, prep.mesh
+        return []
     nv = len(run_ok)
     bad = [v for v in request.variants if not (isinstance(v, (int, np.integer)) and 0 <= v < nv)]
     if bad:
         raise DesignError("snapshots.variants", bad[0], f"must be variant indices 0..{nv - 1}")
-    frame_every = request.frame_steps(dt)
-    logged = [int(v) for v in dict.fromkeys(request.variants) if run_ok[v]]
-    slot = batch.layout.slot_of(nv)
-    statics = [
-        VariantStatics(
-            variant=v,
-            y1=prep.y1[prep.step1[v]],
-            e0=prep.e0[prep.step1[v]],
-            k_d=float(prep.group_of(v).data.k_d),
-            speed_ms=float(speeds[v]) / 3.6,
-            nsteps=int(nsteps[v]),
+    out = []
+    for v in dict.fromkeys(int(v) for v in request.variants):
+        if not run_ok[v]:
+            continue
+        state = prep.state(v)
+        out.append(
+            VariantStatics(
+                variant=v,
+                y1=prep.y1[prep.step1[v]],
+                e0=prep.e0[prep.step1[v]],
+                k_d=float(prep.group_of(v).data.k_d),
+                speed_ms=float(speeds[v]) / 3.6,
+                nsteps=int(nsteps[v]),
+                u2=state.u2.copy(),
+                y_panto=np.array(state.y_panto, dtype=np.float64),
+            )
         )
-        for v in logged
-    ]
+    return out
+
+
+def attach_snapshots(
+    request: SnapshotRequest | None,
+    statics: list[VariantStatics],
+    prep,
+    batch,
+    dt: float,
+    every: int,
+    chunk: int,
+) -> Drain | None:
+    """Have the recorder's snapshot buffers sized for the requested variants (`statics`, from
+    snapshot_statics; warpcat.dynamics.device_io.put_snapshot_buffers) and return the Drain
+    that hands them to the request's sink (None: no request). `prep`: the batch's Prepared,
+    `batch` its DeviceBatch."""
+    if request is None:
+        return None
+    rec, st, mesh = batch.record, batch.state, prep.mesh
+    frame_every = request.frame_steps(dt)
+    slot = batch.layout.slot_of(len(prep.step1))
     table = np.full(batch.layout.nslot, -1, dtype=np.int32)
-    for k, v in enumerate(logged):
-        table[slot[v]] = k
+    for k, s in enumerate(statics):
+        table[slot[s.variant]] = k
     put_snapshot_buffers(
         batch,
         table,
-        frame_every if logged else 0,
-        max(1, len(logged)),
+        frame_every if statics else 0,
+        max(1, len(statics)),
         buffer_length(chunk, frame_every),
         buffer_length(chunk, every),
     )
-    return Drain(request, rec, st, np.array([slot[v] for v in logged], dtype=int), statics, every, frame_every, mesh)
+    logged = np.array([slot[s.variant] for s in statics], dtype=int)
+    return Drain(request, rec, st, logged, statics, every, frame_every, mesh)

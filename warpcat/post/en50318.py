@@ -133,6 +133,40 @@ def no_range_note(speed_kmh: float) -> str:
     return f"no EN 50318:2002 range at {speed_kmh:g} km/h (ranges exist at 250 and 300 km/h only)"
 
 
+SHORT_LABELS: dict[str, str] = {
+    "mean_N": "mean Fm [N]",
+    "std_N": "σ [N]",
+    "stat_max_N": "Fm + 3σ [N]",
+    "stat_min_N": "Fm − 3σ [N]",
+    "max_N": "actual max [N]",
+    "min_N": "actual min [N]",
+    "uplift_mm": "uplift at support [mm]",
+    "contact_loss_pct": "contact loss [%]",
+}
+"""Short names of the quantities, for narrow tables."""
+
+
+def markdown_table(speed_kmh: float, stats: dict[str, float], paper: dict[str, float] | None = None) -> str:
+    """The statistics as a short Markdown table: quantity, EN 50318:2002 range, value, verdict
+    and the paper's value when given (the values alone at a speed without ranges)."""
+    checks = check_ranges(stats, speed_kmh)
+    if checks is None:
+        head = [f"**{speed_kmh:g} km/h**: {no_range_note(speed_kmh)}", "", "| quantity | value |", "|---|---:|"]
+        return "\n".join(head + [f"| {SHORT_LABELS[k]} | {stats[k]:.2f} |" for k, _, _ in QUANTITIES])
+    npass = sum(c.passed for c in checks)
+    lines = [
+        f"**EN 50318:2002 Validation 1, {speed_kmh:g} km/h**: {npass} of {len(checks)} inside",
+        "",
+        "| quantity | range | value | |" + (" paper |" if paper else ""),
+        "|---|---:|---:|---|" + ("---:|" if paper else ""),
+    ]
+    for c in checks:
+        rng = f"{c.low:g}–{c.high:g}" if c.low != c.high else f"{c.low:g}"
+        line = f"| {SHORT_LABELS[c.key]} | {rng} | {c.value:.2f} | {'pass' if c.passed else '**FAIL**'} |"
+        lines.append(line + (f" {paper[c.key]:.2f} |" if paper else ""))
+    return "\n".join(lines)
+
+
 def format_table(speed_kmh: float, stats: dict[str, float], paper: dict[str, float] | None = None) -> str:
     """Validation-1 table: quantity, range, warpcat value, pass/fail (and the paper's value).
     At a speed without ranges: the values alone and a note saying so."""

@@ -17,13 +17,23 @@ from warpcat.campaigns.report import _columns, inputs_of
 from warpcat.campaigns.runner import read_table
 from warpcat.dynamics.batch import run_batch
 from warpcat.viz.geometry import GeometrySettings
-from warpcat.viz.recording import Recording, label_path, variant_views
+from warpcat.viz.recording import Recording, blueprint_of, label_path, variant_views
 
-SCATTER_STATS = ("std_N", "sigma_over_fm", "stat_min_N", "min_N", "max_N", "uplift_mm", "contact_loss_pct")
-"""Statistics drawn against the inputs."""
-PLOT = 100.0
-"""Scatter plots are drawn in a PLOT x PLOT box, each axis scaled to its data, with tick labels
-in the data's units (rerun's 2D views keep one aspect ratio)."""
+SCATTER_STATS = {
+    "std_N": "σ [N]",
+    "sigma_over_fm": "σ / Fm",
+    "stat_min_N": "Fm − 3σ [N]",
+    "min_N": "actual min [N]",
+    "max_N": "actual max [N]",
+    "uplift_mm": "uplift at support [mm]",
+    "contact_loss_pct": "contact loss [%]",
+}
+"""Statistics drawn against the inputs, with their axis titles."""
+PLOT_W, PLOT_H = 100.0, 70.0
+"""Scatter plots are drawn in a PLOT_W x PLOT_H box, each axis scaled to its data, with tick
+labels in the data's units (rerun's 2D views keep one aspect ratio); y is drawn upward."""
+AXIS = (120, 120, 120)
+POINT, PICKED = (70, 130, 200), (230, 40, 40)
 
 
 def pick(cols: dict, nominal: bool, k: int = 3) -> dict[int, str]:
@@ -45,15 +55,19 @@ def pick(cols: dict, nominal: bool, k: int = 3) -> dict[int, str]:
     return {v: "+".join(r) + f"_v{v}" for v, r in roles.items()}
 
 
-def _ticks(lo: float, hi: float) -> list[float]:
-    return [lo, (lo + hi) / 2, hi]
+def tick_text(t: float) -> str:
+    """A tick label: four significant digits, thousands grouped, no exponent in 1e-3..1e7."""
+    if t == 0 or 1e-3 <= abs(t) < 1e7:
+        digits = max(0, 3 - int(np.floor(np.log10(abs(t))))) if t else 0
+        return f"{t:,.{digits}f}".replace(",", " ")
+    return f"{t:.3e}"
 
 
 def log_scatter(
     rec, path: str, x: np.ndarray, y: np.ndarray, xname: str, yname: str, variants: np.ndarray, picked: dict[int, str]
 ) -> None:
-    """One scatter plot: a point per variant (picked ones highlighted and labelled), a frame and
-    tick labels in data units."""
+    """One scatter plot: a point per variant (picked ones red, labelled on hover), a frame with
+    three ticks on each axis labelled in data units, and the axis titles."""
     import rerun as rr
 
     m = np.isfinite(x) & np.isfinite(y)
@@ -63,37 +77,45 @@ def log_scatter(
     xl, xh = float(np.min(x)), float(np.max(x))
     yl, yh = float(np.min(y)), float(np.max(y))
     xh, yh = (xh if xh > xl else xl + 1.0), (yh if yh > yl else yl + 1.0)
-    px = (x - xl) / (xh - xl) * PLOT
-    py = (y - yl) / (yh - yl) * PLOT
+
+    def px(v):
+        return (np.asarray(v) - xl) / (xh - xl) * PLOT_W
+
+    def py(v):  # rerun's 2D y points down: larger values drawn higher
+        return -(np.asarray(v) - yl) / (yh - yl) * PLOT_H
+
     hot = np.array([int(v) in picked for v in variants])
-    colors = np.where(hot[:, None], [[230, 40, 40]], [[70, 130, 200]])
+    colors = np.where(hot[:, None], [PICKED], [POINT])
     labels = [picked.get(int(v), f"variant {int(v)}") for v in variants]
     rec.log(
         f"{path}/points",
         rr.Points2D(
-            np.column_stack([px, py]), colors=colors, labels=labels, radii=np.where(hot, 1.6, 0.8), show_labels=False
+            np.column_stack([px(x), py(y)]),
+            colors=colors,
+            labels=labels,
+            radii=np.where(hot, rr.Radius.ui_points(5.0), rr.Radius.ui_points(3.0)),
+            show_labels=False,
         ),
         static=True,
     )
-    rec.log(
-        f"{path}/frame",
-        rr.LineStrips2D([[[0, 0], [PLOT, 0], [PLOT, PLOT], [0, PLOT], [0, 0]]], colors=[(120, 120, 120)]),
-        static=True,
-    )
-    tick_pos, tick_txt = [], []
-    for t in _ticks(xl, xh):
-        tick_pos.append([(t - xl) / (xh - xl) * PLOT, -6.0])
-        tick_txt.append(f"{t:.4g}")
-    for t in _ticks(yl, yh):
-        tick_pos.append([-12.0, (t - yl) / (yh - yl) * PLOT])
-        tick_txt.append(f"{t:.4g}")
-    tick_pos += [[PLOT / 2, -14.0], [-12.0, PLOT + 8.0]]
-    tick_txt += [xname, yname]
+    ticks_x, ticks_y = np.linspace(xl, xh, 3), np.linspace(yl, yh, 3)
+    frame = [[[0, 0], [PLOT_W, 0], [PLOT_W, -PLOT_H], [0, -PLOT_H], [0, 0]]]
+    frame += [[[px(t), 0], [px(t), 2.0]] for t in ticks_x] + [[[0, py(t)], [-2.0, py(t)]] for t in ticks_y]
+    rec.log(f"{path}/frame", rr.LineStrips2D(frame, colors=[AXIS], radii=rr.Radius.ui_points(1.0)), static=True)
+    pos = [[px(t), 7.0] for t in ticks_x] + [[-12.0, py(t)] for t in ticks_y]
+    text = [tick_text(t) for t in ticks_x] + [tick_text(t) for t in ticks_y]
+    pos += [[PLOT_W / 2, 16.0], [PLOT_W * 0.15, -PLOT_H - 8.0]]
+    text += [xname, yname]
     rec.log(
         f"{path}/axes",
-        rr.Points2D(tick_pos, labels=tick_txt, radii=0.01, colors=[(200, 200, 200)], show_labels=True),
+        rr.Points2D(pos, labels=text, radii=rr.Radius.ui_points(0.1), colors=[(200, 200, 200)], show_labels=True),
         static=True,
     )
+
+
+def short_input(name: str) -> str:
+    """An input's axis title: its last dotted part (and what is taken of it)."""
+    return name.rsplit(".", 1)[-1]
 
 
 def scatter_inputs(cols: dict, manifest: dict) -> dict[str, np.ndarray]:
@@ -125,35 +147,34 @@ def log_campaign(
     picked = pick(cols, camp.nominal, k)
     inputs = scatter_inputs(cols, manifest)
     settings = settings or GeometrySettings()
-    names = [label_path(n) for n in picked.values()]
-    scatter_views = [
-        rrb.Spatial2DView(origin=f"campaign/scatter/{s}/{label_path(i)}", name=f"{s} vs {i}")
-        for s in SCATTER_STATS
+    bounds = rrb.VisualBounds2D(x_range=[-26.0, PLOT_W + 14.0], y_range=[-PLOT_H - 14.0, 22.0])
+    scatter_tabs = [
+        rrb.Grid(
+            *[
+                rrb.Spatial2DView(
+                    origin=f"campaign/scatter/{s}/{label_path(i)}", name=f"{title} vs {i}", visual_bounds=bounds
+                )
+                for s, title in SCATTER_STATS.items()
+            ],
+            grid_columns=4,
+            name=f"every variant: vs {short_input(i)}",
+        )
         for i in inputs
     ]
-    layout = rrb.Blueprint(
-        rrb.Tabs(
-            rrb.Grid(*scatter_views, name="every variant")
-            if scatter_views
-            else rrb.TextDocumentView(origin="campaign/summary", name="campaign"),
-            *[variant_views(n, settings, camp.design) for n in names],
-        ),
-        rrb.TimePanel(timeline="position"),
-    )
-    rec = Recording({}, path=path, spawn=spawn, settings=settings, design=camp.design, layout=layout)
+    rec = Recording({}, path=path, spawn=spawn, settings=settings, design=camp.design)
     import rerun as rr
 
+    names = [label_path(n) for n in picked.values()]
     rec.rec.log(
         "campaign/summary",
         rr.TextDocument(f"campaign {camp.name}: {len(cols['variant'])} variants finished; traced: " + ", ".join(names)),
         static=True,
     )
     variants = cols["variant"].astype(int)
-    for s in SCATTER_STATS:
+    for s, title in SCATTER_STATS.items():
         for i, x in inputs.items():
-            log_scatter(
-                rec.rec, f"campaign/scatter/{s}/{label_path(i)}", x, cols[s].astype(float), i, s, variants, picked
-            )
+            path = f"campaign/scatter/{s}/{label_path(i)}"
+            log_scatter(rec.rec, path, x, cols[s].astype(float), short_input(i), title, variants, picked)
     full = camp.table()
     ids = np.array(sorted(picked), dtype=int)
     for chunk in camp.chunks(full, variants=ids):
@@ -162,5 +183,11 @@ def log_campaign(
         x0, _ = job.design.run.span_range(job.design.catenary)
         r = run_batch(job.design, job.overrides, threads=threads, snapshots=rec.snapshots(x0, labels))
         rec.log_result(r, labels=labels)
+    views = [rec.views[n] for n in names if n in rec.views]
+    every = scatter_tabs or [rrb.TextDocumentView(origin="campaign/summary", name="campaign")]
+    if views:
+        rec.layout = blueprint_of(rrb.Tabs(*every, *[variant_views(v) for v in views]), views[0])
+    else:
+        rec.layout = rrb.Blueprint(rrb.Tabs(*every), collapse_panels=True)
     rec.close()
     return rec.path

@@ -3,10 +3,15 @@ of frames into 2D geometry and sends it with send_columns, so memory stays one c
 
 Per logged variant, under LABEL/wires: the contact and messenger wires (line strips), the
 droppers (segments, grey when taut, red when slack), the pantograph (head bar and frame), the
-contact point and the masts; under LABEL/droppers: the force of every dropper while the
-pantograph is within `dropper_reach` of it. Vertical positions are multiplied by `vscale`
-(written in the view's name); with a window, x is measured from the pantograph, so the view
-follows it; without one (window 0), x is the position along the line."""
+contact point, the masts and a scale (metres along the line, millimetres of height); under
+LABEL/droppers: the force of each dropper while the pantograph is within `dropper_reach_m` of
+it, named by span and position.
+
+Heights are drawn upward: rerun's 2D views have y pointing down, so a height h [m] is logged
+as y = -vscale * h (`drawn_y`), x in metres. With a window, x is measured from the
+pantograph, so the view follows it; without one (window 0), x is the position along the line.
+The vertical exaggeration `vscale` is chosen, unless given, so that the drawing has the shape
+of its panel (WIRE_ASPECT), and is written in the view's name and beside the height scale."""
 
 from __future__ import annotations
 
@@ -23,19 +28,36 @@ CW_COLOR = (240, 180, 40)
 MW_COLOR = (90, 160, 230)
 PANTO_COLOR = (60, 200, 120)
 MAST_COLOR = (120, 120, 120)
-HEAD_HALF_WIDTH_M = 2.0
+SCALE_COLOR = (200, 200, 200)
+HEAD_HALF_WIDTH_M = 1.0
 """Half the drawn head width along the track [m] (drawing only)."""
-FRAME_DROP_M = (0.35, 0.9)
+FRAME_DROP_M = (0.15, 0.35)
 """Drawn height of the frame's knee and of the roof below the head [m], before the vertical
 scale (drawing only; the masses' motion is drawn on top of these offsets)."""
+WIRE_ASPECT = 5.0
+"""Width over height of the wire drawing with the automatic vertical scale: the shape of the
+wire panel of the run layout (warpcat.viz.recording) on a 1600 x 1000 screen."""
+ABOVE_M, BELOW_M = 0.25, 0.6
+"""Drawn margins above the messenger's height at the masts and below the contact wire's
+design level (room for the pantograph frame and the length scale) [m]."""
+HEIGHT_TICK_MM = 200
+"""Spacing of the height scale's ticks [mm]."""
+NICE = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0)
+
+
+POSITION = "position_mm"
+"""The timeline of positions along the line, in millimetres (the unit is in its name)."""
 
 
 def time_columns(t: np.ndarray, x: np.ndarray) -> list:
-    """The two timelines of every logged row: `time` [s] and `position`, the pantograph's
+    """The two timelines of every logged row: `time` [s] and `position_mm`, the pantograph's
     position x [m] in whole millimetres."""
     import rerun as rr
 
-    return [rr.TimeColumn("time", duration=t), rr.TimeColumn("position", sequence=np.rint(x * 1000.0).astype(np.int64))]
+    return [
+        rr.TimeColumn("time", duration=t),
+        rr.TimeColumn(POSITION, sequence=np.rint(x * 1000.0).astype(np.int64)),
+    ]
 
 
 @dataclass
@@ -44,50 +66,165 @@ class GeometrySettings:
     """Frames per simulated second."""
     window_m: float = 150.0
     """Width of the view around the pantograph [m]; 0: the whole line."""
-    vscale: float = 50.0
-    """Vertical exaggeration of the drawn geometry."""
-    dropper_reach_m: float = 60.0
+    vscale: float | None = None
+    """Vertical exaggeration of the drawn geometry; None: chosen so the drawing fills its panel."""
+    dropper_reach_m: float = 10.0
     """Dropper forces are logged while the pantograph is within this distance [m]."""
 
     def check(self) -> None:
         for name, value, low, what in (
             ("rrd_fps", self.fps, 0.0, "frames per simulated second"),
-            ("rrd_vscale", self.vscale, 0.0, "(vertical exaggeration)"),
+            ("rrd_vscale", 1.0 if self.vscale is None else self.vscale, 0.0, "(vertical exaggeration)"),
         ):
             if not (np.isfinite(value) and value > low):
                 raise DesignError(name, value, f"must be a number > {low:g} {what}")
         if not (np.isfinite(self.window_m) and self.window_m >= 0):
             raise DesignError("rrd_window", self.window_m, "must be >= 0 m (0: the whole line)")
 
-    def view_name(self) -> str:
+
+@dataclass
+class WireFrame:
+    """Where and how big the wires are drawn: the exaggeration and the view's bounds."""
+
+    vscale: float
+    x_range: tuple[float, float]
+    """Drawn x range [m] (relative to the pantograph with a window)."""
+    heights: tuple[float, float]
+    """Lowest and highest drawn height [m] (the y range is -vscale times these, reversed)."""
+    window_m: float
+    line_m: float
+    """Length of the line [m]."""
+
+    @property
+    def y_range(self) -> tuple[float, float]:
+        return (drawn_y(self.vscale, self.heights[1]), drawn_y(self.vscale, self.heights[0]))
+
+    def title(self) -> str:
         where = f"{self.window_m:g} m around the pantograph" if self.window_m > 0 else "whole line"
-        return f"wires, vertical ×{self.vscale:g} ({where})"
+        return f"wires, heights ×{self.vscale:g} ({where})"
+
+
+def drawn_y(vscale: float, height):
+    """The y a height [m] is logged at: rerun's 2D y points down."""
+    return -vscale * np.asarray(height, dtype=np.float64) if np.ndim(height) else -vscale * float(height)
+
+
+def nice_below(value: float) -> float:
+    """The largest of NICE times a power of ten that is <= value."""
+    p = 10.0 ** np.floor(np.log10(value))
+    return max(n * p for n in NICE if n * p <= value * (1 + 1e-12))
+
+
+def wire_frame(settings: GeometrySettings, encumbrance: float, line_m: float) -> WireFrame:
+    """The drawing's frame for a line of `line_m` metres whose messenger is `encumbrance` above
+    the contact wire at the masts."""
+    if settings.window_m > 0:
+        half = settings.window_m / 2
+        x_range = (-half - 0.06 * settings.window_m, half + 0.01 * settings.window_m)
+    else:
+        x_range = (-0.06 * line_m, 1.01 * line_m)
+    heights = (-BELOW_M, encumbrance + ABOVE_M)
+    width = x_range[1] - x_range[0]
+    if settings.vscale is None:
+        vscale = nice_below(width / (WIRE_ASPECT * (heights[1] - heights[0])))
+    else:
+        vscale = float(settings.vscale)
+    return WireFrame(vscale, x_range, heights, settings.window_m, line_m)
+
+
+def dropper_names(mesh) -> list[str]:
+    """'span S dropper D' of every dropper (both counted from 1 along the line), with its
+    position [m]."""
+    mast_x = mesh.x[mesh.mast_nodes]
+    xd = mesh.x[mesh.dropper_nodes]
+    span = np.searchsorted(mast_x, xd, side="right")  # 1 in the first span
+    names = []
+    for j, (s, x) in enumerate(zip(span, xd)):
+        k = int(np.sum(span[:j] == s)) + 1
+        names.append(f"span {s} dropper {k} ({x:.1f} m)")
+    return names
+
+
+def dropper_path(name: str) -> str:
+    """Entity path part of a dropper name: span_SS/dropper_D."""
+    s, d = name.split()[1], name.split()[3]
+    return f"span_{int(s):02d}/dropper_{int(d)}"
 
 
 class WireSink(SnapshotSink):
     """Logs the snapshots of a run to a rerun RecordingStream; `labels` maps a batch variant
-    to its entity path prefix."""
+    to its entity path prefix. `dropper_max` holds the largest logged dropper force of each
+    variant (for the plot's range)."""
 
-    def __init__(self, rec, labels: dict[int, str], x0: float, settings: GeometrySettings):
-        self.rec, self.labels, self.x0, self.settings = rec, labels, x0, settings
+    def __init__(self, rec, labels: dict[int, str], x0: float, settings: GeometrySettings, frame: WireFrame):
+        self.rec, self.labels, self.x0, self.settings, self.frame = rec, labels, x0, settings, frame
         self.frames_logged = 0
         self.pending: dict[tuple[int, int], list] = {}
+        self.dropper_max: dict[int, float] = {}
 
     def start(self, mesh, dt, record_dt, statics: list[VariantStatics]) -> None:
         import rerun as rr
 
-        self.mesh, self.dt, self.record_dt = mesh, dt, record_dt  # the settings go with the geometry (warpcat view)
+        self.mesh, self.dt, self.record_dt = mesh, dt, record_dt
         self.statics = {s.variant: s for s in statics}
         self.x = mesh.x
         self.mast_x = mesh.x[mesh.mast_nodes]
         self.dropper_x = mesh.x[mesh.dropper_nodes]
+        self.dropper_names = dropper_names(mesh)
         for s in statics:
             name = self.labels[s.variant]
+            fr = self.frame  # the settings go with the geometry (warpcat view)
             self.rec.log(
                 f"{name}/wires",
-                rr.AnyValues(fps=self.settings.fps, window_m=self.settings.window_m, vscale=self.settings.vscale),
+                rr.AnyValues(fps=self.settings.fps, window_m=fr.window_m, vscale=fr.vscale, line_m=fr.line_m),
                 static=True,
             )
+            self._log_scale(name)
+            # the state at time 0 (step 2), so the view has a picture from the first instant
+            self.frames(
+                Frames(
+                    variant=s.variant,
+                    step=np.array([-1]),
+                    cw=s.u2[0::4][None, :],
+                    mw=s.u2[2::4][None, :],
+                    stages=s.y_panto[None, :],
+                )
+            )
+
+    def _log_scale(self, name: str) -> None:
+        """A length scale along the bottom and a height scale on the left, both static."""
+        import rerun as rr
+
+        fr, sc = self.frame, self.frame.vscale
+        y_ruler = drawn_y(sc, -0.45)
+        x_lo, x_hi = (-fr.window_m / 2, fr.window_m / 2) if fr.window_m > 0 else (0.0, fr.line_m)
+        step = nice_below((x_hi - x_lo) / 5)
+        ticks = np.arange(np.ceil(x_lo / step) * step, x_hi + 1e-9, step)
+        strips = [[[x_lo, y_ruler], [x_hi, y_ruler]]] + [[[t, y_ruler], [t, y_ruler + 0.6]] for t in ticks]
+        if fr.window_m > 0:
+            labels = [f"{t:+g} m" if t else "0 (pantograph)" for t in ticks]
+        else:
+            labels = [f"{t:g} m" for t in ticks]
+        x_bar = fr.x_range[0] + 0.005 * (fr.x_range[1] - fr.x_range[0])
+        x_text = x_bar + 0.03 * (fr.x_range[1] - fr.x_range[0])
+        top_mm = int(np.floor((fr.heights[1] - ABOVE_M) * 1000 / HEIGHT_TICK_MM) * HEIGHT_TICK_MM)
+        hticks = np.arange(0, top_mm + 1, HEIGHT_TICK_MM)
+        strips.append([[x_bar, drawn_y(sc, 0.0)], [x_bar, drawn_y(sc, top_mm / 1000)]])
+        strips += [[[x_bar, drawn_y(sc, h / 1000)], [x_bar + 1.0, drawn_y(sc, h / 1000)]] for h in hticks]
+        self.rec.log(
+            f"{name}/wires/scale/lines",
+            rr.LineStrips2D(strips, colors=[SCALE_COLOR], radii=rr.Radius.ui_points(0.75)),
+            static=True,
+        )
+        pos = [[t, y_ruler - 0.8] for t in ticks] + [[x_text, drawn_y(sc, h / 1000)] for h in hticks]
+        text = labels + [f"{h} mm" for h in hticks]
+        pos.append([x_text + 0.1 * (fr.x_range[1] - fr.x_range[0]), drawn_y(sc, top_mm / 1000 + 0.12)])
+        text.append(f"heights above the CW design level, ×{sc:g}")
+        self.rec.log(
+            f"{name}/wires/scale/labels",
+            rr.Points2D(pos, labels=text, colors=[SCALE_COLOR], radii=rr.Radius.ui_points(0.1), show_labels=True),
+            static=True,
+        )
 
     def _times(self, st: VariantStatics, t: np.ndarray):
         xp = self.x0 + st.speed_ms * t
@@ -98,7 +235,7 @@ class WireSink(SnapshotSink):
 
         st = self.statics[f.variant]
         name = self.labels[f.variant]
-        sc = self.settings.vscale
+        sc = self.frame.vscale
         t = (f.step + 1) * self.dt
         xp, idx = self._times(st, t)
         cw = st.y1[0::4][None, :] + f.cw
@@ -108,61 +245,63 @@ class WireSink(SnapshotSink):
         cw_strips, mw_strips, drops, drop_colors, drop_n = [], [], [], [], []
         panto, contact, masts, mast_n = [], [], [], []
         half = self.settings.window_m / 2
+        roof = drawn_y(sc, -FRAME_DROP_M[1])
+        mast_top = drawn_y(sc, self.frame.heights[1] - 0.1)
         for k in range(len(t)):
             ref = xp[k] if half > 0 else 0.0
             inside = np.abs(self.x - xp[k]) <= half if half > 0 else np.ones(len(self.x), bool)
             xs = self.x[inside] - ref
-            cw_strips.append(np.column_stack([xs, sc * cw[k, inside]]))
-            mw_strips.append(np.column_stack([xs, sc * mw[k, inside]]))
+            cw_strips.append(np.column_stack([xs, drawn_y(sc, cw[k, inside])]))
+            mw_strips.append(np.column_stack([xs, drawn_y(sc, mw[k, inside])]))
             s = f.mw[k, nodes] - f.cw[k, nodes]
             near = np.abs(self.dropper_x - xp[k]) <= half if half > 0 else np.ones(nd, bool)
             for j in np.flatnonzero(near):
                 xj = self.dropper_x[j] - ref
-                drops.append([[xj, sc * cw[k, nodes[j]]], [xj, sc * mw[k, nodes[j]]]])
+                drops.append([[xj, drawn_y(sc, cw[k, nodes[j]])], [xj, drawn_y(sc, mw[k, nodes[j]])]])
                 drop_colors.append(TAUT if st.e0[j] + s[j] > 0 else SLACK)
             drop_n.append(int(near.sum()))
-            hx, hy = xp[k] - ref, sc * f.stages[k, 0]
-            knee = sc * (f.stages[k, 1 if f.stages.shape[1] > 1 else 0] - FRAME_DROP_M[0])
-            roof = -sc * FRAME_DROP_M[1]
+            hx, hy = xp[k] - ref, drawn_y(sc, f.stages[k, 0])
+            knee = drawn_y(sc, f.stages[k, 1 if f.stages.shape[1] > 1 else 0] - FRAME_DROP_M[0])
             panto.append([[hx - HEAD_HALF_WIDTH_M, hy], [hx + HEAD_HALF_WIDTH_M, hy]])
             panto.append([[hx, hy], [hx - 1.5, knee], [hx, roof]])
             contact.append([hx, hy])
             mk = np.abs(self.mast_x - xp[k]) <= half if half > 0 else np.ones(len(self.mast_x), bool)
             for xm in self.mast_x[mk]:
-                masts.append([[xm - ref, roof], [xm - ref, sc * (np.max(mw) + 0.3)]])
+                masts.append([[xm - ref, roof], [xm - ref, mast_top]])
             mast_n.append(int(mk.sum()))
         n = len(t)
-        rr.send_columns(
+        send = rr.send_columns
+        send(
             f"{name}/wires/contact_wire",
             indexes=idx,
             columns=rr.LineStrips2D.columns(strips=cw_strips, colors=[CW_COLOR] * n),
             recording=self.rec,
         )
-        rr.send_columns(
+        send(
             f"{name}/wires/messenger_wire",
             indexes=idx,
             columns=rr.LineStrips2D.columns(strips=mw_strips, colors=[MW_COLOR] * n),
             recording=self.rec,
         )
-        rr.send_columns(
+        send(
             f"{name}/wires/droppers",
             indexes=idx,
             columns=rr.LineStrips2D.columns(strips=drops, colors=drop_colors).partition(drop_n),
             recording=self.rec,
         )
-        rr.send_columns(
+        send(
             f"{name}/wires/pantograph",
             indexes=idx,
             columns=rr.LineStrips2D.columns(strips=panto, colors=[PANTO_COLOR] * (2 * n)).partition([2] * n),
             recording=self.rec,
         )
-        rr.send_columns(
+        send(
             f"{name}/wires/contact_point",
             indexes=idx,
-            columns=rr.Points2D.columns(positions=contact, radii=[0.6] * n),
+            columns=rr.Points2D.columns(positions=contact, radii=[rr.Radius.ui_points(4.0)] * n),
             recording=self.rec,
         )
-        rr.send_columns(
+        send(
             f"{name}/wires/masts",
             indexes=idx,
             columns=rr.LineStrips2D.columns(strips=masts, colors=[MAST_COLOR] * len(masts)).partition(mast_n),
@@ -183,6 +322,8 @@ class WireSink(SnapshotSink):
             key = (d.variant, j)
             if near.any():
                 self.pending.setdefault(key, []).append((t[near], force[near, j]))
+                top = float(np.max(force[near, j]))
+                self.dropper_max[d.variant] = max(self.dropper_max.get(d.variant, 0.0), top)
             elif key in self.pending:
                 self._send_dropper(*key)
 
@@ -192,8 +333,10 @@ class WireSink(SnapshotSink):
         parts = self.pending.pop((v, j))
         t = np.concatenate([p[0] for p in parts])
         _, idx = self._times(self.statics[v], t)
+        path = f"{self.labels[v]}/droppers/{dropper_path(self.dropper_names[j])}"
+        self.rec.log(path, rr.SeriesLines(names=self.dropper_names[j]), static=True)
         rr.send_columns(
-            f"{self.labels[v]}/droppers/force_N/d{j:03d}",
+            path,
             indexes=idx,
             columns=rr.Scalars.columns(scalars=np.concatenate([p[1] for p in parts])),
             recording=self.rec,

@@ -1,32 +1,48 @@
 """rerun recordings of runs (.rrd, or a live viewer): the traces as scalars on two timelines,
-`time` [s] and `position` (the pantograph's position along the line, in mm), the wire geometry
-from the kernels' snapshots (warpcat.viz.geometry), the statistics as a text document, and
-a blueprint, so the viewer opens with the views laid out. rerun is imported only here, and
-only when a recording is asked for.
+`time` [s] and `position_mm` (the pantograph's position along the line, in mm), the wire
+geometry from the kernels' snapshots (warpcat.viz.geometry), the statistics as a table, and a
+blueprint, so the viewer opens with the views laid out and their ranges set. rerun is
+imported only here, and only when a recording is asked for.
 
 Entity paths, per logged variant LABEL:
   LABEL/force/raw, LABEL/force/filtered      contact force [N]
-  LABEL/force/en50318/{mean,max,min}_{low,high}   the EN 50318:2002 ranges over the analysis
-                                             section, where the speed is tabulated
-  LABEL/pantograph/stage_K                   pantograph stage positions [mm]
+  LABEL/force/en50318/actual_{max,min}       the EN 50318:2002 ranges of the actual maximum and
+                                             minimum over the analysis section, where the
+                                             speed is tabulated (two lines each: the range)
+  LABEL/force/analysis_section               a bar at 0 N over the analysis section
+  LABEL/pantograph/{head,frame,...}          pantograph stage positions [mm]
   LABEL/uplift_mm/mast_K                     CW displacement from step 1 at every mast [mm]
-  LABEL/droppers/force_N/dNNN                dropper forces near the pantograph [N]
+  LABEL/droppers/span_SS/dropper_D           forces of the droppers near the pantograph [N]
   LABEL/wires/...                            geometry (warpcat.viz.geometry)
-  LABEL/statistics                           the EN 50318 table (text)
+  LABEL/statistics                           the EN 50318 table (Markdown)
+  LABEL/view                                 what the blueprint of LABEL needs (warpcat view)
+
+The blueprint cannot place rerun's time cursor (rerun removed that in 0.27): the viewer opens
+at the first instant of the run, which has its wire geometry (the static state). The analysis
+section is the time selection, and Play loops over it, PLAY_MM_PER_S along the line per second.
 """
 
 from __future__ import annotations
 
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
 from warpcat.dynamics.snapshots import SnapshotRequest
 from warpcat.post import en50318 as en
-from warpcat.viz.geometry import GeometrySettings, WireSink, time_columns
+from warpcat.viz.geometry import POSITION, GeometrySettings, WireFrame, WireSink, time_columns, wire_frame
 
-RANGE_LINES = ("mean_N", "max_N", "min_N")
-"""EN 50318 quantities in newtons whose ranges are drawn on the force plot."""
+PLAY_MM_PER_S = 20_000
+"""Playback rate of the position timeline: 20 m of line per second at 1x (a 60 m span in 3 s;
+0.29 of real time at 250 km/h). rerun advances a sequence timeline `fps` steps a second."""
+LEGEND_ROOM = 0.45
+"""Share of a plot's height kept free of data at its top, where its legend goes."""
+DROPPER_HALF_WINDOW_M = 8.0
+"""Half the width of the dropper-force plot around the pantograph [m]."""
+RAW, FILTERED = (150, 150, 150), (230, 90, 30)
+EN_MAX, EN_MIN, SECTION = (220, 50, 50), (60, 120, 230), (60, 190, 90)
+PANTO_STAGES = ("head", "frame", "third stage")
 
 
 def label_path(label: str) -> str:
@@ -34,11 +50,54 @@ def label_path(label: str) -> str:
     return "".join(c if c.isalnum() or c in "_-." else "_" for c in label)
 
 
+@dataclass
+class VariantView:
+    """What the blueprint of one logged variant needs; logged at LABEL/view so that `warpcat
+    view` can lay out merged recordings. Positions in mm (the timeline's unit)."""
+
+    name: str
+    title: str
+    """The wire view's title (exaggeration and window)."""
+    wire_x: tuple[float, float]
+    wire_y: tuple[float, float]
+    span_mm: int
+    """Half the width of the plots around the cursor: one span."""
+    run_mm: tuple[int, int]
+    analysis_mm: tuple[int, int]
+    force_y: tuple[float, float]
+    dropper_y: tuple[float, float]
+    uplift_y: tuple[float, float]
+    panto_y: tuple[float, float]
+    analysis_masts: tuple[str, ...] = ()
+    """Entity names of the masts whose uplift the statistics take."""
+
+    def log(self, rec) -> None:
+        import rerun as rr
+
+        rec.log(f"{self.name}/view", rr.AnyValues(**{k: [v] for k, v in asdict(self).items()}), static=True)
+
+    @classmethod
+    def from_row(cls, row: dict) -> VariantView:
+        def one(v):  # a batch of one value
+            v = v[0]
+            return tuple(v) if isinstance(v, list) else v
+
+        return cls(**{k: one(row[k]) for k in cls.__dataclass_fields__})
+
+
+def headroom(lo: float, hi: float) -> tuple[float, float]:
+    """A y range in which data from lo to hi leave the top LEGEND_ROOM of the plot free."""
+    lo = min(lo, 0.0)
+    hi = hi if hi > lo else lo + 1.0
+    return (lo, lo + (hi - lo) / (1.0 - LEGEND_ROOM))
+
+
 class Recording:
     """One rerun recording: `path` (.rrd) and/or a viewer spawned live (`spawn`). `labels`
-    maps each logged batch variant to its name; the blueprint (default: a tab per name) is
-    sent when the recording opens. A campaign logs several batches into one recording: pass
-    their labels to snapshots() and log_result() batch by batch."""
+    maps each logged batch variant to its name. The blueprint (a tab per name, or `layout`) is
+    sent when the recording closes, once the plots' ranges are known (and, to a live viewer,
+    a first one at the start). A campaign logs several batches into one recording: pass their
+    labels to snapshots() and log_result() batch by batch."""
 
     def __init__(
         self,
@@ -54,152 +113,317 @@ class Recording:
 
         self.settings = settings or GeometrySettings()
         self.settings.check()
+        self.design = design
+        c = design.catenary if design is not None else None
+        self.frame = wire_frame(self.settings, c.encumbrance if c else 1.2, c.n_spans * c.span_length if c else 600.0)
         self.labels = {v: label_path(s) for v, s in labels.items()}
         self.path = Path(path) if path is not None else None
+        self.application_id = application_id
+        self.layout = layout
+        self.views: dict[str, VariantView] = {}
+        self.sinks: list[WireSink] = []
         self.rec = rr.RecordingStream(application_id)
         sinks = []
         if self.path is not None:
-            sinks.append(rr.FileSink(str(self.path)))
+            sinks.append(rr.FileSink(str(self._partial)))
         if spawn:
             rr.spawn(connect=False)
             sinks.append(rr.GrpcSink())
         if not sinks:
             raise ValueError("a recording needs a file or a viewer")
-        bp = layout if layout is not None else blueprint(list(self.labels.values()), self.settings, design)
-        self.rec.set_sinks(*sinks, default_blueprint=bp)
+        self.rec.set_sinks(*sinks)
+        if spawn and layout is not None:
+            rr.send_blueprint(layout, recording=self.rec)
+
+    @property
+    def _partial(self) -> Path:
+        """The file the data go to until close() writes the recording, blueprint first."""
+        return self.path.with_name(self.path.name + ".partial")
 
     def snapshots(self, x0: float, labels: dict[int, str] | None = None):
         """The SnapshotRequest that logs the geometry of the labelled variants of a batch during
         its run (pantograph start x0 [m]; default labels: the recording's)."""
         labels = self.labels if labels is None else {v: label_path(s) for v, s in labels.items()}
-        return SnapshotRequest(
-            variants=list(labels), sink=WireSink(self.rec, labels, x0, self.settings), fps=self.settings.fps
-        )
+        sink = WireSink(self.rec, labels, x0, self.settings, self.frame)
+        self.sinks.append(sink)
+        return SnapshotRequest(variants=list(labels), sink=sink, fps=self.settings.fps)
 
     def log_result(self, result, tables: dict[int, str] | None = None, labels: dict[int, str] | None = None) -> None:
         """The traces and statistics of the labelled variants of a BatchResult."""
         labels = self.labels if labels is None else {v: label_path(s) for v, s in labels.items()}
         for v, name in labels.items():
             if result.ran(v):
-                log_traces(self.rec, result, v, name, (tables or {}).get(v))
+                top = max((s.dropper_max.get(v, 0.0) for s in self.sinks if s.labels.get(v) == name), default=0.0)
+                view = log_traces(self.rec, result, v, name, (tables or {}).get(v), self.frame, top)
+                if view is not None:
+                    self.views[name] = view
 
     def close(self) -> None:
+        """Send the blueprint and write the file: the blueprint goes first, so that a viewer
+        lays the views out while the data are still loading."""
+        import rerun as rr
+        from rerun.chunk import RrdReader
+
+        if self.layout is not None:
+            bp = self.layout
+        elif self.views:
+            bp = blueprint(list(self.views.values()))
+        else:
+            bp = None
         self.rec.flush()
+        if self.path is None:
+            if bp is not None:
+                rr.send_blueprint(bp, recording=self.rec)
+            self.rec.disconnect()
+            return
+        if bp is not None:
+            rr.send_blueprint(bp, recording=self.rec)  # to a live viewer, if there is one
+        rec_id = self.rec.get_recording_id()
         self.rec.disconnect()
+        out = rr.RecordingStream(self.application_id, recording_id=rec_id, send_properties=False)
+        out.save(str(self.path), default_blueprint=bp)
+        reader = RrdReader(str(self._partial))
+        rr.send_chunks(reader.stream(store=reader.recordings()[0]), recording=out)
+        out.flush()
+        out.disconnect()
+        self._partial.unlink()
 
 
-def log_traces(rec, result, v: int, name: str, table: str | None = None) -> None:
-    """Variant v's contact force (raw, filtered, EN ranges), pantograph stages, uplift at the
-    masts and statistics, under `name`."""
+def log_traces(
+    rec, result, v: int, name: str, table: str | None = None, frame: WireFrame | None = None, dropper_top: float = 0.0
+) -> VariantView | None:
+    """Variant v's contact force (raw, filtered, EN ranges of the extremes), pantograph stages,
+    uplift at the masts and statistics, under `name`; returns what its blueprint needs."""
     import rerun as rr
 
-    run = result.design.run
+    design = result.design
+    run, cat = design.run, design.catenary
     n = result.nrec(v)
     if n == 0:
-        return
+        return None
     t_mid = (np.arange(n) + 0.5) * result.record_dt
     x_mid = result.sample_x(v)
     t_end = (np.arange(n) + 1.0) * result.record_dt  # the stages and masts are taken at the interval's end
-    x0, _ = run.span_range(result.design.catenary)
+    x0, _ = run.span_range(cat)
     x_end = x0 + result.speed_kmh[v] / 3.6 * t_end
+    a0, a1 = run.analysis_range(cat)
+    sp = result.speed_kmh[v] / 3.6
+    at_section = time_columns(np.array([(a0 - x0) / sp, (a1 - x0) / sp]), np.array([a0, a1]))
     fc = result.fc[v, :n]
     filtered = en.lowpass(fc, 1.0 / result.record_dt, run.filter_hz)
-    for part, values, color, width in (("raw", fc, (170, 170, 170), 1.0), ("filtered", filtered, (230, 90, 30), 2.0)):
+    for part, values, color, width, label in (
+        ("raw", fc, RAW, 1.0, "raw"),
+        ("filtered", filtered, FILTERED, 2.0, f"filtered {run.filter_hz:g} Hz"),
+    ):
         path = f"{name}/force/{part}"
-        rec.log(path, rr.SeriesLines(names=f"{part} [N]", colors=[color], widths=[width]), static=True)
+        rec.log(path, rr.SeriesLines(names=label, colors=[color], widths=[width]), static=True)
         rr.send_columns(
             path, indexes=time_columns(t_mid, x_mid), columns=rr.Scalars.columns(scalars=values), recording=rec
         )
     speed = en.tabulated_speed(float(result.speed_kmh[v]))
+    limits = []
     if speed is not None:
-        a0, a1 = run.analysis_range(result.design.catenary)
-        sp = result.speed_kmh[v] / 3.6
-        t_lines = np.array([(a0 - x0) / sp, (a1 - x0) / sp])
-        for key in RANGE_LINES:
+        for key, color, what in (("max_N", EN_MAX, "max"), ("min_N", EN_MIN, "min")):
             low, high = en.RANGES_2002[speed][key]
-            for side, value in (("low", low), ("high", high)):
-                path = f"{name}/force/en50318/{key.removesuffix('_N')}_{side}"
-                rec.log(
-                    path,
-                    rr.SeriesLines(
-                        names=f"EN {key.removesuffix('_N')} {side} {value:g} N", colors=[(90, 90, 200)], widths=[1.0]
-                    ),
-                    static=True,
-                )
-                rr.send_columns(
-                    path,
-                    indexes=time_columns(t_lines, np.array([a0, a1])),
-                    columns=rr.Scalars.columns(scalars=[float(value)] * 2),
-                    recording=rec,
-                )
-    for k in range(result.panto.shape[2]):
+            limits += [low, high]
+            path = f"{name}/force/en50318/actual_{what}"
+            label = f"EN actual {what} {low:g}–{high:g} N"
+            rec.log(path, rr.SeriesLines(names=[label, label], colors=[color, color], widths=[1.5, 1.5]), static=True)
+            rr.send_columns(
+                path,
+                indexes=at_section,
+                columns=rr.Scalars.columns(scalars=np.array([[low, high], [low, high]], dtype=np.float64)),
+                recording=rec,
+            )
+    path = f"{name}/force/analysis_section"
+    rec.log(
+        path, rr.SeriesLines(names=f"analysis section {a0:g}–{a1:g} m", colors=[SECTION], widths=[5.0]), static=True
+    )
+    rr.send_columns(path, indexes=at_section, columns=rr.Scalars.columns(scalars=[0.0, 0.0]), recording=rec)
+    panto_mm = 1000.0 * result.panto[v, :n].astype(np.float64)
+    for k in range(panto_mm.shape[1]):
+        path = f"{name}/pantograph/{PANTO_STAGES[k] if k < len(PANTO_STAGES) else f'stage_{k}'}".replace(" ", "_")
+        rec.log(path, rr.SeriesLines(names=PANTO_STAGES[k] if k < len(PANTO_STAGES) else f"stage {k}"), static=True)
         rr.send_columns(
-            f"{name}/pantograph/stage_{k}",
-            indexes=time_columns(t_end, x_end),
-            columns=rr.Scalars.columns(scalars=1000.0 * result.panto[v, :n, k].astype(np.float64)),
-            recording=rec,
+            path, indexes=time_columns(t_end, x_end), columns=rr.Scalars.columns(scalars=panto_mm[:, k]), recording=rec
         )
-    for k in range(result.mast.shape[2]):
+    mast_x = result.mesh.x[result.mesh.mast_nodes]
+    inside = set(int(m) for m in en.analysis_masts(result.mesh, design))
+    uplift_mm = 1000.0 * result.mast[v, :n].astype(np.float64)
+    analysis_masts = []
+    for k in range(uplift_mm.shape[1]):
+        m = int(result.masts[k])
+        path = f"{name}/uplift_mm/mast_{m:02d}"
+        rec.log(path, rr.SeriesLines(names=f"mast at {mast_x[m]:g} m"), static=True)
         rr.send_columns(
-            f"{name}/uplift_mm/mast_{result.masts[k]:02d}",
-            indexes=time_columns(t_end, x_end),
-            columns=rr.Scalars.columns(scalars=1000.0 * result.mast[v, :n, k].astype(np.float64)),
-            recording=rec,
+            path, indexes=time_columns(t_end, x_end), columns=rr.Scalars.columns(scalars=uplift_mm[:, k]), recording=rec
         )
+        if m in inside:
+            analysis_masts.append(f"mast_{m:02d}")
     if table is None:
-        a0, a1 = run.analysis_range(result.design.catenary)
         if x_mid[-1] < a1:
             table = (
                 f"no statistics: the run stopped at x = {x_mid[-1]:.1f} m, before the end of the analysis "
                 f"section ({a0:g}..{a1:g} m)"
             )
         else:
-            table = en.format_table(float(result.speed_kmh[v]), en.run_statistics(result, v))
-    rec.log(f"{name}/statistics", rr.TextDocument(f"```\n{table}\n```", media_type=rr.MediaType.MARKDOWN), static=True)
-
-
-def wire_view(name: str, settings: GeometrySettings, design=None):
-    """The 2D view of a variant's wires, bounded to its window (or the line) and the wires'
-    exaggerated heights."""
-    import rerun.blueprint as rrb
-
-    sc = settings.vscale
-    if settings.window_m > 0:
-        x_range = [-settings.window_m / 2, settings.window_m / 2]
-    else:
-        length = design.catenary.n_spans * design.catenary.span_length if design is not None else 600.0
-        x_range = [0.0, length]
-    system = design.catenary.encumbrance if design is not None else 1.2
-    return rrb.Spatial2DView(
-        origin=f"{name}/wires",
-        name=f"{name}: {settings.view_name()}",
-        visual_bounds=rrb.VisualBounds2D(x_range=x_range, y_range=[-sc * 1.0, sc * (system + 0.4)]),
+            table = en.markdown_table(float(result.speed_kmh[v]), en.run_statistics(result, v))
+    rec.log(f"{name}/statistics", rr.TextDocument(table, media_type=rr.MediaType.MARKDOWN), static=True)
+    frame = frame or wire_frame(GeometrySettings(), cat.encumbrance, cat.n_spans * cat.span_length)
+    in_masts = [k for k in range(uplift_mm.shape[1]) if int(result.masts[k]) in inside] or list(
+        range(uplift_mm.shape[1])
     )
-
-
-def variant_views(name: str, settings: GeometrySettings, design=None):
-    """The views of one variant: wires on top, force and pantograph, uplift, droppers and
-    statistics below."""
-    import rerun.blueprint as rrb
-
-    force = rrb.TimeSeriesView(origin=f"{name}/force", name="contact force [N]")
-    panto = rrb.TimeSeriesView(origin=f"{name}/pantograph", name="pantograph stages [mm]")
-    uplift = rrb.TimeSeriesView(origin=f"{name}/uplift_mm", name="CW uplift at the masts [mm]")
-    drops = rrb.TimeSeriesView(origin=f"{name}/droppers", name="dropper forces near the pantograph [N]")
-    stats = rrb.TextDocumentView(origin=f"{name}/statistics", name="EN 50318 statistics")
-    return rrb.Vertical(
-        wire_view(name, settings, design),
-        rrb.Horizontal(force, panto, column_shares=[2, 1]),
-        rrb.Horizontal(uplift, drops, stats),
-        row_shares=[3, 2, 2],
+    view = VariantView(
         name=name,
+        title=frame.title(),
+        wire_x=tuple(frame.x_range),
+        wire_y=tuple(frame.y_range),
+        span_mm=int(round(1000 * cat.span_length)),
+        run_mm=(int(round(1000 * x0)), int(round(1000 * x_end[-1]))),
+        analysis_mm=(int(round(1000 * a0)), int(round(1000 * a1))),
+        force_y=headroom(float(min(np.min(fc), 0.0)), float(max(np.max(fc), *limits, 0.0))),
+        dropper_y=headroom(0.0, dropper_top),
+        uplift_y=headroom(float(np.min(uplift_mm[:, in_masts])), float(np.max(uplift_mm[:, in_masts]))),
+        panto_y=headroom(float(np.min(panto_mm)), float(np.max(panto_mm))),
+        analysis_masts=tuple(analysis_masts),
+    )
+    view.log(rec)
+    return view
+
+
+def cursor_window(half_mm: int):
+    """A plot's x axis from half_mm before the time cursor to half_mm after it."""
+    import rerun.blueprint as rrb
+
+    return rrb.TimeAxis(
+        view_range=rrb.TimeRange(
+            start=rrb.TimeRangeBoundary.cursor_relative(seq=-half_mm),
+            end=rrb.TimeRangeBoundary.cursor_relative(seq=half_mm),
+        )
     )
 
 
-def blueprint(names: list[str], settings: GeometrySettings, design=None):
-    """One tab per variant, the time panel on the position timeline."""
+def _plot(origin: str, name: str, x_axis, y: tuple[float, float], contents=None, legend: bool = True):
     import rerun.blueprint as rrb
 
-    views = [variant_views(n, settings, design) for n in names]
-    layout = views[0] if len(views) == 1 else rrb.Tabs(*views)
-    return rrb.Blueprint(layout, rrb.TimePanel(timeline="position"), collapse_panels=False)
+    return rrb.TimeSeriesView(
+        origin=origin,
+        contents=contents if contents is not None else "$origin/**",
+        name=name,
+        axis_x=x_axis,
+        axis_y=rrb.ScalarAxis(range=list(y), zoom_lock=False),
+        plot_legend=rrb.PlotLegend(corner="RightTop", visible=legend),
+    )
+
+
+def wire_view(view: VariantView):
+    """The 2D view of a variant's wires, bounded to the drawing."""
+    import rerun.blueprint as rrb
+
+    return rrb.Spatial2DView(
+        origin=f"{view.name}/wires",
+        name=f"{view.name}: {view.title}",
+        visual_bounds=rrb.VisualBounds2D(x_range=list(view.wire_x), y_range=list(view.wire_y)),
+    )
+
+
+def force_near(view: VariantView, contents=None, name: str | None = None):
+    """The contact force within a span either side of the pantograph."""
+    v = view.name
+    return _plot(
+        f"{v}/force",
+        name or "contact force [N] ± one span of the pantograph; x: position [mm]",
+        cursor_window(view.span_mm),
+        view.force_y,
+        contents if contents is not None else ["+ $origin/**", "- $origin/analysis_section"],
+    )
+
+
+def force_overview(view: VariantView):
+    """The filtered force over the whole run, the analysis section marked."""
+    import rerun.blueprint as rrb
+
+    v = view.name
+    a0, a1 = view.analysis_mm
+    axis = rrb.TimeAxis(
+        view_range=rrb.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seq=view.run_mm[0]),
+            end=rrb.TimeRangeBoundary.absolute(seq=view.run_mm[1]),
+        )
+    )
+    return _plot(
+        f"{v}/force",
+        f"filtered force [N], whole run; green bar: analysis section {a0 / 1000:g}–{a1 / 1000:g} m",
+        axis,
+        (view.force_y[0], view.force_y[0] + (view.force_y[1] - view.force_y[0]) * (1 - LEGEND_ROOM)),
+        ["$origin/filtered", "$origin/analysis_section", "$origin/en50318/**"],
+        legend=False,
+    )
+
+
+def variant_views(view: VariantView):
+    """The views of one variant: wires on top; the force near the pantograph and over the whole
+    run; the statistics, the nearest droppers' forces, and the uplift and pantograph below."""
+    import rerun.blueprint as rrb
+
+    v = view.name
+    stats = rrb.TextDocumentView(origin=f"{v}/statistics", name="EN 50318 statistics (analysis section)")
+    drops = _plot(
+        f"{v}/droppers",
+        "forces of the droppers nearest the pantograph [N]",
+        cursor_window(int(1000 * DROPPER_HALF_WINDOW_M)),
+        view.dropper_y,
+    )
+    masts = [f"$origin/{m}" for m in view.analysis_masts] or None
+    uplift = _plot(
+        f"{v}/uplift_mm",
+        "CW uplift at the analysis section's masts [mm]",
+        cursor_window(view.span_mm),
+        view.uplift_y,
+        masts,
+    )
+    panto = _plot(f"{v}/pantograph", "pantograph stages [mm]", cursor_window(view.span_mm), view.panto_y)
+    return rrb.Vertical(
+        wire_view(view),
+        rrb.Horizontal(force_near(view), force_overview(view), column_shares=[3, 2]),
+        rrb.Horizontal(stats, drops, rrb.Tabs(uplift, panto), column_shares=[2, 2, 2]),
+        row_shares=[3.6, 3, 3.4],
+        name=v,
+    )
+
+
+def time_panel(view: VariantView):
+    """The time panel on the position timeline: paused at the start, the analysis section
+    selected and looped by Play at PLAY_MM_PER_S."""
+    import rerun.blueprint as rrb
+
+    return rrb.TimePanel(
+        timeline=POSITION,
+        fps=float(PLAY_MM_PER_S),
+        play_state="paused",
+        loop_mode="selection",
+        time_selection=rrb.components.AbsoluteTimeRange(*view.analysis_mm),
+        state="collapsed",
+    )
+
+
+def blueprint_of(layout, first: VariantView):
+    """A Blueprint: `layout` in the viewport, side panels collapsed, the time panel set."""
+    import rerun.blueprint as rrb
+
+    return rrb.Blueprint(
+        layout,
+        time_panel(first),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        auto_layout=False,
+        auto_views=False,
+    )
+
+
+def blueprint(views: list[VariantView]):
+    """One tab per variant."""
+    import rerun.blueprint as rrb
+
+    tabs = [variant_views(w) for w in views]
+    return blueprint_of(tabs[0] if len(tabs) == 1 else rrb.Tabs(*tabs), views[0])

@@ -1,50 +1,87 @@
 """`warpcat view`: open recordings in the rerun viewer; several recordings (or chosen variants
 of them) are merged into one, each under its own name, with a blueprint that compares them on
-the `position` timeline: the filtered contact forces on one plot, the wire views side by side,
-and each variant's own tab."""
+the `position_mm` timeline: the wire views side by side, the filtered contact forces on one
+plot near the pantograph and one over the whole run, the heads, and each variant's own tab."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from warpcat.errors import DesignError
-from warpcat.viz.geometry import GeometrySettings
-from warpcat.viz.recording import label_path, variant_views, wire_view
+from warpcat.viz.recording import (
+    LEGEND_ROOM,
+    VariantView,
+    blueprint_of,
+    cursor_window,
+    label_path,
+    variant_views,
+    wire_view,
+)
 
 
-def _variants(chunks) -> dict[str, GeometrySettings]:
+def _variants(chunks) -> dict[str, VariantView]:
     """Variant labels of a warpcat recording's chunks (the entities with a force trace), with
-    the geometry settings they were logged with (defaults when no geometry was logged)."""
-    found: dict[str, GeometrySettings] = {}
+    what their blueprint needs (LABEL/view)."""
+    found: dict[str, VariantView] = {}
     for c in chunks:
         parts = c.entity_path.strip("/").split("/")
-        if len(parts) >= 3 and parts[1] == "force" and parts[2] == "raw":
-            found.setdefault(parts[0], GeometrySettings())
-        if len(parts) == 2 and parts[1] == "wires":
-            row = c.to_record_batch().to_pylist()[0]
-            if "vscale" in row:
-                found[parts[0]] = GeometrySettings(
-                    fps=row["fps"][0], window_m=row["window_m"][0], vscale=row["vscale"][0]
-                )
+        if len(parts) == 2 and parts[1] == "view":
+            found[parts[0]] = VariantView.from_row(c.to_record_batch().to_pylist()[0])
     return found
 
 
-def compare_blueprint(names: list[str], settings: dict[str, GeometrySettings]):
-    """The comparison tab first (forces overlaid, wires side by side), then one tab per variant."""
+COMPARE_COLORS = ((230, 90, 30), (40, 120, 220), (40, 170, 90), (170, 60, 200), (200, 170, 20))
+"""The filtered force's colour of each compared variant, in order."""
+
+
+def compare_blueprint(views: list[VariantView]):
+    """The comparison tab first (the wire views, the filtered forces overlaid near the
+    pantograph and over the whole run, a colour each), then one tab per variant."""
+    import rerun as rr
     import rerun.blueprint as rrb
 
-    force = rrb.TimeSeriesView(
-        origin="/", contents=[f"/{n}/force/filtered" for n in names], name="filtered contact force [N]"
+    first = views[0]
+    span = max(v.span_mm for v in views)
+    colors = {v.name: COMPARE_COLORS[k % len(COMPARE_COLORS)] for k, v in enumerate(views)}
+    series = {
+        f"/{v.name}/force/filtered": rr.SeriesLines(names=v.name, colors=[colors[v.name]], widths=[2.0]).visualizer()
+        for v in views
+    }
+    lo = min(v.force_y[0] for v in views)
+    hi = max(v.force_y[1] for v in views)
+    near = rrb.TimeSeriesView(
+        origin="/",
+        contents=[f"/{v.name}/force/filtered" for v in views],
+        name="filtered contact force [N] ± one span of the pantograph; x: position [mm]",
+        axis_x=cursor_window(span),
+        axis_y=rrb.ScalarAxis(range=[lo, hi]),
+        plot_legend=rrb.PlotLegend(corner="RightTop"),
+        overrides=series,
     )
-    panto = rrb.TimeSeriesView(
-        origin="/", contents=[f"/{n}/pantograph/stage_0" for n in names], name="pantograph head [mm]"
+    whole = rrb.TimeSeriesView(
+        origin="/",
+        contents=[f"/{v.name}/force/filtered" for v in views] + [f"/{first.name}/force/analysis_section"],
+        name=f"filtered force [N], whole run; green bar: analysis section of {first.name}",
+        axis_x=rrb.TimeAxis(
+            view_range=rrb.TimeRange(
+                start=rrb.TimeRangeBoundary.absolute(seq=min(v.run_mm[0] for v in views)),
+                end=rrb.TimeRangeBoundary.absolute(seq=max(v.run_mm[1] for v in views)),
+            )
+        ),
+        axis_y=rrb.ScalarAxis(range=[lo, lo + (hi - lo) * (1 - LEGEND_ROOM)]),
+        plot_legend=rrb.PlotLegend(visible=False),
+        overrides=series,
     )
-    wires = rrb.Horizontal(*[wire_view(n, settings[n]) for n in names])
-    compare = rrb.Vertical(wires, force, panto, row_shares=[2, 2, 1], name="compare")
-    tabs = [compare] + [variant_views(n, settings[n]) for n in names]
-    return rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(timeline="position"))
+    forces = rrb.Horizontal(near, whole, column_shares=[3, 2])
+    if len(views) <= 2:  # each wire view the full width, as in a run's own tab
+        compare = rrb.Vertical(*[wire_view(v) for v in views], forces, name="compare")
+    else:
+        compare = rrb.Vertical(rrb.Grid(*[wire_view(v) for v in views], grid_columns=2), forces, name="compare")
+    tabs = [compare] + [variant_views(v) for v in views]
+    return blueprint_of(rrb.Tabs(*tabs), first)
 
 
 def merge(files: list[str | Path], out: str | Path, variants: list[str] | None = None) -> list[str]:
@@ -60,7 +97,7 @@ def merge(files: list[str | Path], out: str | Path, variants: list[str] | None =
     prefixes = _prefixes(files)
     chunks = {f: RrdReader(str(f)).stream().to_chunks() for f in files}  # each file read once
     found = {f: _variants(chunks[f]) for f in files}
-    chosen: dict[str, tuple[Path, str, GeometrySettings]] = {}
+    chosen: dict[str, tuple[Path, str, VariantView]] = {}
     for f, pre in zip(files, prefixes):
         for label, st in found[f].items():
             name = f"{pre}_{label}" if pre else label
@@ -74,12 +111,16 @@ def merge(files: list[str | Path], out: str | Path, variants: list[str] | None =
         )
     names = list(chosen)
     rec = rr.RecordingStream("warpcat")
-    rec.save(str(out), default_blueprint=compare_blueprint(names, {n: chosen[n][2] for n in names}))
+    views = [replace(chosen[n][2], name=n) for n in names]
+    rec.save(str(out), default_blueprint=compare_blueprint(views))
     for name, (f, label, _) in chosen.items():
         for c in chunks[f]:
             parts = c.entity_path.strip("/").split("/")
             if parts[0] == label:
-                rr.send_chunks(c.with_entity_path("/" + "/".join([name] + parts[1:])), recording=rec)
+                if parts[1:] != ["view"]:
+                    rr.send_chunks(c.with_entity_path("/" + "/".join([name] + parts[1:])), recording=rec)
+    for v in views:
+        v.log(rec)
     rec.flush()
     rec.disconnect()
     return names
