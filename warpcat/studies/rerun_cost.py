@@ -13,7 +13,7 @@ from warpcat.design.presets import preset
 from warpcat.dynamics.batch import run_batch
 from warpcat.publish.results import fmt, renders
 from warpcat.publish.tables import markdown_table
-from warpcat.viz.geometry import GeometrySettings
+from warpcat.viz.geometry import GeometrySettings, wire_frame
 from warpcat.viz.recording import Recording
 
 CASES = (
@@ -67,7 +67,7 @@ def measure(design=None, repeats: int = 3, log=print) -> dict:
         "design": "en50318-2002",
         "speed_kmh": 250.0,
         "fps": GeometrySettings().fps,
-        "vscale": GeometrySettings().vscale,
+        "vscale": wire_frame(GeometrySettings(), design.catenary.encumbrance, design.catenary.span_length).vscale,
         "repeats": repeats,
         "rows": rows,
     }

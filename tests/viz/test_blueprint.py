@@ -1,0 +1,238 @@
+"""The recordings as a user first sees them, read back from the files: the blueprint's time
+panel and the views' ranges, the legends' room above the data, and the geometry drawn upward
+(rerun's 2D y points down, so a height h is logged at -vscale h)."""
+
+import collections
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+from warpcat.cli.main import main
+
+rr = pytest.importorskip("rerun")
+from rerun.chunk import RrdReader  # noqa: E402
+
+from warpcat.viz.recording import LEGEND_ROOM, PLAY_MM_PER_S  # noqa: E402
+
+FAST = ["--elements", "4", "--dt", "1e-3"]
+SPAN_MM, RUN_MM, ANALYSIS_MM = 60_000, (30_000, 570_000), (240_000, 360_000)
+"""The reference line: 60 m spans, the run from 30 to 570 m, the analysis section 240-360 m."""
+
+
+def _boundary(u: pa.UnionArray) -> tuple[str, int | None]:
+    names = {code: u.type[i].name for i, code in enumerate(u.type.type_codes)}
+    return names[u.type_codes[0].as_py()], u.to_pylist()[0]
+
+
+def blueprint(path) -> tuple[dict, dict]:
+    """(views, time panel): view id -> {name, class, origin, x (view range boundaries), y (scalar
+    axis range), bounds (2D), legend, contents}, and the time panel's fields."""
+    reader = RrdReader(str(path))
+    assert len(reader.blueprints()) == 1
+    parts: dict[str, dict] = collections.defaultdict(dict)
+    for c in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        rb = c.to_record_batch()
+        for n in rb.schema.names:
+            if ":" not in n or n.startswith("rerun.controls"):
+                continue
+            if n == "TimeAxis:view_range":
+                s = rb.column(n).values
+                parts[c.entity_path][n] = (_boundary(s.field("start")), _boundary(s.field("end")))
+            else:
+                parts[c.entity_path][n] = rb.column(n).to_pylist()[0]
+    views = {}
+    for ent, d in list(parts.items()):
+        if "ViewBlueprint:display_name" in d:
+            views[ent] = {
+                "name": d["ViewBlueprint:display_name"][0],
+                "class": d["ViewBlueprint:class_identifier"][0],
+                "origin": d["ViewBlueprint:space_origin"][0],
+                "x": parts.get(ent + "/TimeAxis", {}).get("TimeAxis:view_range"),
+                "y": (parts.get(ent + "/ScalarAxis", {}).get("ScalarAxis:range") or [None])[0],
+                "bounds": (parts.get(ent + "/VisualBounds2D", {}).get("VisualBounds2D:range") or [None])[0],
+                "legend": (parts.get(ent + "/PlotLegend", {}).get("PlotLegend:visible") or [None])[0],
+                "contents": parts.get(ent + "/ViewContents", {}).get("ViewContents:query", ["$origin/**"]),
+            }
+    panel = {k.split(":")[1]: v[0] for k, v in parts["/time_panel"].items()}
+    return views, panel
+
+
+def entities(path) -> dict[str, list]:
+    reader = RrdReader(str(path))
+    out = collections.defaultdict(list)
+    for c in reader.stream(store=reader.recordings()[0]).to_chunks():
+        out[c.entity_path].append(c)
+    return out
+
+
+def rows(chunks, suffix: str):
+    """(position [mm] or None, value) of the column ending in `suffix`, by position."""
+    out = []
+    for c in chunks:
+        rb = c.to_record_batch()
+        name = next((n for n in rb.schema.names if n.endswith(suffix)), None)
+        if name is None:
+            continue
+        x = rb.column("position_mm").to_pylist() if "position_mm" in rb.schema.names else [None] * rb.num_rows
+        out += list(zip(x, rb.column(name).to_pylist()))
+    return sorted(out, key=lambda r: (r[0] is not None, r[0] or 0))
+
+
+def named(views: dict, name: str) -> dict:
+    """The (first) view of that name: a comparison shows a run's wires in two tabs."""
+    found = [v for v in views.values() if v["name"] == name]
+    assert found, name
+    return found[0]
+
+
+def shown(view: dict, entity: str) -> bool:
+    """Whether the view's contents query takes the entity (rules: [+|-] $origin/path[/**])."""
+    take = False
+    for rule in view["contents"]:
+        sign, _, pattern = rule.rpartition(" ")
+        pattern = pattern.replace("$origin", "/" + view["origin"].strip("/")).replace("//", "/")
+        hit = entity.startswith(pattern[:-2]) if pattern.endswith("/**") else entity == pattern
+        if hit:
+            take = sign != "-"
+    return take
+
+
+def scalars(chunks) -> np.ndarray:
+    return np.array([v for _, row in rows(chunks, ":scalars") for v in row], dtype=float)
+
+
+def check_time_panel(panel: dict) -> None:
+    assert panel["timeline"] == "position_mm"
+    assert panel["fps"] == PLAY_MM_PER_S  # Play moves 20 m of line a second
+    assert panel["play_state"] == 1 and panel["loop_mode"] == 2  # paused; Play loops the selection
+    assert (panel["time_selection"]["min"], panel["time_selection"]["max"]) == ANALYSIS_MM
+
+
+def check_upward(ents: dict, label: str, vscale: float = 15.0) -> None:
+    """At every frame: the messenger above the contact wire at every node, each dropper from
+    the messenger down to the contact wire, the pantograph's head under the contact wire (or
+    into it by at most 10 mm, the contact's penetration) and its frame below the head."""
+    cw = rows(ents[f"/{label}/wires/contact_wire"], ":strips")
+    mw = rows(ents[f"/{label}/wires/messenger_wire"], ":strips")
+    drops = rows(ents[f"/{label}/wires/droppers"], ":strips")
+    panto = rows(ents[f"/{label}/wires/pantograph"], ":strips")
+    assert len(cw) == len(mw) == len(drops) == len(panto) > 1
+    for (x, c), (_, m), (_, d), (_, p) in zip(cw, mw, drops, panto):
+        c, m = np.array(c[0]), np.array(m[0])
+        assert np.all(m[:, 1] < c[:, 1])  # drawn y down: the messenger is higher at every node
+        for seg in d:
+            (x0, y_cw), (x1, y_mw) = seg
+            assert x0 == x1 and y_mw < y_cw  # each dropper hangs from the messenger down to the CW
+        head, frame = np.array(p[0]), np.array(p[1])
+        assert frame[-1][1] > head[0][1]  # the roof below the head
+        wire = np.interp(head[:, 0].mean(), c[:, 0], c[:, 1])
+        assert head[0][1] >= wire - vscale * 0.010
+
+
+def check_plots(views: dict, ents: dict, label: str) -> None:
+    """Each plot's x range (a span around the cursor, or the whole run), and its legend's room:
+    the data stay below the top LEGEND_ROOM of a plot that shows a legend."""
+    plots = {v["name"]: v for v in views.values() if v["class"] == "TimeSeries" and v["origin"].startswith(label)}
+    near = {n: v for n, v in plots.items() if v["x"][0][0] == "CursorRelative"}
+    whole = {n: v for n, v in plots.items() if v["x"][0][0] == "Absolute"}
+    assert len(near) == 4 and len(whole) == 1, plots
+    for n, v in near.items():
+        half = -v["x"][0][1]
+        assert v["x"] == (("CursorRelative", -half), ("CursorRelative", half)), n
+        assert half == (SPAN_MM if "dropper" not in n else 8_000), n
+    ((_, w),) = whole.items()
+    assert w["x"][0][1] == RUN_MM[0] and w["x"][1][1] >= 0.99 * RUN_MM[1]
+    assert w["legend"] is False
+    for n, v in near.items():
+        lo, hi = v["y"]
+        data = np.concatenate([scalars(cs) for e, cs in ents.items() if shown(v, e)])
+        assert data.size and lo <= data.min() and data.max() <= lo + (hi - lo) * (1 - LEGEND_ROOM) + 1e-9, n
+
+
+@pytest.fixture(scope="module")
+def run_rrd(tmp_path_factory):
+    path = tmp_path_factory.mktemp("bp") / "run.rrd"
+    assert main(["run", "--speed", "250", "--rrd", str(path)] + FAST) == 0
+    return path
+
+
+def test_run_opens_on_the_wires_with_the_ranges_set(run_rrd):
+    views, panel = blueprint(run_rrd)
+    check_time_panel(panel)
+    ents = entities(run_rrd)
+    # the viewer opens at the first instant of the position timeline: it has the wires
+    first = min(
+        min(c.to_record_batch().column("position_mm").to_pylist())
+        for cs in ents.values()
+        for c in cs
+        if not c.is_static and "position_mm" in c.timeline_names
+    )
+    assert rows(ents["/250_kmh/wires/contact_wire"], ":strips")[0][0] == first == RUN_MM[0]
+    wires = named(views, "250_kmh: wires, heights ×15 (150 m around the pantograph)")
+    assert wires["class"] == "2D" and wires["origin"] == "250_kmh/wires"
+    check_upward(ents, "250_kmh")
+    # the bounds hold the drawing: 150 m window, the messenger's top and the scale's labels
+    b = wires["bounds"]
+    assert b["x_range"][0] < -75 and b["x_range"][1] > 75
+    ys = [y for _, strips in rows(ents["/250_kmh/wires/messenger_wire"], ":strips") for y in np.array(strips[0])[:, 1]]
+    assert b["y_range"][0] < min(ys) and b["y_range"][1] > 0.45 * 15
+    # the height scale: 0 mm at the CW's design level, 1200 mm at the messenger's height
+    labels = dict(
+        zip(
+            rows(ents["/250_kmh/wires/scale/labels"], ":labels")[0][1],
+            [tuple(p) for p in rows(ents["/250_kmh/wires/scale/labels"], ":positions")[0][1]],
+        )
+    )
+    assert labels["0 mm"][1] == 0 and labels["1200 mm"][1] == pytest.approx(-15 * 1.2)
+    check_plots(views, ents, "250_kmh")
+    stats = named(views, "EN 50318 statistics (analysis section)")
+    assert stats["class"] == "TextDocument"
+    text = rows(ents["/250_kmh/statistics"], ":text")[0][1][0]
+    assert text.count("\n| ") == 9  # a header and the eight quantities, one row each
+
+
+def test_comparison_opens_on_both_runs(run_rrd, tmp_path):
+    other = tmp_path / "fast.rrd"
+    assert main(["run", "--speed", "300", "--rrd", str(other)] + FAST) == 0
+    merged = tmp_path / "m.rrd"
+    assert main(["view", str(run_rrd), str(other), "--out", str(merged), "--no-viewer"]) == 0
+    views, panel = blueprint(merged)
+    check_time_panel(panel)
+    ents = entities(merged)
+    for label in ("run_250_kmh", "fast_300_kmh"):
+        assert named(views, f"{label}: wires, heights ×15 (150 m around the pantograph)")["origin"] == f"{label}/wires"
+        check_upward(ents, label)
+        check_plots(views, ents, label)  # each run's own tab
+    near = named(views, "filtered contact force [N] ± one span of the pantograph; x: position [mm]")
+    assert near["x"] == (("CursorRelative", -SPAN_MM), ("CursorRelative", SPAN_MM))
+    data = np.concatenate([scalars(ents[f"/{lb}/force/filtered"]) for lb in ("run_250_kmh", "fast_300_kmh")])
+    lo, hi = near["y"]
+    assert lo <= data.min() and data.max() <= lo + (hi - lo) * (1 - LEGEND_ROOM)
+
+
+def test_campaign_scatters_and_worst_variants_upward(tmp_path):
+    from test_sweep import write
+
+    path = write(tmp_path, chunk=5, extra="nominal = true")
+    out = tmp_path / "c"
+    assert main(["sweep", str(path), "--out", str(out), "--quiet", "--rrd", "--rrd-worst", "1"]) == 0
+    rrd = out / "campaign.rrd"
+    views, panel = blueprint(rrd)
+    ents = entities(rrd)
+    import pyarrow.parquet as pq
+
+    t = pq.read_table(out / "table.parquet").to_pydict()
+    # sigma against the speed: the largest sigma is drawn highest, the fastest variant furthest right
+    pts = np.array(rows(ents["/campaign/scatter/std_N/run.speed_kmh/points"], ":positions")[0][1])
+    std, speed = np.array(t["std_N"]), np.array(t["run.speed_kmh"])
+    assert pts[np.argmax(std), 1] == pts[:, 1].min() and pts[np.argmin(std), 1] == pts[:, 1].max()
+    assert pts[np.argmax(speed), 0] == pts[:, 0].max()
+    assert named(views, "σ [N] vs run.speed_kmh")["class"] == "2D"
+    axes = rows(ents["/campaign/scatter/std_N/run.speed_kmh/axes"], ":labels")[0][1]
+    assert "σ [N]" in axes and "speed_kmh" in axes and "220.0" in axes and "260.0" in axes
+    traced = sorted({p.strip("/").split("/")[0] for p in ents if p.endswith("/force/raw")})
+    assert traced
+    for label in traced:
+        check_upward(ents, label)
+    assert panel["timeline"] == "position_mm" and panel["fps"] == PLAY_MM_PER_S
