@@ -118,7 +118,7 @@ def check_upward(ents: dict, label: str, vscale: float = 15.0) -> None:
     drops = rows(ents[f"/{label}/wires/droppers"], ":strips")
     panto = rows(ents[f"/{label}/wires/pantograph"], ":strips")
     assert len(cw) == len(mw) == len(drops) == len(panto) > 1
-    for (x, c), (_, m), (_, d), (_, p) in zip(cw, mw, drops, panto):
+    for (_, c), (_, m), (_, d), (_, p) in zip(cw, mw, drops, panto):
         c, m = np.array(c[0]), np.array(m[0])
         assert np.all(m[:, 1] < c[:, 1])  # drawn y down: the messenger is higher at every node
         for seg in d:

@@ -486,7 +486,7 @@ def cmd_view(args) -> int:
 
         out = tempfile.mkstemp(suffix=".rrd", prefix="warpcat-view-")[1]
     names = merge(args.files, out, args.variants)
-    print(f"wrote {out}: {', '.join(names)} aligned on the position timeline", file=sys.stderr)
+    print(f"wrote {out}: {', '.join(names)} aligned on the position_mm timeline", file=sys.stderr)
     if not args.no_viewer:
         open_viewer(out).wait()
     return 0
@@ -702,7 +702,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser(
-        "view", help="open recordings in the rerun viewer; several are merged and aligned on the position timeline"
+        "view", help="open recordings in the rerun viewer; several are merged and aligned on the position_mm timeline"
     )
     p.add_argument("files", nargs="+", metavar="FILE.rrd")
     p.add_argument(
