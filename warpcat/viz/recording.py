@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from warpcat.dynamics.snapshots import SnapshotRequest
+from warpcat.errors import DesignError
 from warpcat.post import en50318 as en
 from warpcat.viz.geometry import POSITION, GeometrySettings, WireFrame, WireSink, time_columns, wire_frame
 
@@ -125,6 +126,8 @@ class Recording:
         self.rec = rr.RecordingStream(application_id)
         sinks = []
         if self.path is not None:
+            if not self.path.parent.is_dir():
+                raise DesignError("--rrd", str(self.path), "must be a file in an existing directory")
             sinks.append(rr.FileSink(str(self._partial)))
         if spawn:
             rr.spawn(connect=False)
