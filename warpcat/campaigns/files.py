@@ -25,7 +25,6 @@ import copy
 import dataclasses
 import difflib
 import hashlib
-import itertools
 import json
 import math
 import re
@@ -155,16 +154,17 @@ class Campaign:
 
     def table(self) -> dict[str, np.ndarray]:
         """The variants: 'variant', 'grid_point', 'sample' and every input's resolved value
-        (shape (nvariant,) or (nvariant, ndropper) for per-dropper inputs)."""
+        (shape (nvariant,) or (nvariant, ndropper) for per-dropper inputs). Vectorised: each
+        grid axis is resolved once and indexed (the last axis varies fastest)."""
         ns = self.samples_per_point
         ids = np.arange(self.nvariant)
         out = {"variant": ids, "grid_point": ids // ns, "sample": ids % ns}
-        if self.grid:
-            axes = list(itertools.product(*[range(len(g.values)) for g in self.grid]))
-            for j, g in enumerate(self.grid):
-                vals = [g.resolve(g.values[axes[p][j]]) for p in range(len(axes))]
-                col = np.array(vals, dtype=object if any(isinstance(v, str) for v in vals) else None)
-                out[g.path] = col[out["grid_point"]]
+        stride = self.grid_points
+        for g in self.grid:
+            stride //= len(g.values)
+            vals = [g.resolve(v) for v in g.values]
+            col = np.array(vals, dtype=object if any(isinstance(v, str) for v in vals) else None)
+            out[g.path] = col[(out["grid_point"] // stride) % len(g.values)]
         if self.vary:
             dims = [self.ndropper if v.per == "dropper" else 1 for v in self.vary]
             us = uniforms(self.sampling, self.seed, self.samples, dims)
@@ -186,13 +186,40 @@ class Campaign:
         return out
 
     def chunks(self, table: dict | None = None, variants=None) -> list[Chunk]:
-        """The campaign's batches: variants with the same mesh-changing fields together, sorted
-        by their matrix group, cut into pieces of `chunk` variants. `variants`: only these ids."""
+        """The campaign's batches: variants with the same mesh-changing fields together (groups
+        in the order of their first variant), sorted by their matrix group (ties in variant
+        order), cut into pieces of `chunk` variants. `variants`: only these ids, in that order."""
         table = self.table() if table is None else table
         split = [i.path for i in self.inputs if i.kernel is None]
         matrix = [i.path for i in self.inputs if i.kernel in MATRIX_KEYS]
+        ids = np.arange(self.nvariant) if variants is None else np.asarray([int(v) for v in variants], dtype=np.int64)
+        if len(ids) == 0:
+            return []
+        if any(table[p].ndim != 1 for p in split + matrix):  # per-dropper keys: compare them as bytes
+            return self._chunks_by_key(table, ids, split, matrix)
+        pos = np.arange(len(ids))
+        if split:
+            codes = np.stack([_codes(table[p][ids]) for p in split], axis=1)
+            _, first, group = np.unique(codes, axis=0, return_index=True, return_inverse=True)
+            rank = np.empty(len(first), dtype=np.int64)
+            rank[np.argsort(first, kind="stable")] = np.arange(len(first))
+            group = rank[group.ravel()]
+        else:
+            group = np.zeros(len(ids), dtype=np.int64)
+        keys = [pos] + [_codes(table[p][ids]) for p in reversed(matrix)] + [group]
+        order = np.lexsort(keys)
+        ids, group = ids[order], group[order]
+        starts = np.flatnonzero(np.r_[True, group[1:] != group[:-1]])
+        ends = np.r_[starts[1:], len(ids)]
+        out: list[Chunk] = []
+        for a, b in zip(starts, ends):
+            for s in range(a, b, self.chunk):
+                out.append(Chunk(index=len(out), variants=ids[s:min(s + self.chunk, b)].copy()))
+        return out
+
+    def _chunks_by_key(self, table: dict, ids: np.ndarray, split: list, matrix: list) -> list[Chunk]:
         groups: dict[tuple, list[int]] = {}
-        for k in (range(self.nvariant) if variants is None else (int(v) for v in variants)):
+        for k in ids.tolist():
             groups.setdefault(tuple(_key(table[p][k]) for p in split), []).append(k)
         out: list[Chunk] = []
         for members in groups.values():
@@ -201,30 +228,47 @@ class Campaign:
                 out.append(Chunk(index=len(out), variants=np.array(members[s:s + self.chunk])))
         return out
 
-    def check_variants(self, table: dict | None = None) -> None:
+    def check_variants(self, table: dict | None = None, progress=None) -> None:
         """Refuse the campaign (DesignError naming the field, the value, the variant and the
-        allowed range) when any variant's inputs are out of range."""
+        allowed range) when an input is out of range. Each input is checked on its own, the
+        others at their base values: a grid axis at each of its values, a drawn input at its
+        smallest and largest draw (the dropper-length errors as a whole column). What only a
+        combination of inputs breaks is flagged per variant when its chunk runs.
+        `progress(done, total)` is called after each input."""
         table = self.table() if table is None else table
         enc = self.design.catenary.encumbrance
-        seen: set = set()
-        for k in range(self.nvariant):
-            vals = self.values_of(table, k)
-            err = vals.pop(fl.LENGTH_ERROR, None)
-            if err is not None:
-                e = np.atleast_1d(err)
-                if not (np.all(np.isfinite(e)) and np.all(np.abs(e) < enc)):
-                    raise DesignError(fl.LENGTH_ERROR, float(np.max(np.abs(e))),
+        for n, inp in enumerate(self.inputs):
+            col = table[inp.path]
+            if inp.path == fl.LENGTH_ERROR:
+                bad = ~np.isfinite(col) | (np.abs(col) >= enc)
+                if bad.any():
+                    k = int(np.flatnonzero(bad.reshape(len(col), -1).any(axis=1))[0])
+                    raise DesignError(fl.LENGTH_ERROR, float(np.max(np.abs(np.atleast_1d(col[k])))),
                                       f"must be finite with |error| < the encumbrance {enc} m (variant {k}, "
                                       f"from {self._where(fl.LENGTH_ERROR)})")
-            key = tuple((p, _key(x)) for p, x in vals.items())
-            if key in seen:
-                continue
-            seen.add(key)
-            try:
-                fl.with_values(self.design, vals).validate()
-            except DesignError as e:
-                raise DesignError(e.field, e.value, f"{e.allowed} (variant {k}"
-                                  + (f", from {self._where(e.field)})" if e.field in vals else ")")) from None
+            else:
+                for k in self._candidates(inp, col):
+                    x = col[k]
+                    x = x if isinstance(x, (str, np.ndarray)) else x.item() if hasattr(x, "item") else x
+                    try:
+                        fl.with_values(self.design, {inp.path: x}).validate()
+                    except DesignError as e:
+                        raise DesignError(e.field, e.value, f"{e.allowed} (variant {k}"
+                                          + (f", from {inp.where})" if e.field == inp.path else ")")) from None
+            if progress is not None:
+                progress(n + 1, len(self.inputs))
+
+    def _candidates(self, inp: Input, col: np.ndarray) -> list[int]:
+        """Variants whose value of `inp` stands for all: the first of each grid value, or the
+        smallest and largest draw (and the first non-finite one)."""
+        if inp.values is not None:  # a grid axis: its values repeat in blocks
+            _, first = np.unique(col.astype(str) if col.dtype == object else col, return_index=True)
+            return sorted(int(k) for k in first)
+        flat = col.reshape(len(col), -1)
+        bad = ~np.isfinite(flat).all(axis=1)
+        if bad.any():
+            return [int(np.flatnonzero(bad)[0])]
+        return sorted({int(np.argmin(flat.min(axis=1))), int(np.argmax(flat.max(axis=1)))})
 
     def _where(self, path: str) -> str:
         return next((i.where for i in self.inputs if i.path == path), "the base design")
@@ -261,6 +305,11 @@ def _key(x):
     if isinstance(x, np.ndarray):
         return x.tobytes()
     return x
+
+
+def _codes(col: np.ndarray) -> np.ndarray:
+    """Each value's rank among the column's distinct values (the order Python sorts them in)."""
+    return np.unique(col, return_inverse=True)[1].ravel()
 
 
 @dataclass
