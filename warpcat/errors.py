@@ -19,3 +19,22 @@ class DesignError(ValueError):
 
 class SolveError(RuntimeError):
     """A static solve did not converge (the message says where it stopped)."""
+
+
+class OutputError(RuntimeError):
+    """A result could not be written (the message names the file, the cause and what was kept)."""
+
+
+def describe_os_error(e: OSError) -> str:
+    """The cause of a failed write in words."""
+    import errno
+
+    words = {
+        errno.ENOSPC: "no space left on the device",
+        errno.EDQUOT: "the disk quota is exceeded",
+        errno.EACCES: "permission denied",
+        errno.EPERM: "operation not permitted",
+        errno.EROFS: "the file system is read-only",
+        errno.ENOENT: "the directory does not exist",
+    }
+    return words.get(e.errno, e.strerror or str(e))

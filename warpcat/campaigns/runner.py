@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import math
+from contextlib import nullcontext
 import os
 import socket
 import sys
@@ -32,11 +33,14 @@ import numpy as np
 from warpcat.checks import check_count
 from warpcat import __version__
 from warpcat.campaigns import files as cp
+from warpcat.campaigns.lock import FILES as LOCK_FILES
+from warpcat.campaigns.lock import DirectoryLock
+from warpcat.campaigns.plan import CONFIRM_HOURS, duration, make_plan
 from warpcat.design.io import design_to_toml
 from warpcat.design.paths import field_types
 from warpcat.device import get_device
 from warpcat.dynamics.batch import run_batch
-from warpcat.errors import DesignError
+from warpcat.errors import DesignError, OutputError, describe_os_error
 from warpcat.kernels import structs as ks
 from warpcat.post import en50318 as en
 
@@ -173,6 +177,14 @@ def manifest_for(camp: cp.Campaign, chunks: list[cp.Chunk], source: str) -> dict
             "created": datetime.now(timezone.utc).isoformat(timespec="seconds")}
 
 
+def _holds(out: Path, camp: cp.Campaign) -> bool:
+    """Whether `out` holds this campaign (its manifest has the campaign's digest)."""
+    try:
+        return (read_manifest(out) or {}).get("digest") == camp.digest()
+    except (OSError, json.JSONDecodeError):
+        return False
+
+
 def read_manifest(out: Path) -> dict | None:
     p = Path(out) / MANIFEST
     return json.loads(p.read_text()) if p.exists() else None
@@ -185,7 +197,7 @@ def open_dir(out: Path, camp: cp.Campaign, chunks: list[cp.Chunk], source: str, 
     if old is None:
         if resume:
             raise DesignError("--resume", str(out), f"no campaign to resume there ({MANIFEST} not found)")
-        if out.exists() and any(out.iterdir()):
+        if out.exists() and any(p.name not in LOCK_FILES for p in out.iterdir()):
             raise DesignError("--out", str(out), f"exists and holds no {MANIFEST}: choose an empty or new directory")
         man = manifest_for(camp, chunks, source)
         out.mkdir(parents=True, exist_ok=True)
@@ -258,12 +270,17 @@ class Summary:
     """Chunks recorded as failed."""
     wall_s: float
     complete: bool
+    planned: bool = False
+    """Only the plan was shown (--plan)."""
 
 
 def sweep(path: str | Path, out: str | Path | None = None, *, resume: bool = False, workers: int | None = None,
           scheduler: str | None = None, device: str = "cpu", retry_failed: bool = False, progress: bool = True,
-          threads: int | None = None) -> Summary:
-    """Run (or resume) the campaign in `path` into `out`; returns what was done."""
+          threads: int | None = None, plan: bool = False, plan_only: bool = False, yes: bool = False,
+          show=print) -> Summary:
+    """Run (or resume) the campaign in `path` into `out`; returns what was done. `plan`: show the
+    plan (warpcat.campaigns.plan) with `show` first; `plan_only`: show it and stop; an estimate
+    beyond CONFIRM_HOURS is refused unless `yes`."""
     t0 = time.perf_counter()
     camp = cp.load(path)
     if workers is not None:
@@ -275,53 +292,89 @@ def sweep(path: str | Path, out: str | Path | None = None, *, resume: bool = Fal
     out = Path(out) if out is not None else default_out(camp)
     table = camp.table()
     chunks = camp.chunks(table)
-    open_dir(out, camp, chunks, str(path), resume)
-    state = finished(out, chunks)
-    todo = [c for c in chunks if c.index not in state or (retry_failed and state[c.index] == "failed")]
-    skipped = len(chunks) - len(todo)
-    from tqdm import tqdm
-    bar = tqdm(total=camp.nvariant, initial=camp.nvariant - sum(len(c.variants) for c in todo), unit="variant", desc=camp.name, file=sys.stderr, disable=not progress, smoothing=0.05)
-    computed = failed = 0
-    shown = [0]  # variants of the chunk in flight already shown on the bar
+    with nullcontext() if plan_only else DirectoryLock(out):  # a plan alone reads the directory
+        if plan or plan_only:
+            state = finished(out, chunks) if _holds(out, camp) else {}
+            todo = [c for c in chunks if c.index not in state or (retry_failed and state[c.index] == "failed")]
+            p = make_plan(camp, table, chunks, todo, out, device=device)
+            show(p.describe(camp.name))
+            if plan_only:
+                return Summary(out=out, variants=camp.nvariant, chunks=len(chunks), computed=0, skipped=len(chunks) - len(todo),
+                               failed=0, wall_s=time.perf_counter() - t0, complete=not todo, planned=True)
+            if p.needs_confirmation() and not yes:
+                raise DesignError("--yes", None, f"is needed to start a campaign estimated at {duration(p.estimate_s)} "
+                                  f"(beyond {CONFIRM_HOURS:g} h); check the plan above, or run part of it")
+        open_dir(out, camp, chunks, str(path), resume)
+        state = finished(out, chunks)
+        todo = [c for c in chunks if c.index not in state or (retry_failed and state[c.index] == "failed")]
+        skipped = len(chunks) - len(todo)
+        from tqdm import tqdm
+        bar = tqdm(total=camp.nvariant, initial=camp.nvariant - sum(len(c.variants) for c in todo), unit="variant", desc=camp.name, file=sys.stderr, disable=not progress, smoothing=0.05)
+        computed = failed = 0
+        shown = [0]  # variants of the chunk in flight already shown on the bar
 
-    def finish(index: int, cols: dict, log: list[dict]) -> None:
-        nonlocal computed, failed
-        write_chunk(out, camp, index, cols)
-        _log(out, log)
-        computed += 1
-        failed += log[-1]["status"] == "failed"
-        bar.update(len(cols["variant"]) - shown[0])
-        shown[0] = 0
-        bar.set_postfix(chunks=f"{skipped + computed}/{len(chunks)}", failed=failed, refresh=False)
+        def finish(index: int, cols: dict, log: list[dict]) -> None:
+            nonlocal computed, failed
+            try:
+                write_chunk(out, camp, index, cols)
+            except OSError as e:
+                kept = skipped + computed
+                note = dict(log[-1], status="write_failed", message=f"writing {chunk_path(out, index)}: {e}")
+                try:
+                    _log(out, log[:-1] + [note])
+                except OSError:
+                    pass  # the log cannot be written either
+                bar.close()
+                raise OutputError(
+                    f"writing {chunk_path(out, index)} failed: {describe_os_error(e)}; the {kept} finished chunk(s) "
+                    f"are kept in {out}: free the space or fix the permission, then run the same command again to "
+                    "resume") from None
+            _log(out, log)
+            computed += 1
+            failed += log[-1]["status"] == "failed"
+            bar.update(len(cols["variant"]) - shown[0])
+            shown[0] = 0
+            bar.set_postfix(chunks=f"{skipped + computed}/{len(chunks)}", failed=failed, refresh=False)
 
-    def partial(n: int):
-        def update(frac: float) -> None:  # the in-process chunk's time loop, as a share of its variants
-            step = max(0, min(n - 1, int(frac * n)) - shown[0])
-            if step:
-                shown[0] += step
-                bar.update(step)
-        return update
+        def partial(n: int):
+            def update(frac: float) -> None:  # the in-process chunk's time loop, as a share of its variants
+                step = max(0, min(n - 1, int(frac * n)) - shown[0])
+                if step:
+                    shown[0] += step
+                    bar.update(step)
+            return update
 
-    try:
-        if workers is None and scheduler is None:
-            for c in todo:
-                finish(c.index, *run_job(camp.job(c, table, device, threads), partial(len(c.variants))))
-        else:
-            _run_dask(camp, table, todo, workers, scheduler, device, finish)
-    except KeyboardInterrupt:
-        bar.close()  # before the message, so the bar does not overwrite it
-        print(f"warpcat sweep: interrupted; {skipped + computed} of {len(chunks)} chunks are finished in {out}: "
-              "rerun the same command to resume", file=sys.stderr)
-        raise
-    finally:
-        bar.close()
-    complete = len(finished(out, chunks)) == len(chunks)
-    if complete:
-        import pyarrow.parquet as pq
-        t = read_table(out, chunks_only=True)
-        _atomic_write(out / TABLE, lambda p: pq.write_table(t, p))
-    return Summary(out=out, variants=camp.nvariant, chunks=len(chunks), computed=computed, skipped=skipped,
-                   failed=failed, wall_s=time.perf_counter() - t0, complete=complete)
+        try:
+            if workers is None and scheduler is None:
+                for c in todo:
+                    finish(c.index, *run_job(camp.job(c, table, device, threads), partial(len(c.variants))))
+            else:
+                _run_dask(camp, table, todo, workers, scheduler, device, finish)
+        except KeyboardInterrupt:
+            bar.close()  # before the message, so the bar does not overwrite it
+            print(f"warpcat sweep: interrupted; {skipped + computed} of {len(chunks)} chunks are finished in {out}: "
+                  "rerun the same command to resume", file=sys.stderr)
+            raise
+        finally:
+            bar.close()
+        complete = len(finished(out, chunks)) == len(chunks)
+        if complete:
+            import pyarrow.parquet as pq
+            t = read_table(out, chunks_only=True)
+            try:
+                _atomic_write(out / TABLE, lambda p: pq.write_table(t, p))
+            except OSError as e:
+                try:
+                    _log(out, [{"table": TABLE, "status": "write_failed", "message": f"{e}",
+                                "time": datetime.now(timezone.utc).isoformat(timespec="seconds")}])
+                except OSError:
+                    pass
+                raise OutputError(
+                    f"writing {out / TABLE} failed: {describe_os_error(e)}; all {len(chunks)} chunks are finished "
+                    f"and kept in {out}/{CHUNKS}: free the space or fix the permission, then run the same command "
+                    "again to write the table") from None
+        return Summary(out=out, variants=camp.nvariant, chunks=len(chunks), computed=computed, skipped=skipped,
+                       failed=failed, wall_s=time.perf_counter() - t0, complete=complete)
 
 
 def _run_dask(camp, table, todo, workers, scheduler, device, finish) -> None:

@@ -19,7 +19,7 @@ from pathlib import Path
 from warpcat.checks import check_count
 from warpcat.design.presets import ASSUMED, PRESETS, preset
 from warpcat.design.spec import INTEGRATORS
-from warpcat.errors import DesignError, SolveError
+from warpcat.errors import DesignError, OutputError, SolveError
 from warpcat.post import en50318 as en
 
 
@@ -456,7 +456,12 @@ def cmd_sweep(args) -> int:
         device=args.device,
         retry_failed=args.retry_failed,
         progress=not args.quiet,
+        plan=True,
+        plan_only=args.plan,
+        yes=args.yes,
     )
+    if s.planned:
+        return 0
     print(describe(s))
     if args.rrd is not None or args.spawn:
         from warpcat.campaigns.files import load
@@ -671,6 +676,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786")
     p.add_argument("--device", default="cpu", help="Warp device of the runs, e.g. cpu or cuda:0")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--plan", action="store_true", help="print the plan (variants, chunks, estimated time) and stop")
+    p.add_argument("--yes", action="store_true", help="start a campaign whose estimate is beyond 24 h")
     g = p.add_argument_group("rerun recording")
     g.add_argument(
         "--rrd",
@@ -752,6 +759,9 @@ def main(argv: list[str] | None = None) -> int:
     except (DesignError, SolveError) as e:
         print(f"warpcat: error: {e}", file=sys.stderr)
         return 2
+    except OutputError as e:
+        print(f"warpcat: error: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("warpcat: interrupted", file=sys.stderr)
         return 130
