@@ -5,6 +5,7 @@ allowed range."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 from warpcat.errors import DesignError
 
@@ -47,3 +48,45 @@ def check_nonnegative(field: str, value, unit: str) -> float:
     if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value >= 0):
         raise DesignError(field, value, f"must be a finite number >= 0 {unit}".rstrip())
     return value
+
+
+def _probe(directory: Path) -> str | None:
+    """Why a file cannot be made in `directory` (None: it can): a file is made and removed, so
+    that a read-only file system or a full quota is found even by root."""
+    import tempfile
+
+    from warpcat.errors import describe_os_error
+
+    import errno
+
+    try:
+        with tempfile.NamedTemporaryFile(dir=directory, prefix=".warpcat-check-"):
+            pass
+    except OSError as e:
+        return "no file can be made there" if e.errno == errno.ENOENT else describe_os_error(e)
+    return None
+
+
+def check_writable_file(option: str, path) -> None:
+    """An output file: its directory exists and takes a new file, and it is not a directory."""
+    p = Path(path)
+    if p.is_dir():
+        raise DesignError(option, str(path), "is a directory; give a file name")
+    if not p.parent.is_dir():
+        raise DesignError(option, str(path), f"must be in an existing directory ({p.parent} does not exist)")
+    why = _probe(p.parent)
+    if why is not None:
+        raise DesignError(option, str(path), f"cannot be written: {why} in {p.parent}")
+
+
+def check_writable_dir(option: str, path) -> None:
+    """An output directory: it, or the nearest directory above it that exists, takes a new file."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise DesignError(option, str(path), "is a file; give a directory")
+    here = p
+    while not here.exists():
+        here = here.parent
+    why = _probe(here)
+    if why is not None:
+        raise DesignError(option, str(path), f"cannot be written: {why} in {here}")

@@ -16,7 +16,8 @@ import sys
 import time
 from pathlib import Path
 
-from warpcat.checks import check_count
+from warpcat import __version__
+from warpcat.checks import check_count, check_writable_dir, check_writable_file
 from warpcat.design.presets import ASSUMED, PRESETS, preset
 from warpcat.design.spec import INTEGRATORS
 from warpcat.errors import DesignError, OutputError, SolveError
@@ -529,6 +530,7 @@ def _results(p: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="warpcat", description="Batched pantograph-catenary simulator")
+    ap.add_argument("--version", action=VersionAction, help="print the version and, from a checkout, the commit")
     sub = ap.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("validate", help="EN 50318:2002 Validation 1 at 250 and 300 km/h")
@@ -752,9 +754,43 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+OUTPUT_DIRS = {"sweep": ("out",), "report": ("campaign",)}
+"""Per command, the options that name a directory written into (others name files)."""
+
+
+def check_outputs(args) -> None:
+    """Every output path of the command checked writable before anything runs (an error names
+    the option and the path): --trace, --rrd, --results, --out, a campaign report's DIR."""
+    dirs = OUTPUT_DIRS.get(args.command, ())
+    for name in ("trace", "rrd", "out", "results", "campaign"):
+        value = getattr(args, name, None)
+        if not value:  # not asked for, or a default (sweep --rrd alone: DIR/campaign.rrd)
+            continue
+        option = "DIR" if name == "campaign" else "--" + name
+        if name == "results" or name in dirs:
+            check_writable_dir(option, value)
+        else:
+            check_writable_file(option, value)
+
+
+class VersionAction(argparse.Action):
+    """`warpcat --version`: the version and, from a git checkout, the commit."""
+
+    def __init__(self, option_strings, dest, **kw):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kw)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from warpcat.publish.results import git_commit
+
+        commit = git_commit()
+        print(f"warpcat {__version__}" + (f" (commit {commit})" if commit else ""))
+        parser.exit()
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        check_outputs(args)
         return args.func(args)
     except (DesignError, SolveError) as e:
         print(f"warpcat: error: {e}", file=sys.stderr)

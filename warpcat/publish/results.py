@@ -39,10 +39,11 @@ def renders(block: str, name: str):
     return deco
 
 
-def provenance(command: str) -> dict:
-    """How a results file was made: command, time, version, commit, machine."""
+def git_commit() -> str | None:
+    """The commit of the source tree warpcat runs from (`-dirty` with changes), or None when
+    it is not a git checkout."""
     try:
-        commit = (
+        return (
             subprocess.run(
                 ["git", "describe", "--always", "--dirty"],
                 capture_output=True,
@@ -53,7 +54,12 @@ def provenance(command: str) -> dict:
             or None
         )
     except (OSError, subprocess.SubprocessError):
-        commit = None
+        return None
+
+
+def provenance(command: str) -> dict:
+    """How a results file was made: command, time, version, commit, machine."""
+    commit = git_commit()
     return {
         "command": command,
         "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
