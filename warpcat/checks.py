@@ -53,11 +53,10 @@ def check_nonnegative(field: str, value, unit: str) -> float:
 def _probe(directory: Path) -> str | None:
     """Why a file cannot be made in `directory` (None: it can): a file is made and removed, so
     that a read-only file system or a full quota is found even by root."""
+    import errno
     import tempfile
 
     from warpcat.errors import describe_os_error
-
-    import errno
 
     try:
         with tempfile.NamedTemporaryFile(dir=directory, prefix=".warpcat-check-"):
