@@ -1,6 +1,7 @@
 """The plain-C Newmark step of warpcat.studies.ceiling against NumPy/SciPy, and its measurement."""
 
 import math
+import os
 import shutil
 
 import numpy as np
@@ -80,3 +81,20 @@ def test_measure_figures(lanes):
     ):
         assert math.isfinite(r[k]) and r[k] > 0, k
     assert r["compiler"].startswith("gcc") and "-O3" in r["flags"]
+
+
+def test_the_fma_peak_is_built_for_this_processor_and_bounds_the_c_step():
+    """The peak's vector width follows the processor's widest instruction set, and the C step
+    (the default mesh, a pack of 8) runs below it: a share of peak is at most 1."""
+    from warpcat.studies import ceiling
+
+    flags = set(open("/proc/cpuinfo").read().split()) if os.path.exists("/proc/cpuinfo") else set()
+    build = ceiling.fma_peak_isa()
+    if "avx512f" in flags:
+        assert build == {"isa": "avx512f", "width": 8, "chains": 16}
+    elif "avx2" in flags and "fma" in flags:
+        assert build == {"isa": "avx2+fma", "width": 4, "chains": 12}
+    r = ceiling.measure(steps=50, lanes=8)
+    assert r["achieved_gflops"] < r["fma_peak_gflops"]
+    assert 0 < r["share_of_peak"] <= 1.0
+    assert ceiling.share_of_peak(2.0, 1.0) is None and ceiling.share_of_peak(1.0, 2.0) == 0.5

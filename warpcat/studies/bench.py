@@ -331,8 +331,9 @@ def _ceiling(design, log, steps: int = 200) -> dict | None:
             "flops_per_variant_step": c["flops_per_variant_step"],
             "bytes_per_variant_step": c["bytes_per_variant_step"],
             "c_share_of_peak": c["share_of_peak"],
-            "warp_share_of_peak": c["flops_per_variant_step"] / warp_ns / c["fma_peak_gflops"],
+            "warp_share_of_peak": ceiling.share_of_peak(c["flops_per_variant_step"] / warp_ns, c["fma_peak_gflops"]),
             "fma_peak_gflops": c["fma_peak_gflops"],
+            "fma_peak_build": c["fma_peak_build"],
             "compiler": c["compiler"],
             "flags": c["flags"],
         }
@@ -357,6 +358,7 @@ def full_run_name(integrators: list[str]) -> str:
 @renders("bench", "bench")
 @renders("bench-10000", "bench-10000")
 @renders("bench-xeon", "bench-xeon")
+@renders("bench-epyc-avx2", "bench-epyc-avx2")
 def render(data: dict) -> str:
     """The throughput table and the projected Monte Carlo run."""
     if data.get("format", 1) < 2:
@@ -506,7 +508,14 @@ def render(data: dict) -> str:
         lines += [
             "",
             f"Ceiling: the same Newmark step in plain C ({c0['compiler']}, `{c0['flags']}`) on one "
-            f"core; fp64 FMA peak measured {c0['fma_peak_gflops']:.1f} GFLOP/s per core. Warp: the "
+            f"core; fp64 FMA peak measured {c0['fma_peak_gflops']:.1f} GFLOP/s per core"
+            + (
+                f" ({c0['fma_peak_build']['isa']}, {c0['fma_peak_build']['width']} doubles a vector, "
+                f"{c0['fma_peak_build']['chains']} chains)"
+                if "fma_peak_build" in c0
+                else ""
+            )
+            + ". A share of peak above 1 would mean the peak measurement failed; it is shown as 'peak failed'. Warp: the "
             "Newmark kernel on one thread, one variant (scalar) or one pack of 8. Flops and bytes "
             "are the C step's, counted from its loops (element-by-element rhs + forward pass, "
             "backward pass + update, contact window); the Warp kernel forms the rhs from the "
@@ -523,14 +532,19 @@ def render(data: dict) -> str:
                         f"{c['c_ns_per_variant_step']:.0f}",
                         f"{c['warp_ns_per_variant_step']:.0f}",
                         f"{c['warp_share_of_c']:.2f}",
-                        f"{c['c_share_of_peak']:.2f}",
-                        f"{c['warp_share_of_peak']:.2f}",
+                        _share(c["c_share_of_peak"]),
+                        _share(c["warp_share_of_peak"]),
                     ]
                     for k, c in data["ceiling"].items()
                 ],
             ),
         ]
     return "\n".join(lines)
+
+
+def _share(x) -> str:
+    """A share of the FMA peak; None or above 1: the peak measurement failed."""
+    return "peak failed" if x is None or x > 1.0 else f"{x:.2f}"
 
 
 def _duration(s: float) -> str:

@@ -367,6 +367,22 @@ def fma_peak_gflops(iters: int = 10_000_000) -> float:
     return max(lib.fma_peak_gflops(iters, ctypes.byref(sink)) for _ in range(3))
 
 
+@functools.cache
+def fma_peak_isa() -> dict:
+    """What the peak measurement was built for (-march=native): the instruction set, the vector
+    width [doubles] and the number of independent chains."""
+    lib = _library("fma_peak")
+    lib.fma_peak_isa.restype = ctypes.c_char_p
+    return {"isa": lib.fma_peak_isa().decode(), "width": lib.fma_peak_width(), "chains": lib.fma_peak_chains()}
+
+
+def share_of_peak(gflops: float, peak: float) -> float | None:
+    """gflops / peak, or None when that is above 1: then the peak measurement failed (a
+    kernel cannot run faster than the processor's peak)."""
+    share = gflops / peak
+    return share if share <= 1.0 else None
+
+
 def random_state(ps: PackSystem, lanes: int, npack: int = 1, seed: int = 0):
     """Small random (u [m or rad], v, a) of shape (npack, ndof, lanes), zero on fixed dofs."""
     rng = np.random.default_rng(seed)
@@ -407,7 +423,8 @@ def measure(
         achieved_gflops=gflops,
         achieved_gb_per_s=c["bytes"] / ns,
         fma_peak_gflops=peak,
-        share_of_peak=gflops / peak,
+        fma_peak_build=fma_peak_isa(),
+        share_of_peak=share_of_peak(gflops, peak),
         lanes=lanes,
         packs=packs,
         steps=steps,

@@ -1,17 +1,37 @@
 /*
  * fp64 fused multiply-add throughput of one core.
  *
- * NACC independent chains acc <- acc * b + c on 8-wide double vectors (64 bytes, one
- * AVX-512 register each), enough to cover the FMA latency times the number of FMA pipes.
+ * NACC independent chains acc <- acc * b + c on vectors of the widest width the compiler
+ * targets (-march=native): 8 doubles with AVX-512 (32 zmm registers, 16 chains), 4 with
+ * AVX/AVX2 (16 ymm registers, 12 chains), 2 otherwise (SSE2, 16 xmm registers, 12 chains).
+ * Every chain stays in a register: a vector wider than the registers would be split by the
+ * compiler into more chains than there are registers, and spilled to memory. 12 chains cover
+ * an FMA latency of up to 6 cycles on 2 pipes, 16 up to 8 (the processors seen have 4 or 5).
  * b is just below 1 and c small, so the values stay normal (no denormal slow path).
  * Flops: 2 per FMA per lane.
  */
 #define _POSIX_C_SOURCE 199309L  /* clock_gettime under -std=c99 */
 #include <time.h>
 
+#if defined(__AVX512F__)
+#define WIDTH 8
 #define NACC 16
+#define ISA "avx512f"
+#elif defined(__AVX__)
+#define WIDTH 4
+#define NACC 12
+#if defined(__FMA__)
+#define ISA "avx2+fma"
+#else
+#define ISA "avx (no fma)"
+#endif
+#else
+#define WIDTH 2
+#define NACC 12
+#define ISA "sse2"
+#endif
 
-typedef double v8d __attribute__((vector_size(64)));
+typedef double vd __attribute__((vector_size(8 * WIDTH)));
 
 static double now(void)
 {
@@ -20,16 +40,23 @@ static double now(void)
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
+/* The instruction set the measurement was built for, its vector width [doubles] and its
+ * number of chains. */
+const char *fma_peak_isa(void) { return ISA; }
+int fma_peak_width(void) { return WIDTH; }
+int fma_peak_chains(void) { return NACC; }
+
 /* Run `iters` rounds of NACC vector FMAs; returns GFLOP/s and stores a checksum in *sink
  * (which keeps the chains alive). */
 double fma_peak_gflops(long iters, double *sink)
 {
-    v8d acc[NACC];
-    const v8d b = {0.999999999, 0.999999998, 0.999999997, 0.999999996,
-                   0.999999995, 0.999999994, 0.999999993, 0.999999992};
-    const v8d c = {1e-9, 2e-9, 3e-9, 4e-9, 5e-9, 6e-9, 7e-9, 8e-9};
+    vd acc[NACC], b, c;
+    for (int l = 0; l < WIDTH; ++l) {
+        b[l] = 0.999999999 - 1e-9 * l;
+        c[l] = 1e-9 * (l + 1);
+    }
     for (int k = 0; k < NACC; ++k)
-        for (int l = 0; l < 8; ++l)
+        for (int l = 0; l < WIDTH; ++l)
             acc[k][l] = 1.0 + 0.01 * k + 0.001 * l;
     double t0 = now();
     for (long it = 0; it < iters; ++it) {
@@ -38,12 +65,12 @@ double fma_peak_gflops(long iters, double *sink)
             acc[k] = acc[k] * b + c;
     }
     double t1 = now();
-    v8d s = acc[0];
+    vd s = acc[0];
     for (int k = 1; k < NACC; ++k)
         s += acc[k];
     double tot = 0.0;
-    for (int l = 0; l < 8; ++l)
+    for (int l = 0; l < WIDTH; ++l)
         tot += s[l];
     *sink = tot;
-    return 2.0 * 8.0 * NACC * (double)iters / (t1 - t0) * 1e-9;
+    return 2.0 * WIDTH * NACC * (double)iters / (t1 - t0) * 1e-9;
 }
