@@ -86,7 +86,7 @@ def test_non_converged_run_warns_and_strict_fails(tmp_path, capsys):
     assert main(["validate", "--design", str(f), "--json"] + FAST) == 0
     captured = capsys.readouterr()
     assert "warning: 250 km/h" in captured.err and "warning: 300 km/h" in captured.err
-    assert all(row["ok"] is False for row in json.loads(captured.out))
+    assert all(row["status"] == "not_converged" and row["message"] for row in json.loads(captured.out))
 
 
 @pytest.mark.parametrize(

@@ -97,7 +97,7 @@ def test_validation_tables_reproduce(design, stored, integrator):
 
     from warpcat.dynamics.batch import run_batch
     from warpcat.post.en50318 import SPEEDS
-    from warpcat.studies.validation import validation_data
+    from warpcat.studies.validation import statistics_of, validation_data
 
     d = copy.deepcopy(design)
     d.run.integrator = integrator
@@ -105,8 +105,10 @@ def test_validation_tables_reproduce(design, stored, integrator):
     old = stored[f"validation-{integrator}"]
     moved = []
     for k, (a, b) in enumerate(zip(old["rows"], new["rows"])):
-        assert b["ok"], b["flag"]
-        moved += _moved(b["stats"], a["stats"], lambda q, k=k: _u(stored, integrator, k, q), f"{integrator} speed #{k}")
+        assert b["status"] == "ok", b["message"]
+        moved += _moved(
+            statistics_of(b), statistics_of(a), lambda q, k=k: _u(stored, integrator, k, q), f"{integrator} speed #{k}"
+        )
     assert not moved, "\n".join(moved)
 
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from warpcat.post import en50318 as en
 from warpcat.campaigns.files import STATISTICS
+from warpcat.post.row import FIELDS as ROW_FIELDS
 from warpcat.design.paths import LENGTH_ERROR
 from warpcat.publish.results import renders
 from warpcat.publish.tables import markdown_table
@@ -35,8 +36,8 @@ CRITERIA = (("sigma_over_fm", "sigma / Fm < 0.3", lambda r: r["sigma_over_fm"] <
 """The usual quality criteria of a contact-force record: key, wording, test on the columns."""
 TARGETS = ("sigma_over_fm", "stat_min_N", "max_N", "uplift_mm")
 """Statistics whose rank correlation with every input is reported."""
-FIXED = {"campaign", "variant", "grid_point", "sample", "chunk", "status", "message", "en50318_pass", "integrator",
-         "dt_s", "elements", "max_iterations", "static_contact_force_N", *STATISTICS}
+FIXED = {"campaign", "variant", "grid_point", "sample", "chunk", *ROW_FIELDS, *STATISTICS}
+"""Columns that are not inputs: where a row is, and the row's fields (warpcat.post.row)."""
 
 
 def _columns(table) -> dict[str, np.ndarray]:
@@ -193,7 +194,7 @@ def summarize(out: str | Path) -> tuple[dict, dict | None, dict]:
             data["maps"].append({"key": key, "rows": gy["path"], "columns": gx["path"], "row_values": gy["values"],
                                  "column_values": gx["values"], "median": z.tolist(),
                                  "over_others": len(grid) > 2 or bool(manifest.get("vary"))})
-    data["flagged"] = [[int(v), s, str(msg)] for v, s, msg in zip(cols["variant"], status, cols["message"])
+    data["flagged"] = [[int(v), s, str(msg or "")] for v, s, msg in zip(cols["variant"], status, cols["message"])
                        if s != "ok"]
     return data, cols, manifest
 

@@ -41,8 +41,9 @@ from warpcat.design.paths import field_types
 from warpcat.device import get_device
 from warpcat.dynamics.batch import run_batch
 from warpcat.errors import DesignError, OutputError, describe_os_error
-from warpcat.kernels import structs as ks
-from warpcat.post import en50318 as en
+from warpcat.post.row import FIELDS as ROW_FIELDS
+from warpcat.post.row import STATUSES as ROW_STATUSES
+from warpcat.post.row import row
 
 FORMAT = 1
 MANIFEST = "manifest.json"
@@ -51,9 +52,8 @@ LOG = "log.jsonl"
 TABLE = "table.parquet"
 ATTEMPTS = 2
 """A chunk that raises is tried this many times, then recorded as failed rows."""
-STATUSES = ("ok", "not_converged", "diverged", "invalid", "failed")
-"""Row status: ok; not_converged (statistics given, a Newmark step missed its tolerances);
-diverged; invalid (refused input or a failed static solve); failed (the chunk raised twice)."""
+STATUSES = ROW_STATUSES
+"""Row status (warpcat.post.row.STATUSES)."""
 
 
 def default_out(camp: cp.Campaign) -> Path:
@@ -80,7 +80,7 @@ def run_job(job: cp.Job, progress=None) -> tuple[dict, list[dict]]:
             msg = f"{type(e).__name__}: {e}"
             log.append(_entry(job, attempt, "error", time.perf_counter() - t0, msg))
     log[-1]["status"] = "failed"
-    return _rows(job, [("failed", f"chunk {job.chunk} failed {ATTEMPTS} times: {msg}", None, {})] * len(job.variants)), log
+    return _rows(job, [_failed_row(f"chunk {job.chunk} failed {ATTEMPTS} times: {msg}")] * len(job.variants)), log
 
 
 def _entry(job: cp.Job, attempt: int, status: str, seconds: float, message: str = "") -> dict:
@@ -92,47 +92,36 @@ def _entry(job: cp.Job, attempt: int, status: str, seconds: float, message: str 
 def _run(job: cp.Job, progress=None) -> dict:
     r = run_batch(job.design, job.overrides, device=job.device, threads=job.threads, progress=progress or False,
                   masts="analysis")  # the statistics need no other masts
-    rows = []
-    for k in range(len(job.variants)):
-        extra = {"integrator": r.integrator, "dt_s": r.dt, "elements": r.mesh.elements_between_droppers,
-                 "max_iterations": int(r.max_iterations[k]),
-                 "static_contact_force_N": float(r.static_contact_force[k])}
-        if not r.ran(k):
-            status = "diverged" if r.status[k] & ks.STATUS_DIVERGED else "invalid"
-            rows.append((status, r.messages.get(k, ""), None, extra))
-            continue
-        stats = en.run_statistics(r, k)
-        rows.append(("ok" if r.ok(k) else "not_converged", r.messages.get(k, ""), stats, extra))
-    return _rows(job, rows)
+    return _rows(job, [row(r, k) for k in range(len(job.variants))])
 
 
-def _rows(job: cp.Job, rows: list) -> dict:
-    """Table columns of a chunk from (status, message, statistics or None, extras) per variant."""
+def _failed_row(message: str) -> dict:
+    """The row of a variant whose chunk raised twice: no settings, no statistics."""
+    out = {k: None for k in ROW_FIELDS}
+    return out | {"status": "failed", "message": message}
+
+
+def _rows(job: cp.Job, rows: list[dict]) -> dict:
+    """Table columns of a chunk from a row per variant (warpcat.post.row)."""
     n = len(job.variants)
     cols: dict[str, list] = {"campaign": [job.campaign] * n, "variant": job.variants.tolist(),
                              "grid_point": job.grid_point.tolist(), "sample": job.sample.tolist(),
                              "chunk": [job.chunk] * n}
     for path, vals in job.inputs.items():
         cols[path] = [v.tolist() if isinstance(v, np.ndarray) else v for v in vals]
-    cols["status"] = [r[0] for r in rows]
-    cols["message"] = [r[1] for r in rows]
-    speeds = job.overrides.get("speed_kmh")
-    for key in cp.STATISTICS[:-1]:
-        cols[key] = [float("nan") if r[2] is None else r[2][key] for r in rows]
-    cols["sigma_over_fm"] = [float("nan") if r[2] is None else r[2]["std_N"] / r[2]["mean_N"] for r in rows]
-    passes = []
-    for k, r in enumerate(rows):
-        speed = job.design.run.speed_kmh if speeds is None else float(speeds[k])
-        checks = None if r[2] is None else en.check_ranges(r[2], speed)
-        passes.append(None if checks is None else all(c.passed for c in checks))
-    cols["en50318_pass"] = passes
-    for key in ("integrator", "dt_s", "elements", "max_iterations", "static_contact_force_N"):
-        cols[key] = [r[3].get(key) for r in rows]
+    for key in ROW_FIELDS:
+        cols[key] = [r[key] for r in rows]
+    for key in cp.STATISTICS:  # NaN, not null, where there are no statistics (as the tables always had)
+        cols[key] = [float("nan") if x is None else x for x in cols[key]]
     return cols
 
 
+ARROW = {"number": "float64", "integer": "int64", "string": "string", "boolean": "bool_"}
+
+
 def schema(camp: cp.Campaign):
-    """The Parquet schema of a campaign's table (the same for every chunk)."""
+    """The Parquet schema of a campaign's table (the same for every chunk): where each row is,
+    the inputs, then the row's fields (warpcat.post.row.FIELDS)."""
     import pyarrow as pa
     fields = [("campaign", pa.string()), ("variant", pa.int64()), ("grid_point", pa.int64()),
               ("sample", pa.int64()), ("chunk", pa.int64())]
@@ -140,11 +129,24 @@ def schema(camp: cp.Campaign):
     ft = field_types(camp.design)
     for inp in camp.inputs:
         fields.append((inp.path, pa.list_(pa.float64()) if inp.per == "dropper" else types[ft[inp.path]]))
-    fields += [("status", pa.string()), ("message", pa.string())]
-    fields += [(k, pa.float64()) for k in cp.STATISTICS]
-    fields += [("en50318_pass", pa.bool_()), ("integrator", pa.string()), ("dt_s", pa.float64()),
-               ("elements", pa.int64()), ("max_iterations", pa.int64()), ("static_contact_force_N", pa.float64())]
+    for key, (t, _, _) in ROW_FIELDS.items():
+        fields.append((key, getattr(pa, ARROW[t.split("|")[0]])()))
     return pa.schema(fields, metadata={"campaign": camp.name, "digest": camp.digest()})
+
+
+RENAMED = {"elements": "elements_between_droppers", "max_iterations": "newmark_max_iterations"}
+"""Columns of chunk files written before the row names were shared with run and validate."""
+
+
+def _current(t):
+    """A chunk table in today's column names (older chunk files renamed, new fields null)."""
+    import pyarrow as pa
+    if any(k in t.column_names for k in RENAMED):
+        t = t.rename_columns([RENAMED.get(k, k) for k in t.column_names])
+    for key, (tp, _, _) in ROW_FIELDS.items():
+        if key not in t.column_names:
+            t = t.append_column(key, pa.nulls(t.num_rows, getattr(pa, ARROW[tp.split("|")[0]])()))
+    return t
 
 
 # ---------------------------------------------------------------- the directory
@@ -246,7 +248,9 @@ def read_table(out: Path, chunks_only: bool = False):
     files = sorted((out / CHUNKS).glob("chunk-*.parquet"))
     if not files:
         return None
-    return pa.concat_tables([pq.read_table(f) for f in files]).sort_by("variant")
+    tables = [_current(pq.read_table(f)) for f in files]
+    names = tables[-1].column_names
+    return pa.concat_tables([t.select(names) for t in tables]).sort_by("variant")
 
 
 def _log(out: Path, entries: list[dict]) -> None:

@@ -170,14 +170,15 @@ def cmd_validate(args) -> int:
     tables, all_pass, missing = [], not flagged, False
     shown = {}  # the recording's tables (Markdown)
     for v, row in enumerate(data["rows"]):
-        if "stats" not in row:
-            print(f"warpcat: {labels[v]}: no statistics: {row['flag']}", file=sys.stderr)
+        if row["mean_N"] is None:
+            print(f"warpcat: {labels[v]}: no statistics: {row['message']}", file=sys.stderr)
             all_pass, missing = False, True
             continue
         all_pass &= all(ok for _, _, ok in row["ranges"].values())
         paper = en.PAPER_250 if row["speed_kmh"] == 250 and source == "en50318-2002" else None
-        tables.append(en.format_table(row["speed_kmh"], row["stats"], paper))
-        shown[v] = en.markdown_table(row["speed_kmh"], row["stats"], paper)
+        stats = {k: row[k] for k, _, _ in en.QUANTITIES}
+        tables.append(en.format_table(row["speed_kmh"], stats, paper))
+        shown[v] = en.markdown_table(row["speed_kmh"], stats, paper)
     if args.json:
         print(json.dumps(data["rows"], indent=2))
     else:
@@ -201,7 +202,7 @@ def cmd_validate(args) -> int:
 
 def cmd_run(args) -> int:
     from warpcat.dynamics.batch import run_batch
-    from warpcat.studies.validation import settings
+    from warpcat.post.row import ranges, row
 
     design, source = _load(args)
     design = _apply(design, args)
@@ -216,8 +217,9 @@ def cmd_run(args) -> int:
     stats = en.run_statistics(result, 0)
     checks = en.check_ranges(stats, speed)
     if args.json:
-        ranges = None if checks is None else {c.key: [c.low, c.high, c.passed] for c in checks}
-        print(json.dumps({**stats, **settings(result, 0), "ranges": ranges, "design": source}, indent=2))
+        bad = None if result.bad_step is None or result.bad_step[0] < 0 else int(result.bad_step[0])
+        out = row(result, 0, stats) | {"ranges": ranges(stats, speed), "first_unconverged_step": bad, "design": source}
+        print(json.dumps(out, indent=2))
     else:
         print(en.format_table(speed, stats))
         print(

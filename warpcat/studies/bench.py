@@ -515,7 +515,8 @@ def render(data: dict) -> str:
                 if "fma_peak_build" in c0
                 else ""
             )
-            + ". A share of peak above 1 would mean the peak measurement failed; it is shown as 'peak failed'. Warp: the "
+            + ". A share of peak above 1 would mean the peak measurement failed; it is shown as "
+            "'peak failed'. Warp: the "
             "Newmark kernel on one thread, one variant (scalar) or one pack of 8. Flops and bytes "
             "are the C step's, counted from its loops (element-by-element rhs + forward pass, "
             "backward pass + update, contact window); the Warp kernel forms the rhs from the "

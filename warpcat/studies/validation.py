@@ -5,42 +5,23 @@ from __future__ import annotations
 
 from warpcat.post import en50318 as en
 from warpcat.post.en50318 import SPEEDS
+from warpcat.post.row import ranges, row
 from warpcat.publish.results import fmt, renders
 from warpcat.publish.tables import markdown_table
 
 
-def settings(result, v: int) -> dict:
-    """How variant v of a batch was run."""
-    bad = None if result.bad_step is None or result.bad_step[v] < 0 else int(result.bad_step[v])
-    return {
-        "speed_kmh": float(result.speed_kmh[v]),
-        "integrator": result.integrator,
-        "dt_s": result.dt,
-        "elements_between_droppers": result.mesh.elements_between_droppers,
-        "record_dt_s": result.record_dt,
-        "static_contact_force_N": float(result.static_contact_force[v]),
-        "newmark_max_iterations": int(result.max_iterations[v]),
-        "status": int(result.status[v]),
-        "ok": bool(result.ok(v)),
-        "first_unconverged_step": bad,
-        "flag": result.messages.get(v),
-    }
-
-
 def validation_data(result, source: str) -> dict:
-    """The results-file content of a validation batch (one variant per speed)."""
+    """The results-file content of a validation batch (one variant per speed): a row each
+    (warpcat.post.row) with its ranges."""
     rows = []
     for v in range(result.nvariant):
-        row = settings(result, v)
-        if result.ran(v):
-            stats = en.run_statistics(result, v)
-            checks = en.check_ranges(stats, row["speed_kmh"])
-            row |= {
-                "stats": stats,
-                "ranges": None if checks is None else {c.key: [c.low, c.high, c.passed] for c in checks},
-            }
-        rows.append(row)
+        r = row(result, v)
+        bad = None if result.bad_step is None or result.bad_step[v] < 0 else int(result.bad_step[v])
+        r["ranges"] = None if r["mean_N"] is None else ranges(r, r["speed_kmh"])
+        r["first_unconverged_step"] = bad
+        rows.append(r)
     return {
+        "format": 2,
         "design": source,
         "integrator": result.integrator,
         "dt_s": result.dt,
@@ -52,9 +33,16 @@ def validation_data(result, source: str) -> dict:
     }
 
 
+def statistics_of(r: dict) -> dict | None:
+    """The statistics of a validation row (format 2: in the row; format 1: under 'stats')."""
+    if "stats" in r:
+        return r["stats"]
+    return None if r.get("mean_N") is None else {k: r[k] for k, _, _ in en.QUANTITIES}
+
+
 def _table(data: dict) -> str:
     rows = {r["speed_kmh"]: r for r in data["rows"]}
-    speeds = [s for s in SPEEDS if s in rows and "stats" in rows[s]]
+    speeds = [s for s in SPEEDS if s in rows and statistics_of(rows[s]) is not None]
     paper = data.get("paper_250")
     head = ["quantity"]
     for s in speeds:
@@ -64,7 +52,7 @@ def _table(data: dict) -> str:
         cells = [f"{label} [{unit}]"]
         for s in speeds:
             lo, hi, ok = rows[s]["ranges"][key]
-            val = fmt(rows[s]["stats"][key])
+            val = fmt(statistics_of(rows[s])[key])
             cells += [f"{fmt(lo, 0)} – {fmt(hi, 0)}" if lo != hi else fmt(lo, 0), f"{val} ✓" if ok else f"**{val} ✗**"]
             if s == 250 and paper:
                 p_ok = lo - 1e-9 <= paper[key] <= hi + 1e-9
@@ -75,7 +63,11 @@ def _table(data: dict) -> str:
         f"{sum(rows[s]['ranges'][k][2] for k, _, _ in en.QUANTITIES)} of {len(en.QUANTITIES)} inside at {s:g} km/h"
         for s in speeds
     ]
-    flags = [f"variant at {r['speed_kmh']:g} km/h flagged: {r['flag']}" for r in data["rows"] if not r["ok"]]
+    flags = [
+        f"variant at {r['speed_kmh']:g} km/h flagged: {r.get('message', r.get('flag'))}"
+        for r in data["rows"]
+        if (not r["ok"] if "ok" in r else r["status"] != "ok")  # format 1 had 'ok'
+    ]
     lines += [
         "",
         f"{data['integrator']}, {data['elements_between_droppers']} elements between droppers, "

@@ -1,0 +1,147 @@
+"""One run's row: the names of its settings, status and statistics, the same in `warpcat run
+--json`, each row of `warpcat validate --json` and of its results files, and each row of a
+campaign table. FIELDS documents every name once (docs/results.md shows it, schema() gives it as
+JSON Schema); row() builds a row from a BatchResult."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from warpcat.kernels import structs as ks
+from warpcat.post import en50318 as en
+
+STATUSES = ("ok", "not_converged", "diverged", "invalid", "failed")
+"""ok; not_converged (statistics given, a Newmark step missed its tolerances); diverged;
+invalid (refused input or a failed static solve); failed (a campaign chunk raised twice)."""
+
+FIELDS: dict[str, tuple[str, str, str]] = {
+    "speed_kmh": ("number", "km/h", "pantograph speed"),
+    "integrator": ("string", "", "newmark or explicit"),
+    "dt_s": ("number", "s", "time step"),
+    "elements_between_droppers": ("integer", "", "beam elements between two droppers"),
+    "record_dt_s": ("number", "s", "interval of the recorded contact force"),
+    "static_contact_force_N": ("number", "N", "contact force of the static state (step 2)"),
+    "newmark_max_iterations": ("integer", "", "most fixed-point iterations of a Newmark step (0: explicit)"),
+    "status": ("string", "", "one of " + ", ".join(STATUSES)),
+    "status_bits": ("integer", "", "the kernels' status flags (0: none)"),
+    "message": ("string|null", "", "why the run is flagged, or null"),
+    "mean_N": ("number|null", "N", "mean contact force Fm over the analysis section"),
+    "std_N": ("number|null", "N", "standard deviation σ"),
+    "stat_max_N": ("number|null", "N", "statistical maximum Fm + 3σ"),
+    "stat_min_N": ("number|null", "N", "statistical minimum Fm − 3σ"),
+    "max_N": ("number|null", "N", "actual maximum of the filtered force"),
+    "min_N": ("number|null", "N", "actual minimum of the filtered force"),
+    "uplift_mm": ("number|null", "mm", "maximum uplift at a support of the analysis section"),
+    "contact_loss_pct": ("number|null", "%", "share of the analysis section out of contact"),
+    "sigma_over_fm": ("number|null", "", "σ / Fm"),
+    "en50318_pass": ("boolean|null", "", "all eight quantities inside the EN 50318:2002 ranges (null: no range)"),
+}
+"""Every field of a row: JSON type, unit, meaning. null where the run gave no statistics."""
+
+EXTRA: dict[str, dict[str, tuple[str, str, str]]] = {
+    "run and validate": {
+        "ranges": ("object|null", "", "per quantity [low, high, passed] (null: no range at this speed)"),
+        "first_unconverged_step": ("integer|null", "", "first Newmark step that missed its tolerances"),
+    },
+    "run": {"design": ("string", "", "the preset or design file")},
+    "campaign": {
+        "campaign, variant, grid_point, sample, chunk": ("", "", "where the row is in its campaign"),
+        "<input path>": ("", "", "each varied input's value, by its dotted path"),
+    },
+}
+"""Fields that only some outputs have."""
+
+
+def status_of(result, v: int) -> str:
+    """Variant v's status word (STATUSES)."""
+    if not result.ran(v):
+        return "diverged" if result.status[v] & ks.STATUS_DIVERGED else "invalid"
+    return "ok" if result.ok(v) else "not_converged"
+
+
+def statistics(stats: dict | None) -> dict:
+    """The statistics fields of a row from run_statistics (None: all null)."""
+    keys = [k for k, _, _ in en.QUANTITIES]
+    if stats is None:
+        return {k: None for k in keys} | {"sigma_over_fm": None}
+    return {k: stats[k] for k in keys} | {"sigma_over_fm": stats["std_N"] / stats["mean_N"]}
+
+
+def row(result, v: int, stats: dict | None = None) -> dict:
+    """Variant v of a BatchResult as a row (statistics computed unless given; None when the
+    variant did not run)."""
+    if stats is None and result.ran(v):
+        stats = en.run_statistics(result, v)
+    speed = float(result.speed_kmh[v])
+    checks = None if stats is None else en.check_ranges(stats, speed)
+    out = {
+        "speed_kmh": speed,
+        "integrator": result.integrator,
+        "dt_s": result.dt,
+        "elements_between_droppers": result.mesh.elements_between_droppers,
+        "record_dt_s": result.record_dt,
+        "static_contact_force_N": float(result.static_contact_force[v]),
+        "newmark_max_iterations": int(result.max_iterations[v]),
+        "status": status_of(result, v),
+        "status_bits": int(result.status[v]),
+        "message": result.messages.get(v),
+    }
+    out |= statistics(stats)
+    out["en50318_pass"] = None if checks is None else all(c.passed for c in checks)
+    return out
+
+
+def ranges(stats: dict, speed_kmh: float) -> dict | None:
+    """Per quantity [low, high, passed], or None at a speed without ranges."""
+    checks = en.check_ranges(stats, speed_kmh)
+    return None if checks is None else {c.key: [c.low, c.high, c.passed] for c in checks}
+
+
+def schema() -> dict:
+    """FIELDS as a JSON Schema of a row."""
+
+    def json_type(t: str):
+        kinds = t.split("|")
+        return kinds[0] if len(kinds) == 1 else kinds
+
+    props = {}
+    for name, (t, unit, what) in FIELDS.items():
+        props[name] = {"type": json_type(t), "description": what + (f" [{unit}]" if unit else "")}
+        if name == "status":
+            props[name]["enum"] = list(STATUSES)
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "warpcat run row",
+        "type": "object",
+        "properties": props,
+        "required": list(FIELDS),
+    }
+
+
+def markdown() -> str:
+    """FIELDS and EXTRA as the tables of docs/results.md."""
+    from warpcat.publish.tables import markdown_table
+
+    lines = [
+        markdown_table(
+            ["field", "type", "unit", "meaning"],
+            [[f"`{k}`", t.replace("|", " or "), u or "–", w] for k, (t, u, w) in FIELDS.items()],
+        ),
+        "",
+        "Fields only some outputs have:",
+        "",
+        markdown_table(
+            ["output", "field", "type", "meaning"],
+            [
+                [where, f"`{k}`", t.replace("|", " or ") or "–", w]
+                for where, fields in EXTRA.items()
+                for k, (t, _, w) in fields.items()
+            ],
+        ),
+    ]
+    return "\n".join(lines)
+
+
+def nan_to_none(x):
+    """A campaign table's NaN as the row's null."""
+    return None if isinstance(x, float) and np.isnan(x) else x
