@@ -38,3 +38,16 @@ def describe_os_error(e: OSError) -> str:
         errno.ENOENT: "the directory does not exist",
     }
     return words.get(e.errno, e.strerror or str(e))
+
+
+def remedy(e: OSError) -> str:
+    """What to do about a failed write."""
+    import errno
+
+    return {
+        errno.ENOSPC: "free some space",
+        errno.EDQUOT: "free some of the quota",
+        errno.EROFS: "make the file system writable",
+        errno.EACCES: "fix the permission",
+        errno.EPERM: "fix the permission",
+    }.get(e.errno, "fix the cause")

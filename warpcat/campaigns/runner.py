@@ -40,7 +40,7 @@ from warpcat.design.io import design_to_toml
 from warpcat.design.paths import field_types
 from warpcat.device import get_device
 from warpcat.dynamics.batch import run_batch
-from warpcat.errors import DesignError, OutputError, describe_os_error
+from warpcat.errors import DesignError, OutputError, describe_os_error, remedy
 from warpcat.post.row import FIELDS as ROW_FIELDS
 from warpcat.post.row import STATUSES as ROW_STATUSES
 from warpcat.post.row import row
@@ -331,8 +331,7 @@ def sweep(path: str | Path, out: str | Path | None = None, *, resume: bool = Fal
                 bar.close()
                 raise OutputError(
                     f"writing {chunk_path(out, index)} failed: {describe_os_error(e)}; the {kept} finished chunk(s) "
-                    f"are kept in {out}: free the space or fix the permission, then run the same command again to "
-                    "resume") from None
+                    f"are kept in {out}: {remedy(e)}, then run the same command again to resume") from None
             _log(out, log)
             computed += 1
             failed += log[-1]["status"] == "failed"
@@ -375,8 +374,8 @@ def sweep(path: str | Path, out: str | Path | None = None, *, resume: bool = Fal
                     pass
                 raise OutputError(
                     f"writing {out / TABLE} failed: {describe_os_error(e)}; all {len(chunks)} chunks are finished "
-                    f"and kept in {out}/{CHUNKS}: free the space or fix the permission, then run the same command "
-                    "again to write the table") from None
+                    f"and kept in {out}/{CHUNKS}: {remedy(e)}, then run the same command again to write the "
+                    "table") from None
         return Summary(out=out, variants=camp.nvariant, chunks=len(chunks), computed=computed, skipped=skipped,
                        failed=failed, wall_s=time.perf_counter() - t0, complete=complete)
 
