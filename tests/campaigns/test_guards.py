@@ -1,0 +1,162 @@
+"""What protects a campaign directory and its user: one runner per directory, the plan before
+the work (and --yes for a plan beyond 24 h), and failed writes told in words with the finished
+chunks kept."""
+
+import errno
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from test_sweep import log_entries, start_sweep, table, write
+
+from warpcat.campaigns import runner as sw
+from warpcat.campaigns.lock import HOLDER
+from warpcat.cli.main import main
+from warpcat.errors import OutputError
+
+BIG = """
+[campaign]
+name = "big"
+design = "en50318-2002"
+
+[[grid]]
+path = "catenary.contact_wire.tension"
+start = 15000.0
+stop = 27000.0
+num = 200
+
+[[grid]]
+path = "catenary.messenger_wire.tension"
+start = 12000.0
+stop = 20000.0
+num = 200
+
+[[grid]]
+path = "run.speed_kmh"
+start = 150.0
+stop = 320.0
+num = 100
+"""
+
+
+def test_a_second_runner_on_a_held_directory_exits_at_once_naming_the_holder(tmp_path):
+    path = write(tmp_path, 1)
+    path.write_text(path.read_text().replace("samples = 3", "samples = 25"))  # 100 chunks
+    out = tmp_path / "out"
+    first = start_sweep(path, out)  # returns once its first chunk is written
+    second = subprocess.run(
+        [sys.executable, "-m", "warpcat.cli", "sweep", str(path), "--out", str(out), "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert first.poll() is None, "the first runner finished before the second started"
+    holder = json.loads((out / HOLDER).read_text())
+    assert second.returncode == 2
+    assert f"pid {first.pid}" in second.stderr and holder["host"] in second.stderr and "resume" in second.stderr
+    # warpcat report reads the held directory
+    assert main(["report", str(out)]) == 0
+    first.communicate(timeout=600)
+    assert first.returncode == 0
+    done = [e["chunk"] for e in log_entries(out) if e["status"] == "done"]
+    assert sorted(done) == list(range(100))  # every chunk computed exactly once
+    s = sw.sweep(path, out, progress=False)  # the lock went with its holder
+    assert s.complete and s.computed == 0
+
+
+def test_the_plan_is_shown_first_and_plan_only_runs_nothing(tmp_path, capsys):
+    path = write(tmp_path, 5)
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--plan"]) == 0
+    text = capsys.readouterr().out
+    assert "12 variants = 4 grid points x 3 samples; 3 chunks of up to 5 variants" in text
+    assert "0 chunk(s) already finished" in text and "estimated wall time" in text and "measured now" in text
+    assert not out.exists()
+    assert main(["sweep", str(path), "--out", str(out), "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert text.index("plan of small") < text.index("3 chunks (3 run now")
+    assert main(["sweep", str(path), "--out", str(out), "--plan"]) == 0
+    assert "3 chunk(s) already finished" in capsys.readouterr().out
+
+
+def test_a_plan_beyond_a_day_needs_yes(tmp_path, capsys):
+    path = tmp_path / "big.toml"
+    path.write_text(BIG)
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--plan"]) == 0
+    text = capsys.readouterr().out
+    assert "4 000 000 variants = 4 000 000 grid points x 1 samples; 62 500 chunks" in text
+    assert main(["sweep", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--yes" in err and "beyond 24 h" in err and not out.exists()
+
+
+@pytest.mark.parametrize("code,words", [(errno.ENOSPC, "no space left"), (errno.EROFS, "read-only")])
+def test_a_failed_chunk_write_is_told_in_words_and_a_rerun_resumes(tmp_path, monkeypatch, code, words):
+    from test_sweep import SMALL  # noqa: F401  (the same small campaign)
+
+    path = write(tmp_path, 5)
+    out = tmp_path / "out"
+    real = sw.write_chunk
+    calls = []
+
+    def full_disk(o, camp, index, cols):
+        calls.append(index)
+        if len(calls) == 2:
+            raise OSError(code, "simulated", str(sw.chunk_path(o, index)))
+        real(o, camp, index, cols)
+
+    monkeypatch.setattr(sw, "write_chunk", full_disk)
+    with pytest.raises(OutputError) as e:
+        sw.sweep(path, out, progress=False)
+    msg = str(e.value)
+    assert words in msg and str(sw.chunk_path(out, calls[1])) in msg and "1 finished chunk(s) are kept" in msg
+    entries = log_entries(out)
+    assert [x["status"] for x in entries] == ["done", "write_failed"]
+    monkeypatch.setattr(sw, "write_chunk", real)
+    s = sw.sweep(path, out, progress=False)
+    assert s.complete and s.skipped == 1 and s.computed == 2
+    ref = tmp_path / "ref"
+    sw.sweep(write(tmp_path, 5, name="r.toml"), ref, progress=False)
+    assert table(out).equals(table(ref))
+
+
+def test_the_cli_exits_1_with_the_words_when_the_table_cannot_be_written(tmp_path, monkeypatch, capsys):
+    path = write(tmp_path, 5)
+    out = tmp_path / "out"
+
+    def no_space(p, write):
+        if Path(p).name == sw.TABLE:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(p, write)
+
+    real = sw._atomic_write
+    monkeypatch.setattr(sw, "_atomic_write", no_space)
+    assert main(["sweep", str(path), "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("warpcat: error: writing") and "no space left on the device" in err
+    assert "all 3 chunks are finished and kept" in err and "Traceback" not in err
+    assert log_entries(out)[-1]["status"] == "write_failed"
+
+
+def test_chunks_written_with_the_old_column_names_still_read(tmp_path):
+    import pyarrow.parquet as pq
+
+    path = write(tmp_path, 5)
+    out = tmp_path / "out"
+    sw.sweep(path, out, progress=False)
+    new = sw.read_table(out, chunks_only=True)
+    first = sw.chunk_path(out, 0)
+    t = pq.read_table(first).drop(["record_dt_s", "status_bits", "speed_kmh"])
+    t = t.rename_columns([{v: k for k, v in sw.RENAMED.items()}.get(c, c) for c in t.column_names])
+    pq.write_table(t, first)
+    mixed = sw.read_table(out, chunks_only=True)
+    assert mixed.column_names == new.column_names
+    rows = {r["variant"]: r for r in mixed.to_pylist()}
+    old_ids = set(pq.read_table(first, columns=["variant"]).column("variant").to_pylist())
+    for v, r in rows.items():
+        ref = new.to_pylist()[v]
+        assert r["elements_between_droppers"] == ref["elements_between_droppers"] and r["std_N"] == ref["std_N"]
+        assert (r["status_bits"] is None) == (v in old_ids)

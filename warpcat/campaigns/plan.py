@@ -1,0 +1,186 @@
+"""The plan of a campaign, shown before any work (`warpcat sweep`, `--plan`): how many variants,
+grid points and samples, batch groups and chunks, how many chunks are already finished, and an
+estimate of the wall time from this machine's own measured rate.
+
+The estimate counts each variant's time steps (the run's length over its speed, over the time
+step) and multiplies by the time of one variant-step, taken from the chunks this directory has
+already finished (their logged seconds), or else measured by a short calibration: one batch of
+up to CALIBRATION_VARIANTS variants of the first chunk to be run, CALIBRATION_STEPS steps, on
+all cores, after one variant has run 2 steps to load the kernels. The static solution of each chunk is counted as measured in the calibration (per
+variant). Dask workers share the same cores, so the estimate is the same with --workers; a
+remote cluster is faster by its size."""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from warpcat.campaigns import files as cp
+from warpcat.design.spec import DEFAULT_NEWMARK_DT
+
+CALIBRATION_VARIANTS = 64
+"""At most this many variants of the first chunk run in the calibration (a chunk's batch
+size, up to this: a lone variant runs several times slower per variant-step)."""
+CALIBRATION_STEPS = 400
+CONFIRM_HOURS = 24.0
+"""Estimates beyond this need --yes before the work starts."""
+
+
+@dataclass
+class Plan:
+    variants: int
+    grid_points: int
+    samples_per_point: int
+    groups: int
+    """Batch groups: variants that share a mesh and an integrator."""
+    chunks: int
+    chunk_size: int
+    done: int
+    """Chunks already finished in the directory."""
+    todo_variants: int
+    variant_steps: float
+    """Time steps of the variants still to run."""
+    step_s: float | None
+    """Seconds per variant-step (None: not estimated)."""
+    prepare_s: float
+    """Seconds of static solution per variant."""
+    basis: str
+    """How step_s was found."""
+
+    @property
+    def estimate_s(self) -> float | None:
+        if self.step_s is None:
+            return None
+        return self.variant_steps * self.step_s + self.todo_variants * self.prepare_s
+
+    def needs_confirmation(self) -> bool:
+        est = self.estimate_s
+        return est is not None and est > CONFIRM_HOURS * 3600.0
+
+    def describe(self, name: str) -> str:
+        est = self.estimate_s
+        lines = [
+            f"plan of {name}: {n(self.variants)} variants = {n(self.grid_points)} grid points x "
+            f"{n(self.samples_per_point)} samples; {n(self.chunks)} chunks of up to {n(self.chunk_size)} variants "
+            f"in {n(self.groups)} batch group(s); {n(self.done)} chunk(s) already finished",
+        ]
+        if est is None:
+            lines.append("  estimated wall time: not estimated")
+        else:
+            lines.append(
+                f"  estimated wall time: {duration(est)} for {n(self.todo_variants)} variants "
+                f"({self.variant_steps:.3g} variant-steps at {1e6 * self.step_s:.3g} µs each, "
+                f"{1e3 * self.prepare_s:.3g} ms of statics a variant; {self.basis})"
+            )
+        return "\n".join(lines)
+
+
+def n(x: int) -> str:
+    """An integer with its thousands apart."""
+    return f"{x:,}".replace(",", " ")
+
+
+def duration(s: float) -> str:
+    if s < 120:
+        return f"{s:.0f} s"
+    if s < 7200:
+        return f"{s / 60:.0f} min"
+    if s < 3 * 86400:
+        return f"{s / 3600:.1f} h"
+    if s < 365 * 86400:
+        return f"{s / 86400:.0f} days"
+    return f"{s / (365.25 * 86400):.1f} years"
+
+
+def variant_steps(camp: cp.Campaign, table: dict, ids: np.ndarray, dt: float) -> np.ndarray:
+    """Time steps of each variant: the run's length over its speed, over the time step dt."""
+    run, cat = camp.design.run, camp.design.catenary
+    x0, x1 = run.span_range(cat)
+    speed = table["run.speed_kmh"][ids].astype(float) if "run.speed_kmh" in table else np.full(len(ids), run.speed_kmh)
+    return (x1 - x0) / (speed / 3.6) / dt
+
+
+def from_log(out: Path) -> tuple[float, int] | None:
+    """(seconds, variants) of the chunks this directory finished, from log.jsonl."""
+    log = Path(out) / "log.jsonl"
+    if not log.exists():
+        return None
+    secs = n = 0
+    for line in log.read_text().splitlines():
+        try:
+            e = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if e.get("status") == "done":
+            secs += float(e.get("seconds", 0.0))
+            n += int(e.get("variants", 0))
+    return (secs, n) if n else None
+
+
+def calibrate(camp: cp.Campaign, table: dict, chunk: cp.Chunk, device: str = "cpu") -> tuple[float, float, float]:
+    """(seconds per variant-step, seconds of statics per variant, time step) from a short run of
+    the first variants of `chunk`."""
+    from warpcat.dynamics.batch import run_batch
+
+    one = camp.job(cp.Chunk(index=chunk.index, variants=chunk.variants[:1]), table, device)
+    run_batch(one.design, one.overrides, device=device, max_steps=2)  # load the kernels: not part of the rate
+    sub = cp.Chunk(index=chunk.index, variants=chunk.variants[:CALIBRATION_VARIANTS])
+    job = camp.job(sub, table, device)
+    t0 = time.perf_counter()
+    r = run_batch(job.design, job.overrides, device=device, max_steps=CALIBRATION_STEPS)
+    total = time.perf_counter() - t0
+    n = len(sub.variants)
+    return r.wall_s / (n * CALIBRATION_STEPS), max(0.0, total - r.wall_s) / n, r.dt
+
+
+def make_plan(
+    camp: cp.Campaign,
+    table: dict,
+    chunks: list[cp.Chunk],
+    todo: list[cp.Chunk],
+    out: Path,
+    *,
+    estimate: bool = True,
+    device: str = "cpu",
+) -> Plan:
+    todo_ids = np.concatenate([c.variants for c in todo]) if todo else np.zeros(0, dtype=np.int64)
+    split = [i.path for i in camp.inputs if i.kernel is None]
+    groups = len({tuple(cp._key(table[p][int(c.variants[0])]) for p in split) for c in chunks}) if chunks else 0
+    plan = Plan(
+        variants=camp.nvariant,
+        grid_points=camp.grid_points,
+        samples_per_point=camp.samples_per_point,
+        groups=groups,
+        chunks=len(chunks),
+        chunk_size=camp.chunk,
+        done=len(chunks) - len(todo),
+        todo_variants=int(len(todo_ids)),
+        variant_steps=0.0,
+        step_s=None,
+        prepare_s=0.0,
+        basis="",
+    )
+    if not estimate or not todo:
+        if not todo:
+            plan.step_s, plan.basis = 0.0, "nothing left to run"
+        return plan
+    logged = from_log(out)
+    if logged is not None:
+        done_ids = np.setdiff1d(np.concatenate([c.variants for c in chunks]), todo_ids)
+        dt = camp.design.run.dt or DEFAULT_NEWMARK_DT
+        steps_done = float(variant_steps(camp, table, done_ids, dt).sum()) if len(done_ids) else 0.0
+        if steps_done > 0:
+            plan.step_s = logged[0] / steps_done
+            plan.variant_steps = float(variant_steps(camp, table, todo_ids, dt).sum())
+            plan.basis = f"rate of the {plan.done} chunk(s) finished here, {logged[0]:.0f} s in all"
+            return plan
+    step_s, prep_s, dt = calibrate(camp, table, todo[0], device)
+    plan.step_s, plan.prepare_s = step_s, prep_s
+    plan.variant_steps = float(variant_steps(camp, table, todo_ids, dt).sum())
+    n = min(CALIBRATION_VARIANTS, len(todo[0].variants))
+    plan.basis = f"measured now: {n} variant(s) x {CALIBRATION_STEPS} steps of the first chunk, dt {dt:.3g} s"
+    return plan
