@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from warpcat.campaigns import files as cp
-from warpcat.errors import DesignError
 from warpcat.design.paths import LENGTH_ERROR
+from warpcat.errors import DesignError
 
 BASE = """
 [campaign]
@@ -23,7 +23,9 @@ def parse(text: str) -> cp.Campaign:
 
 
 def test_a_grid_is_the_full_factorial_of_its_axes_in_file_order():
-    camp = parse(BASE + """
+    camp = parse(
+        BASE
+        + """
 [[grid]]
 path = "catenary.contact_wire.tension"
 start = 15000.0
@@ -37,20 +39,25 @@ path = "pantograph.stages[0].mass"
 start = 6.0
 stop = 8.0
 num = 3
-""")
+"""
+    )
     t = camp.table()
     assert camp.nvariant == 7 * 3 * 3 == len(t["variant"])
     assert list(t["catenary.contact_wire.tension"][:9]) == [15000.0] * 9
     assert list(t["run.speed_kmh"][:3]) == [200.0] * 3 and list(t["pantograph.stages[0].mass"][:3]) == [6.0, 7.0, 8.0]
     assert t["catenary.contact_wire.tension"][-1] == 27000.0 and t["run.speed_kmh"][-1] == 300.0
     # every combination once
-    combos = {(a, b, c) for a, b, c in zip(t["catenary.contact_wire.tension"], t["run.speed_kmh"],
-                                           t["pantograph.stages[0].mass"])}
+    combos = {
+        (a, b, c)
+        for a, b, c in zip(t["catenary.contact_wire.tension"], t["run.speed_kmh"], t["pantograph.stages[0].mass"])
+    }
     assert len(combos) == camp.nvariant
 
 
 def test_apply_add_and_relative_work_from_the_base_value():
-    camp = parse(BASE + """
+    camp = parse(
+        BASE
+        + """
 [[grid]]
 path = "catenary.messenger_wire.tension"
 values = [-0.1, 0.0, 0.1]
@@ -59,13 +66,16 @@ apply = "relative"
 path = "pantograph.uplift_force"
 values = [-20.0, 0.0]
 apply = "add"
-""")
+"""
+    )
     t = camp.table()
     assert np.allclose(np.unique(t["catenary.messenger_wire.tension"]), [14400.0, 16000.0, 17600.0])
     assert set(t["pantograph.uplift_force"]) == {100.0, 120.0}
 
 
-MC = BASE + """
+MC = (
+    BASE
+    + """
 samples = {n}
 seed = {seed}
 sampling = "{method}"
@@ -83,6 +93,7 @@ distribution = "uniform"
 low = -0.02
 high = 0.02
 """
+)
 
 
 def test_monte_carlo_draws_are_keyed_by_seed_and_sample():
@@ -102,7 +113,9 @@ def test_monte_carlo_draws_are_keyed_by_seed_and_sample():
 
 
 def test_draws_follow_their_distributions():
-    camp = parse(BASE + """
+    camp = parse(
+        BASE
+        + """
 samples = 4000
 seed = 1
 [[vary]]
@@ -122,7 +135,8 @@ path = "pantograph.stages[1].damping"
 distribution = "lognormal"
 median = 90.0
 sigma = 0.2
-""")
+"""
+    )
     t = camp.table()
     e = t[LENGTH_ERROR]
     assert e.ndim == 1  # without per = "dropper", one error shared by every dropper
@@ -143,8 +157,9 @@ def test_latin_hypercube_fills_every_stratum_and_sobol_needs_a_power_of_two():
 
 
 def test_nominal_adds_the_unperturbed_sample_zero():
-    camp = parse(MC.format(n=4, seed=1, method="random").replace('sampling = "random"',
-                                                                  'sampling = "random"\nnominal = true'))
+    camp = parse(
+        MC.format(n=4, seed=1, method="random").replace('sampling = "random"', 'sampling = "random"\nnominal = true')
+    )
     t = camp.table()
     assert camp.nvariant == 5
     assert np.all(t[LENGTH_ERROR][0] == 0.0) and t["catenary.contact_wire.tension"][0] == 20000.0
@@ -153,7 +168,9 @@ def test_nominal_adds_the_unperturbed_sample_zero():
 
 
 def test_chunks_keep_mesh_changing_fields_apart_and_matrix_groups_together():
-    camp = parse(BASE + """
+    camp = parse(
+        BASE
+        + """
 chunk = 4
 [[grid]]
 path = "catenary.span_length"
@@ -164,7 +181,8 @@ values = [200, 220, 240]
 [[grid]]
 path = "catenary.contact_wire.tension"
 values = [18000.0, 20000.0]
-""")
+"""
+    )
     t = camp.table()
     chunks = camp.chunks(t)
     assert sorted(np.concatenate([c.variants for c in chunks]).tolist()) == list(range(12))
@@ -177,37 +195,69 @@ values = [18000.0, 20000.0]
     assert sorted(job.overrides) == ["cw_tension", "speed_kmh"]
 
 
-@pytest.mark.parametrize("text, key", [
-    (BASE + "[camp]\nx = 1\n", "camp"),
-    (BASE.replace('design = "en50318-2002"', 'design = "en50318-2002"\nsamplez = 4'), "campaign.samplez"),
-    (BASE + '[[grid]]\npath = "catenary.contact_wire.tensoin"\nvalues = [1.0]\n', "grid[0].path"),
-    (BASE + '[run]\nspeed = 250.0\n', "run.speed"),
-    (BASE + '[[grid]]\npath = "catenary.contact_wire.tension"\nvalues = [20000.0, -5.0]\n',
-     "catenary.contact_wire.tension"),
-    (BASE + '[[grid]]\npath = "run.speed_kmh"\nvalues = [250.0, 450.0]\n', "run.speed_kmh"),
-    (BASE + 'samples = 4\nseed = 1\n[[vary]]\npath = "pantograph.uplift_force"\ndistribution = "normal"\nstd = 0.0\n',
-     "vary[0].std"),
-    (BASE + 'samples = 4\nseed = 1\n[[vary]]\npath = "pantograph.uplift_force"\ndistribution = "uniform"\n'
-            'low = 130.0\nhigh = 110.0\n', "vary[0].high"),
-    (BASE + 'samples = 4\nseed = 1\n[[vary]]\npath = "pantograph.uplift_force"\ndistribution = "gauss"\nstd = 1.0\n',
-     "vary[0].distribution"),
-    (BASE + 'samples = 4\nseed = 1\n[[vary]]\npath = "pantograph.uplift_force"\ndistribution = "normal"\nsd = 1.0\n',
-     "vary[0].sd"),
-    (BASE + 'samples = 4\nseed = 1\n[[vary]]\npath = "pantograph.uplift_force"\nper = "dropper"\n'
-            'distribution = "normal"\nstd = 1.0\n', "vary[0].per"),
-    (BASE + 'samples = 4\n[[vary]]\npath = "pantograph.uplift_force"\ndistribution = "normal"\nstd = 1.0\n',
-     "campaign.seed"),
-    (BASE + 'samples = 4\n', "campaign.samples"),
-    # a normal draw of the uplift can reach zero: refused before anything runs, naming the key
-    (BASE + 'samples = 2000\nseed = 1\n[[vary]]\npath = "pantograph.uplift_force"\ndistribution = "normal"\n'
-            'mean = 120.0\nstd = 40.0\n', "pantograph.uplift_force"),
-    (BASE + 'samples = 4\nseed = 1\n[[vary]]\npath = "catenary.droppers.length_error"\ndistribution = "normal"\n'
-            'std = 2.0\n', LENGTH_ERROR),
-    (BASE + '[[grid]]\npath = "run.speed_kmh"\nvalues = [250.0]\n[[grid]]\npath = "run.speed_kmh"\nvalues = [300.0]\n',
-     "grid[1].path"),
-    (BASE.replace('"en50318-2002"', '"nowhere.toml"'), "campaign.design"),
-    (BASE + '[set]\n"catenary.n_spans" = 0\n', "set.catenary.n_spans"),
-])
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        (BASE + "[camp]\nx = 1\n", "camp"),
+        (BASE.replace('design = "en50318-2002"', 'design = "en50318-2002"\nsamplez = 4'), "campaign.samplez"),
+        (BASE + '[[grid]]\npath = "catenary.contact_wire.tensoin"\nvalues = [1.0]\n', "grid[0].path"),
+        (BASE + "[run]\nspeed = 250.0\n", "run.speed"),
+        (
+            BASE + '[[grid]]\npath = "catenary.contact_wire.tension"\nvalues = [20000.0, -5.0]\n',
+            "catenary.contact_wire.tension",
+        ),
+        (BASE + '[[grid]]\npath = "run.speed_kmh"\nvalues = [250.0, 450.0]\n', "run.speed_kmh"),
+        (
+            BASE
+            + 'samples = 4\nseed = 1\n[[vary]]\npath = "pantograph.uplift_force"\ndistribution = "normal"\nstd = 0.0\n',
+            "vary[0].std",
+        ),
+        (
+            BASE + 'samples = 4\nseed = 1\n[[vary]]\npath = "pantograph.uplift_force"\ndistribution = "uniform"\n'
+            "low = 130.0\nhigh = 110.0\n",
+            "vary[0].high",
+        ),
+        (
+            BASE
+            + 'samples = 4\nseed = 1\n[[vary]]\npath = "pantograph.uplift_force"\ndistribution = "gauss"\nstd = 1.0\n',
+            "vary[0].distribution",
+        ),
+        (
+            BASE
+            + 'samples = 4\nseed = 1\n[[vary]]\npath = "pantograph.uplift_force"\ndistribution = "normal"\nsd = 1.0\n',
+            "vary[0].sd",
+        ),
+        (
+            BASE + 'samples = 4\nseed = 1\n[[vary]]\npath = "pantograph.uplift_force"\nper = "dropper"\n'
+            'distribution = "normal"\nstd = 1.0\n',
+            "vary[0].per",
+        ),
+        (
+            BASE + 'samples = 4\n[[vary]]\npath = "pantograph.uplift_force"\ndistribution = "normal"\nstd = 1.0\n',
+            "campaign.seed",
+        ),
+        (BASE + "samples = 4\n", "campaign.samples"),
+        # a normal draw of the uplift can reach zero: refused before anything runs, naming the key
+        (
+            BASE + 'samples = 2000\nseed = 1\n[[vary]]\npath = "pantograph.uplift_force"\ndistribution = "normal"\n'
+            "mean = 120.0\nstd = 40.0\n",
+            "pantograph.uplift_force",
+        ),
+        (
+            BASE + 'samples = 4\nseed = 1\n[[vary]]\npath = "catenary.droppers.length_error"\ndistribution = "normal"\n'
+            "std = 2.0\n",
+            LENGTH_ERROR,
+        ),
+        (
+            BASE
+            + '[[grid]]\npath = "run.speed_kmh"\nvalues = [250.0]\n'
+            + '[[grid]]\npath = "run.speed_kmh"\nvalues = [300.0]\n',
+            "grid[1].path",
+        ),
+        (BASE.replace('"en50318-2002"', '"nowhere.toml"'), "campaign.design"),
+        (BASE + '[set]\n"catenary.n_spans" = 0\n', "set.catenary.n_spans"),
+    ],
+)
 def test_bad_campaign_files_are_refused_naming_the_key(text, key):
     with pytest.raises(DesignError) as e:
         parse(text)

@@ -71,9 +71,13 @@ def log_entries(out: Path) -> list[dict]:
 def start_sweep(path: Path, out: Path) -> subprocess.Popen:
     """`warpcat sweep` in a subprocess (Ctrl-C as in a terminal), returned once its first chunk
     file exists."""
-    proc = subprocess.Popen([sys.executable, "-m", "warpcat.cli", "sweep", str(path), "--out", str(out), "--quiet"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "warpcat.cli", "sweep", str(path), "--out", str(out), "--quiet"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     t0 = time.time()
     while not list((out / sw.CHUNKS).glob("chunk-*.parquet")) and time.time() - t0 < 120:
         time.sleep(0.02)
@@ -137,6 +141,7 @@ def test_a_killed_campaign_resumes_without_losing_or_repeating_a_chunk(tmp_path,
 
 def test_a_different_campaign_in_the_same_directory_is_refused(tmp_path, reference):
     from warpcat.errors import DesignError
+
     other = write(tmp_path, 5, extra="nominal = true")
     with pytest.raises(DesignError) as e:
         sw.sweep(other, reference, progress=False)
@@ -176,12 +181,17 @@ def test_a_bad_variant_is_a_row_with_its_status_and_the_others_run(tmp_path):
     """An explicit campaign whose stiffest droppers push one variant past the design's stable
     step: that variant is flagged, the others have statistics."""
     p = tmp_path / "e.toml"
-    p.write_text(SMALL.format(chunk=4, extra="").split("[[grid]]")[0].replace("samples = 3\nseed = 11\n", "")
-                 .replace("dt = 5e-4\n", 'integrator = "explicit"\n') + """
+    p.write_text(
+        SMALL.format(chunk=4, extra="")
+        .split("[[grid]]")[0]
+        .replace("samples = 3\nseed = 11\n", "")
+        .replace("dt = 5e-4\n", 'integrator = "explicit"\n')
+        + """
 [[grid]]
 path = "catenary.droppers.stiffness"
 values = [1.0e5, 1.0e9]
-""")
+"""
+    )
     sw.sweep(p, tmp_path / "out", progress=False)
     rows = pq.read_table(tmp_path / "out" / sw.TABLE).to_pylist()
     assert [r["status"] for r in rows] == ["ok", "invalid"]
@@ -196,13 +206,17 @@ def test_the_nominal_sample_reproduces_warpcat_run(tmp_path, capsys):
     design = tmp_path / "design.toml"
     from warpcat.design.io import design_to_toml
     from warpcat.design.paths import with_values
+
     d = with_values(camp.design, {"catenary.contact_wire.tension": 22000.0, "run.speed_kmh": 260.0})
     design.write_text(design_to_toml(d))
     capsys.readouterr()
     assert main(["run", "--design", str(design), "--json"]) == 0
     ran = json.loads(capsys.readouterr().out)
-    row = next(r for r in rows if r["sample"] == 0 and r["run.speed_kmh"] == 260.0
-               and r["catenary.contact_wire.tension"] == 22000.0)
+    row = next(
+        r
+        for r in rows
+        if r["sample"] == 0 and r["run.speed_kmh"] == 260.0 and r["catenary.contact_wire.tension"] == 22000.0
+    )
     assert all(x == 0.0 for x in row["catenary.droppers.length_error"])
     for key in cp.STATISTICS[:-1]:
         assert row[key] == ran[key], key
@@ -210,6 +224,7 @@ def test_the_nominal_sample_reproduces_warpcat_run(tmp_path, capsys):
 
 def test_report_works_on_a_partial_campaign_and_draws_the_maps(tmp_path, reference, capsys):
     import shutil
+
     out = tmp_path / "partial"
     shutil.copytree(reference, out)
     (out / sw.TABLE).unlink()
@@ -227,14 +242,17 @@ def test_report_works_on_a_partial_campaign_and_draws_the_maps(tmp_path, referen
 
 def test_a_mesh_changing_field_splits_the_campaign_into_batches_that_all_run(tmp_path):
     p = tmp_path / "s.toml"
-    p.write_text(SMALL.format(chunk=8, extra="").split("[[grid]]")[0].replace("samples = 3\nseed = 11\n", "") + """
+    p.write_text(
+        SMALL.format(chunk=8, extra="").split("[[grid]]")[0].replace("samples = 3\nseed = 11\n", "")
+        + """
 [[grid]]
 path = "catenary.span_length"
 values = [58.0, 60.0]
 [[grid]]
 path = "run.speed_kmh"
 values = [220.0, 260.0]
-""")
+"""
+    )
     s = sw.sweep(p, tmp_path / "out", progress=False)
     assert s.chunks == 2 and s.complete
     rows = pq.read_table(tmp_path / "out" / sw.TABLE).to_pylist()

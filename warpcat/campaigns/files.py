@@ -33,14 +33,14 @@ from pathlib import Path
 
 import numpy as np
 
+from warpcat.campaigns.sampling import SAMPLINGS, check_distribution_name, make_distribution, parameter_keys, uniforms
 from warpcat.checks import check_int_range
 from warpcat.design import paths as fl
 from warpcat.design.io import design_to_toml, load_design, read_toml
-from warpcat.errors import DesignError
-from warpcat.design.variants import MATRIX_KEYS, nominal
 from warpcat.design.presets import PRESETS, preset
-from warpcat.campaigns.sampling import SAMPLINGS, check_distribution_name, make_distribution, parameter_keys, uniforms
 from warpcat.design.spec import Design, Run
+from warpcat.design.variants import MATRIX_KEYS, nominal
+from warpcat.errors import DesignError
 
 TOP_KEYS = ("campaign", "run", "set", "grid", "vary")
 CAMPAIGN_KEYS = ("name", "description", "design", "samples", "sampling", "seed", "chunk", "nominal")
@@ -49,8 +49,17 @@ VARY_KEYS = ("path", "distribution", "per", "apply")
 APPLY = ("value", "add", "relative")
 MAX_VARIANTS = 10_000_000
 MAX_CHUNK = 100_000
-STATISTICS = ("mean_N", "std_N", "stat_max_N", "stat_min_N", "max_N", "min_N", "uplift_mm", "contact_loss_pct",
-              "sigma_over_fm")
+STATISTICS = (
+    "mean_N",
+    "std_N",
+    "stat_max_N",
+    "stat_min_N",
+    "max_N",
+    "min_N",
+    "uplift_mm",
+    "contact_loss_pct",
+    "sigma_over_fm",
+)
 """Statistic columns of a campaign table: the eight EN 50318 quantities and sigma / Fm."""
 
 
@@ -58,8 +67,11 @@ def _refuse_unknown(table: dict, allowed, where: str) -> None:
     for key in table:
         if key not in allowed:
             near = difflib.get_close_matches(key, list(allowed), n=1, cutoff=0.0)
-            raise DesignError(f"{where}.{key}" if where else key, table[key],
-                              f"unknown key; allowed: {list(allowed)}" + (f"; did you mean '{near[0]}'?" if near else ""))
+            raise DesignError(
+                f"{where}.{key}" if where else key,
+                table[key],
+                f"unknown key; allowed: {list(allowed)}" + (f"; did you mean '{near[0]}'?" if near else ""),
+            )
 
 
 def _int(where: str, value, low: int, high: int) -> int:
@@ -171,8 +183,17 @@ class Campaign:
             for v, u in zip(self.vary, us):
                 x = np.asarray(v.resolve(v.dist.ppf(u)), dtype=float)
                 if self.nominal:  # sample 0: the base value
-                    x = np.concatenate([np.full((1, x.shape[1]), v.resolve(0.0) if v.apply != "value"
-                                                else (0.0 if v.path == fl.LENGTH_ERROR else v.base)), x])
+                    x = np.concatenate(
+                        [
+                            np.full(
+                                (1, x.shape[1]),
+                                v.resolve(0.0)
+                                if v.apply != "value"
+                                else (0.0 if v.path == fl.LENGTH_ERROR else v.base),
+                            ),
+                            x,
+                        ]
+                    )
                 x = x[out["sample"]]
                 out[v.path] = x if v.per == "dropper" else x[:, 0]
         return out
@@ -214,7 +235,7 @@ class Campaign:
         out: list[Chunk] = []
         for a, b in zip(starts, ends):
             for s in range(a, b, self.chunk):
-                out.append(Chunk(index=len(out), variants=ids[s:min(s + self.chunk, b)].copy()))
+                out.append(Chunk(index=len(out), variants=ids[s : min(s + self.chunk, b)].copy()))
         return out
 
     def _chunks_by_key(self, table: dict, ids: np.ndarray, split: list, matrix: list) -> list[Chunk]:
@@ -225,7 +246,7 @@ class Campaign:
         for members in groups.values():
             members.sort(key=lambda k: tuple(_key(table[p][k]) for p in matrix))
             for s in range(0, len(members), self.chunk):
-                out.append(Chunk(index=len(out), variants=np.array(members[s:s + self.chunk])))
+                out.append(Chunk(index=len(out), variants=np.array(members[s : s + self.chunk])))
         return out
 
     def check_variants(self, table: dict | None = None, progress=None) -> None:
@@ -243,9 +264,12 @@ class Campaign:
                 bad = ~np.isfinite(col) | (np.abs(col) >= enc)
                 if bad.any():
                     k = int(np.flatnonzero(bad.reshape(len(col), -1).any(axis=1))[0])
-                    raise DesignError(fl.LENGTH_ERROR, float(np.max(np.abs(np.atleast_1d(col[k])))),
-                                      f"must be finite with |error| < the encumbrance {enc} m (variant {k}, "
-                                      f"from {self._where(fl.LENGTH_ERROR)})")
+                    raise DesignError(
+                        fl.LENGTH_ERROR,
+                        float(np.max(np.abs(np.atleast_1d(col[k])))),
+                        f"must be finite with |error| < the encumbrance {enc} m (variant {k}, "
+                        f"from {self._where(fl.LENGTH_ERROR)})",
+                    )
             else:
                 for k in self._candidates(inp, col):
                     x = col[k]
@@ -253,8 +277,11 @@ class Campaign:
                     try:
                         fl.with_values(self.design, {inp.path: x}).validate()
                     except DesignError as e:
-                        raise DesignError(e.field, e.value, f"{e.allowed} (variant {k}"
-                                          + (f", from {inp.where})" if e.field == inp.path else ")")) from None
+                        raise DesignError(
+                            e.field,
+                            e.value,
+                            f"{e.allowed} (variant {k}" + (f", from {inp.where})" if e.field == inp.path else ")"),
+                        ) from None
             if progress is not None:
                 progress(n + 1, len(self.inputs))
 
@@ -273,7 +300,7 @@ class Campaign:
     def _where(self, path: str) -> str:
         return next((i.where for i in self.inputs if i.path == path), "the base design")
 
-    def job(self, chunk: Chunk, table: dict, device: str = "cpu", threads: int | None = None) -> "Job":
+    def job(self, chunk: Chunk, table: dict, device: str = "cpu", threads: int | None = None) -> Job:
         """Everything a worker needs to run one chunk (picklable, no file access)."""
         split = {i.path for i in self.inputs if i.kernel is None}
         first = self.values_of(table, int(chunk.variants[0]))
@@ -295,10 +322,18 @@ class Campaign:
                     overrides[p].append(np.broadcast_to(np.asarray(e, float), (nd,)).copy())
                 else:
                     overrides[p].append(nom[p][0])
-        return Job(campaign=self.name, chunk=chunk.index, design=design,
-                   variants=chunk.variants.copy(), grid_point=table["grid_point"][chunk.variants].copy(),
-                   sample=table["sample"][chunk.variants].copy(), inputs=inputs,
-                   overrides={p: np.asarray(v) for p, v in overrides.items()}, device=device, threads=threads)
+        return Job(
+            campaign=self.name,
+            chunk=chunk.index,
+            design=design,
+            variants=chunk.variants.copy(),
+            grid_point=table["grid_point"][chunk.variants].copy(),
+            sample=table["sample"][chunk.variants].copy(),
+            inputs=inputs,
+            overrides={p: np.asarray(v) for p, v in overrides.items()},
+            device=device,
+            threads=threads,
+        )
 
 
 def _key(x):
@@ -449,9 +484,12 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
                 raise DesignError(f"{where}.apply", apply, f"must be one of {APPLY}")
             base_value = fl.get_value(design, path)
             if apply != "value" and (tp is not float or base_value is None):
-                raise DesignError(f"{where}.apply", apply,
-                                  f"'add' and 'relative' need a number field with a value in the base design; "
-                                  f"{path} is {base_value!r}")
+                raise DesignError(
+                    f"{where}.apply",
+                    apply,
+                    f"'add' and 'relative' need a number field with a value in the base design; "
+                    f"{path} is {base_value!r}",
+                )
             inp = Input(path=path, where=where, apply=apply, base=base_value)
             if kind == "grid":
                 inp.values = _grid_values(entry, where, tp)
@@ -470,13 +508,15 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
                 per = entry.get("per")
                 if per is not None:
                     if per != "dropper" or path != fl.LENGTH_ERROR:
-                        raise DesignError(f"{where}.per", per,
-                                          f"only per = \"dropper\" is allowed, on {fl.LENGTH_ERROR}")
+                        raise DesignError(f"{where}.per", per, f'only per = "dropper" is allowed, on {fl.LENGTH_ERROR}')
                 inp.per = per
                 vary.append(inp)
     if any(g.path == "catenary.n_spans" for g in grid) and any(v.per == "dropper" for v in vary):
-        raise DesignError("grid.path", "catenary.n_spans",
-                          "per-dropper draws need a fixed number of droppers; do not put n_spans on the grid")
+        raise DesignError(
+            "grid.path",
+            "catenary.n_spans",
+            "per-dropper draws need a fixed number of droppers; do not put n_spans on the grid",
+        )
 
     sampling = head.get("sampling", "random")
     if sampling not in SAMPLINGS:
@@ -489,8 +529,11 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
             raise DesignError("campaign.seed", None, "is required with [[vary]] inputs (the draws are keyed by it)")
         seed = _int("campaign.seed", head["seed"], 0, 2**63 - 1)
         if sampling == "sobol" and samples & (samples - 1):
-            raise DesignError("campaign.samples", samples,
-                              f"Sobol sampling needs a power of 2 to keep its balance, e.g. {1 << samples.bit_length()}")
+            raise DesignError(
+                "campaign.samples",
+                samples,
+                f"Sobol sampling needs a power of 2 to keep its balance, e.g. {1 << samples.bit_length()}",
+            )
     else:
         samples = head.get("samples", 1)
         if samples != 1:
@@ -506,9 +549,20 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
     spec = copy.deepcopy(data)
     spec["campaign"] = {**spec["campaign"], "design": design_source}
     spec["base_design_toml"] = design_to_toml(base)
-    camp = Campaign(name=name, description=description, design_source=design_source, design=design,
-                    samples=samples, sampling=sampling, seed=seed, chunk=chunk, nominal=nominal_flag,
-                    grid=grid, vary=vary, spec=spec)
+    camp = Campaign(
+        name=name,
+        description=description,
+        design_source=design_source,
+        design=design,
+        samples=samples,
+        sampling=sampling,
+        seed=seed,
+        chunk=chunk,
+        nominal=nominal_flag,
+        grid=grid,
+        vary=vary,
+        spec=spec,
+    )
     if camp.nvariant > MAX_VARIANTS:
         raise DesignError("campaign.samples", samples, f"gives {camp.nvariant} variants; at most {MAX_VARIANTS}")
     return camp

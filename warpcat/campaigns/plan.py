@@ -6,9 +6,9 @@ The estimate counts each variant's time steps (the run's length over its speed, 
 step) and multiplies by the time of one variant-step, taken from the chunks this directory has
 already finished (their logged seconds), or else measured by a short calibration: one batch of
 up to CALIBRATION_VARIANTS variants of the first chunk to be run, CALIBRATION_STEPS steps, on
-all cores, after one variant has run 2 steps to load the kernels. The static solution of each chunk is counted as measured in the calibration (per
-variant). Dask workers share the same cores, so the estimate is the same with --workers; a
-remote cluster is faster by its size."""
+all cores, after one variant has run 2 steps to load the kernels. The static solution of each
+chunk is counted as measured in the calibration (per variant). Dask workers share the same
+cores, so the estimate is the same with --workers; a remote cluster is faster by its size."""
 
 from __future__ import annotations
 

@@ -10,29 +10,30 @@ from __future__ import annotations
 import json
 import math
 import sys
+import tomllib
 from datetime import datetime
 from pathlib import Path
 
 import numpy as np
-
-from warpcat.post import en50318 as en
-from warpcat.campaigns.files import STATISTICS
-from warpcat.post.row import FIELDS as ROW_FIELDS
-from warpcat.design.paths import LENGTH_ERROR
-from warpcat.publish.results import renders
-from warpcat.publish.tables import markdown_table
-from warpcat.campaigns.runner import LOG, read_manifest, read_table
 from scipy import stats
-import tomllib
+
+from warpcat.campaigns.files import STATISTICS
+from warpcat.campaigns.runner import LOG, read_manifest, read_table
+from warpcat.design.paths import LENGTH_ERROR
 from warpcat.errors import DesignError
-from warpcat.publish.results import save
+from warpcat.post import en50318 as en
+from warpcat.post.row import FIELDS as ROW_FIELDS
+from warpcat.publish.results import renders, save
+from warpcat.publish.tables import markdown_table
 
 LABELS = {key: f"{label} [{unit}]" for key, label, unit in en.QUANTITIES}
 LABELS["sigma_over_fm"] = "sigma / Fm [-]"
 QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
-CRITERIA = (("sigma_over_fm", "sigma / Fm < 0.3", lambda r: r["sigma_over_fm"] < 0.3),
-            ("stat_min_N", "Fm - 3 sigma > 0 N", lambda r: r["stat_min_N"] > 0.0),
-            ("contact_loss_pct", "no contact loss", lambda r: r["contact_loss_pct"] == 0.0))
+CRITERIA = (
+    ("sigma_over_fm", "sigma / Fm < 0.3", lambda r: r["sigma_over_fm"] < 0.3),
+    ("stat_min_N", "Fm - 3 sigma > 0 N", lambda r: r["stat_min_N"] > 0.0),
+    ("contact_loss_pct", "no contact loss", lambda r: r["contact_loss_pct"] == 0.0),
+)
 """The usual quality criteria of a contact-force record: key, wording, test on the columns."""
 TARGETS = ("sigma_over_fm", "stat_min_N", "max_N", "uplift_mm")
 """Statistics whose rank correlation with every input is reported."""
@@ -67,7 +68,7 @@ def inputs_of(cols: dict, manifest: dict) -> dict[str, np.ndarray]:
         if x is None or x.dtype == object:
             continue
         if x.ndim == 2:
-            out[f"{p} (rms of the line)"] = np.sqrt(np.mean(x ** 2, axis=1))
+            out[f"{p} (rms of the line)"] = np.sqrt(np.mean(x**2, axis=1))
             for j in range(x.shape[1]):
                 out[f"{p}[{j}]"] = x[:, j]
         else:
@@ -92,7 +93,7 @@ def _dropper_label(name: str, manifest: dict) -> str:
     """'catenary.droppers.length_error[42]' -> with its span and position, from the design."""
     if not name.startswith(LENGTH_ERROR + "["):
         return name
-    j = int(name[len(LENGTH_ERROR) + 1:-1])
+    j = int(name[len(LENGTH_ERROR) + 1 : -1])
     catenary = tomllib.loads(manifest["design_toml"])["catenary"]
     pos, span = catenary["droppers"]["positions"], catenary["span_length"]
     s, i = divmod(j, len(pos))
@@ -128,9 +129,15 @@ def summarize(out: str | Path) -> tuple[dict, dict | None, dict]:
     manifest = read_manifest(out)
     if manifest is None:
         raise DesignError("DIR", str(out), "is not a campaign directory (no manifest.json): give the --out of a sweep")
-    data = {"campaign": manifest["campaign"], "description": manifest.get("description", ""),
-            "source": manifest["source"], "digest": manifest["digest"], "warpcat": manifest["warpcat"],
-            "variants": manifest["variants"], "finished": 0}
+    data = {
+        "campaign": manifest["campaign"],
+        "description": manifest.get("description", ""),
+        "source": manifest["source"],
+        "digest": manifest["digest"],
+        "warpcat": manifest["warpcat"],
+        "variants": manifest["variants"],
+        "finished": 0,
+    }
     table = read_table(out)
     if table is None:
         return data, None, manifest
@@ -148,7 +155,7 @@ def summarize(out: str | Path) -> tuple[dict, dict | None, dict]:
     sub = {k: cols[k][has] for k in STATISTICS}
     fails_any = np.zeros(ns, dtype=bool)
     data["criteria"] = []
-    for key, wording, test in CRITERIA:
+    for _key, wording, test in CRITERIA:
         fail = ~test(sub)
         fails_any |= fail
         data["criteria"].append([wording, int(fail.sum())])
@@ -176,8 +183,9 @@ def summarize(out: str | Path) -> tuple[dict, dict | None, dict]:
     data["spearman"] = {}
     if inputs and ns >= 3:
         for key in TARGETS:
-            data["spearman"][key] = [[_dropper_label(a, manifest), r, p]
-                                     for a, r, p in spearman(inputs, cols[key][has])[:12]]
+            data["spearman"][key] = [
+                [_dropper_label(a, manifest), r, p] for a, r, p in spearman(inputs, cols[key][has])[:12]
+            ]
     data["maps"] = []
     grid = manifest.get("grid", [])
     if len(grid) >= 2 and ns:
@@ -191,11 +199,20 @@ def summarize(out: str | Path) -> tuple[dict, dict | None, dict]:
                     m = has & (yv == a) & (xv == b)
                     if m.any():
                         z[i, j] = np.median(cols[key][m])
-            data["maps"].append({"key": key, "rows": gy["path"], "columns": gx["path"], "row_values": gy["values"],
-                                 "column_values": gx["values"], "median": z.tolist(),
-                                 "over_others": len(grid) > 2 or bool(manifest.get("vary"))})
-    data["flagged"] = [[int(v), s, str(msg or "")] for v, s, msg in zip(cols["variant"], status, cols["message"])
-                       if s != "ok"]
+            data["maps"].append(
+                {
+                    "key": key,
+                    "rows": gy["path"],
+                    "columns": gx["path"],
+                    "row_values": gy["values"],
+                    "column_values": gx["values"],
+                    "median": z.tolist(),
+                    "over_others": len(grid) > 2 or bool(manifest.get("vary")),
+                }
+            )
+    data["flagged"] = [
+        [int(v), s, str(msg or "")] for v, s, msg in zip(cols["variant"], status, cols["message"]) if s != "ok"
+    ]
     return data, cols, manifest
 
 
@@ -206,46 +223,78 @@ def render(data: dict, top: int = 12) -> str:
     total, n = data["variants"], data["finished"]
     if not n:
         return f"{data['campaign']}: no chunk finished yet (0 of {total} variants)\n"
-    md.append(f"{n} of {total} variants finished" + ("" if n == total else
-              " (partial: the campaign is still running or was interrupted)")
-              + "; status " + ", ".join(f"{k} {v}" for k, v in data["status"].items()) + ".")
+    md.append(
+        f"{n} of {total} variants finished"
+        + ("" if n == total else " (partial: the campaign is still running or was interrupted)")
+        + "; status "
+        + ", ".join(f"{k} {v}" for k, v in data["status"].items())
+        + "."
+    )
     if data.get("span_seconds"):
-        md.append(f"{data['chunks_logged']} chunks in the log: {_dur(data['chunk_seconds'])} of chunk time; "
-                  f"{_dur(data['span_seconds'])} from the first chunk's start to the last one's end, "
-                  f"{n / data['span_seconds']:.3f} variants/s.")
+        md.append(
+            f"{data['chunks_logged']} chunks in the log: {_dur(data['chunk_seconds'])} of chunk time; "
+            f"{_dur(data['span_seconds'])} from the first chunk's start to the last one's end, "
+            f"{n / data['span_seconds']:.3f} variants/s."
+        )
     md.append("")
     ns = data["with_statistics"]
     qrows = []
     for key in STATISTICS:
         q = data["quantiles"][key] or [math.nan] * len(QUANTILES)
         qrows.append([LABELS[key], str(ns)] + [_f(v, 3 if key == "sigma_over_fm" else 2) for v in q])
-    md += ["**Statistics over the variants**\n",
-           markdown_table(["statistic", "n", "min", "5 %", "25 %", "median", "75 %", "95 %", "max"], qrows), ""]
-    md += [f"**Quality criteria** (variants failing, of the {ns} with statistics)\n",
-           markdown_table(["criterion", "failing", "share"],
-                          [[w, str(k), f"{100 * k / ns:.1f} %" if ns else "–"] for w, k in data["criteria"]]), ""]
+    md += [
+        "**Statistics over the variants**\n",
+        markdown_table(["statistic", "n", "min", "5 %", "25 %", "median", "75 %", "95 %", "max"], qrows),
+        "",
+    ]
+    md += [
+        f"**Quality criteria** (variants failing, of the {ns} with statistics)\n",
+        markdown_table(
+            ["criterion", "failing", "share"],
+            [[w, str(k), f"{100 * k / ns:.1f} %" if ns else "–"] for w, k in data["criteria"]],
+        ),
+        "",
+    ]
     if data["en50318"]:
         for s_tab, e in data["en50318"].items():
-            rows = [[f"{label} [{unit}]", "{:g} – {:g}".format(*en.RANGES_2002[int(s_tab)][key]),
-                     f"{100 * e['inside'][key] / e['variants']:.1f} %"] for key, label, unit in en.QUANTITIES]
+            rows = [
+                [
+                    f"{label} [{unit}]",
+                    "{:g} – {:g}".format(*en.RANGES_2002[int(s_tab)][key]),
+                    f"{100 * e['inside'][key] / e['variants']:.1f} %",
+                ]
+                for key, label, unit in en.QUANTITIES
+            ]
             rows.append(["all eight", "", f"{100 * e['inside']['all'] / e['variants']:.1f} %"])
-            md += [f"**EN 50318:2002 ranges at {s_tab} km/h** ({e['variants']} variants): share inside\n",
-                   markdown_table(["quantity", "range", "inside"], rows), ""]
+            md += [
+                f"**EN 50318:2002 ranges at {s_tab} km/h** ({e['variants']} variants): share inside\n",
+                markdown_table(["quantity", "range", "inside"], rows),
+                "",
+            ]
     else:
         md.append("No variant ran at 250 or 300 km/h, the only speeds EN 50318:2002 tabulates.\n")
     if data["spearman"]:
-        md.append(f"**Inputs that matter** (Spearman rank correlation; |rho| below about "
-                  f"{2 / math.sqrt(max(ns - 1, 1)):.2f} arises by chance with {ns} variants; p: two-sided p-value "
-                  "of no correlation)\n")
+        md.append(
+            f"**Inputs that matter** (Spearman rank correlation; |rho| below about "
+            f"{2 / math.sqrt(max(ns - 1, 1)):.2f} arises by chance with {ns} variants; p: two-sided p-value "
+            "of no correlation)\n"
+        )
         for key, ranked in data["spearman"].items():
-            md += [f"{LABELS[key]}:\n", markdown_table(["input", "rho", "p"],
-                                                      [[a, f"{r:+.3f}", f"{p:.2g}"] for a, r, p in ranked[:top]]), ""]
+            md += [
+                f"{LABELS[key]}:\n",
+                markdown_table(["input", "rho", "p"], [[a, f"{r:+.3f}", f"{p:.2g}"] for a, r, p in ranked[:top]]),
+                "",
+            ]
     for m in data["maps"]:
         digits = 3 if m["key"] == "sigma_over_fm" else 1
         rows = [[f"{a:g}"] + [_f(z, digits) for z in zrow] for a, zrow in zip(m["row_values"], m["median"])]
-        md += [f"**{LABELS[m['key']]}** over the grid, rows `{m['rows']}`, columns `{m['columns']}`"
-               + (" (median over the other inputs)" if m["over_others"] else "") + ":\n",
-               markdown_table([""] + [f"{b:g}" for b in m["column_values"]], rows), ""]
+        md += [
+            f"**{LABELS[m['key']]}** over the grid, rows `{m['rows']}`, columns `{m['columns']}`"
+            + (" (median over the other inputs)" if m["over_others"] else "")
+            + ":\n",
+            markdown_table([""] + [f"{b:g}" for b in m["column_values"]], rows),
+            "",
+        ]
     return "\n".join(md)
 
 
@@ -256,14 +305,18 @@ def report_dir(out: str | Path, results: str | Path | None = None) -> str:
     data, cols, manifest = summarize(out)
     name = data["campaign"]
     body = render(data)
-    md = [f"# Campaign `{name}`\n"] + ([data["description"] + "\n"] if data["description"] else []) + [
-          f"From `{data['source']}` (digest {data['digest']}), warpcat {data['warpcat']}.\n", body]
+    md = (
+        [f"# Campaign `{name}`\n"]
+        + ([data["description"] + "\n"] if data["description"] else [])
+        + [f"From `{data['source']}` (digest {data['digest']}), warpcat {data['warpcat']}.\n", body]
+    )
     images = plot(out, data, cols, manifest) if cols is not None else []
     md += [f"![{p.stem}](plots/{p.name})\n" for p in images]
     if data.get("flagged"):
         md.append("**Flagged variants**\n")
-        md.append(markdown_table(["variant", "status", "message"],
-                                 [[str(v), s, m] for v, s, m in data["flagged"][:50]]))
+        md.append(
+            markdown_table(["variant", "status", "message"], [[str(v), s, m] for v, s, m in data["flagged"][:50]])
+        )
         if len(data["flagged"]) > 50:
             md.append(f"\n... and {len(data['flagged']) - 50} more (the table's status and message columns).")
     (out / "report.md").write_text("\n".join(md) + "\n")
@@ -279,12 +332,17 @@ def summary_text(data: dict, out: Path) -> str:
     n, total = data["finished"], data["variants"]
     if not n:
         return f"{data['campaign']}: no chunk finished yet (0 of {total} variants)"
-    lines = [f"{data['campaign']}: {n} of {total} variants finished" + ("" if n == total else
-             " (partial: the campaign is still running or was interrupted)")
-             + "; status " + ", ".join(f"{k} {v}" for k, v in data["status"].items())]
+    lines = [
+        f"{data['campaign']}: {n} of {total} variants finished"
+        + ("" if n == total else " (partial: the campaign is still running or was interrupted)")
+        + "; status "
+        + ", ".join(f"{k} {v}" for k, v in data["status"].items())
+    ]
     if data.get("span_seconds"):
-        lines.append(f"{data['chunks_logged']} chunks: {_dur(data['span_seconds'])} wall, "
-                     f"{n / data['span_seconds']:.3f} variants/s")
+        lines.append(
+            f"{data['chunks_logged']} chunks: {_dur(data['span_seconds'])} wall, "
+            f"{n / data['span_seconds']:.3f} variants/s"
+        )
     lines += ["", f"{'statistic':34s} {'5 %':>9s} {'median':>9s} {'95 %':>9s}"]
     for key in STATISTICS:
         q = data["quantiles"][key] or [math.nan] * len(QUANTILES)
@@ -294,12 +352,15 @@ def summary_text(data: dict, out: Path) -> str:
     lines.append("")
     lines += [f"failing {w}: {k} of {ns}" for w, k in data["criteria"]]
     for s_tab, e in data["en50318"].items():
-        lines.append(f"EN 50318:2002 at {s_tab} km/h: {e['inside']['all']} of {e['variants']} variants inside all "
-                     "eight ranges")
+        lines.append(
+            f"EN 50318:2002 at {s_tab} km/h: {e['inside']['all']} of {e['variants']} variants inside all eight ranges"
+        )
     for key in ("sigma_over_fm", "stat_min_N"):
         if key in data["spearman"]:
-            lines.append(f"inputs that matter most for {LABELS[key]}: " + ", ".join(
-                f"{a} ({r:+.2f})" for a, r, _ in data["spearman"][key][:3]))
+            lines.append(
+                f"inputs that matter most for {LABELS[key]}: "
+                + ", ".join(f"{a} ({r:+.2f})" for a, r, _ in data["spearman"][key][:3])
+            )
     lines += ["", f"wrote {out / 'report.md'} and {out / 'plots'}/"]
     return "\n".join(lines)
 
@@ -307,8 +368,10 @@ def summary_text(data: dict, out: Path) -> str:
 def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
     """The PNG plots of the report: tornado charts, histograms, maps or curves over the grid."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     plots = out / "plots"
     plots.mkdir(exist_ok=True)
     name, ns = data["campaign"], data["with_statistics"]
@@ -365,8 +428,16 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
                     shade = (z[i, j] - lo) / max(hi - lo, 1e-300)
                     dark = shade > 0.5 if key == "sigma_over_fm" else shade < 0.5
                     label = f"{z[i, j]:.2f}" if key == "sigma_over_fm" else f"{z[i, j]:.0f}"
-                    ax.text(j, i, label + ("*" if bad(z[i, j]) else ""), ha="center", va="center", fontsize=6,
-                            color="w" if dark else "k", fontweight="bold" if bad(z[i, j]) else "normal")
+                    ax.text(
+                        j,
+                        i,
+                        label + ("*" if bad(z[i, j]) else ""),
+                        ha="center",
+                        va="center",
+                        fontsize=6,
+                        color="w" if dark else "k",
+                        fontweight="bold" if bad(z[i, j]) else "normal",
+                    )
         fig.colorbar(im, ax=ax, label=LABELS[key])
         ax.set_title(f"{name}: {LABELS[key]}\n* criterion failed; blank: not run yet", fontsize=9)
         save(fig, f"map_{key}.png")
@@ -377,8 +448,9 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
         for a, (key, ref) in zip(axs, (("sigma_over_fm", 0.3), ("stat_min_N", 0.0))):
             vals = [v for v in g["values"] if np.any(has & (xv == v))]
             y = [cols[key][has & (xv == v)] for v in vals]
-            a.fill_between(vals, [np.quantile(q, 0.05) for q in y], [np.quantile(q, 0.95) for q in y], alpha=0.3,
-                           label="5-95 %")
+            a.fill_between(
+                vals, [np.quantile(q, 0.05) for q in y], [np.quantile(q, 0.95) for q in y], alpha=0.3, label="5-95 %"
+            )
             a.plot(vals, [np.median(q) for q in y], "o-", label="median")
             a.axhline(ref, color="#c0392b", lw=1)
             a.set_xlabel(g["path"])
@@ -389,8 +461,10 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
 
 
 def _render_block(data: dict) -> str:
-    return (f"Campaign `{data['campaign']}` (`sweeps/{Path(data['source']).name}`), warpcat {data['warpcat']}."
-            f"\n\n" + render(data, top=5))
+    return (
+        f"Campaign `{data['campaign']}` (`sweeps/{Path(data['source']).name}`), warpcat {data['warpcat']}."
+        f"\n\n" + render(data, top=5)
+    )
 
 
 SHIPPED = ("speed_tension", "dropper_tolerance_mc")

@@ -19,23 +19,23 @@ from __future__ import annotations
 
 import json
 import math
-from contextlib import nullcontext
 import os
 import socket
 import sys
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
 
-from warpcat.checks import check_count
 from warpcat import __version__
 from warpcat.campaigns import files as cp
 from warpcat.campaigns.lock import FILES as LOCK_FILES
 from warpcat.campaigns.lock import DirectoryLock
 from warpcat.campaigns.plan import CONFIRM_HOURS, duration, make_plan
+from warpcat.checks import check_count
 from warpcat.design.io import design_to_toml
 from warpcat.design.paths import field_types
 from warpcat.device import get_device
@@ -66,6 +66,7 @@ def chunk_path(out: Path, index: int) -> Path:
 
 # ---------------------------------------------------------------- one chunk
 
+
 def run_job(job: cp.Job, progress=None) -> tuple[dict, list[dict]]:
     """Run one chunk (retried once when it raises): its table columns and its log entries.
     `progress(fraction)` is told how far the chunk's time loop is."""
@@ -84,14 +85,22 @@ def run_job(job: cp.Job, progress=None) -> tuple[dict, list[dict]]:
 
 
 def _entry(job: cp.Job, attempt: int, status: str, seconds: float, message: str = "") -> dict:
-    return {"chunk": job.chunk, "attempt": attempt, "status": status, "seconds": round(seconds, 3),
-            "variants": len(job.variants), "worker": f"{socket.gethostname()}:{os.getpid()}",
-            "time": datetime.now(timezone.utc).isoformat(timespec="seconds"), "message": message}
+    return {
+        "chunk": job.chunk,
+        "attempt": attempt,
+        "status": status,
+        "seconds": round(seconds, 3),
+        "variants": len(job.variants),
+        "worker": f"{socket.gethostname()}:{os.getpid()}",
+        "time": datetime.now(UTC).isoformat(timespec="seconds"),
+        "message": message,
+    }
 
 
 def _run(job: cp.Job, progress=None) -> dict:
-    r = run_batch(job.design, job.overrides, device=job.device, threads=job.threads, progress=progress or False,
-                  masts="analysis")  # the statistics need no other masts
+    r = run_batch(
+        job.design, job.overrides, device=job.device, threads=job.threads, progress=progress or False, masts="analysis"
+    )  # the statistics need no other masts
     return _rows(job, [row(r, k) for k in range(len(job.variants))])
 
 
@@ -104,9 +113,13 @@ def _failed_row(message: str) -> dict:
 def _rows(job: cp.Job, rows: list[dict]) -> dict:
     """Table columns of a chunk from a row per variant (warpcat.post.row)."""
     n = len(job.variants)
-    cols: dict[str, list] = {"campaign": [job.campaign] * n, "variant": job.variants.tolist(),
-                             "grid_point": job.grid_point.tolist(), "sample": job.sample.tolist(),
-                             "chunk": [job.chunk] * n}
+    cols: dict[str, list] = {
+        "campaign": [job.campaign] * n,
+        "variant": job.variants.tolist(),
+        "grid_point": job.grid_point.tolist(),
+        "sample": job.sample.tolist(),
+        "chunk": [job.chunk] * n,
+    }
     for path, vals in job.inputs.items():
         cols[path] = [v.tolist() if isinstance(v, np.ndarray) else v for v in vals]
     for key in ROW_FIELDS:
@@ -123,8 +136,14 @@ def schema(camp: cp.Campaign):
     """The Parquet schema of a campaign's table (the same for every chunk): where each row is,
     the inputs, then the row's fields (warpcat.post.row.FIELDS)."""
     import pyarrow as pa
-    fields = [("campaign", pa.string()), ("variant", pa.int64()), ("grid_point", pa.int64()),
-              ("sample", pa.int64()), ("chunk", pa.int64())]
+
+    fields = [
+        ("campaign", pa.string()),
+        ("variant", pa.int64()),
+        ("grid_point", pa.int64()),
+        ("sample", pa.int64()),
+        ("chunk", pa.int64()),
+    ]
     types = {float: pa.float64(), int: pa.int64(), str: pa.string(), bool: pa.bool_()}
     ft = field_types(camp.design)
     for inp in camp.inputs:
@@ -141,6 +160,7 @@ RENAMED = {"elements": "elements_between_droppers", "max_iterations": "newmark_m
 def _current(t):
     """A chunk table in today's column names (older chunk files renamed, new fields null)."""
     import pyarrow as pa
+
     if any(k in t.column_names for k in RENAMED):
         t = t.rename_columns([RENAMED.get(k, k) for k in t.column_names])
     for key, (tp, _, _) in ROW_FIELDS.items():
@@ -150,6 +170,7 @@ def _current(t):
 
 
 # ---------------------------------------------------------------- the directory
+
 
 def _atomic_write(path: Path, write) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -165,18 +186,27 @@ def _atomic_write(path: Path, write) -> None:
 def write_chunk(out: Path, camp: cp.Campaign, index: int, cols: dict) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
+
     table = pa.table(cols, schema=schema(camp))
     _atomic_write(chunk_path(out, index), lambda p: pq.write_table(table, p))
 
 
 def manifest_for(camp: cp.Campaign, chunks: list[cp.Chunk], source: str) -> dict:
-    return {"format": FORMAT, "campaign": camp.name, "description": camp.description, "digest": camp.digest(),
-            "source": source, "warpcat": __version__, "variants": camp.nvariant,
-            "grid": [{"path": g.path, "values": [g.resolve(v) for v in g.values]} for g in camp.grid],
-            "vary": [{"path": v.path, "per": v.per} for v in camp.vary],
-            "chunks": [c.variants.tolist() for c in chunks], "spec": camp.spec,
-            "design_toml": design_to_toml(camp.design),
-            "created": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+    return {
+        "format": FORMAT,
+        "campaign": camp.name,
+        "description": camp.description,
+        "digest": camp.digest(),
+        "source": source,
+        "warpcat": __version__,
+        "variants": camp.nvariant,
+        "grid": [{"path": g.path, "values": [g.resolve(v) for v in g.values]} for g in camp.grid],
+        "vary": [{"path": v.path, "per": v.per} for v in camp.vary],
+        "chunks": [c.variants.tolist() for c in chunks],
+        "spec": camp.spec,
+        "design_toml": design_to_toml(camp.design),
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
+    }
 
 
 def _holds(out: Path, camp: cp.Campaign) -> bool:
@@ -206,22 +236,33 @@ def open_dir(out: Path, camp: cp.Campaign, chunks: list[cp.Chunk], source: str, 
         _atomic_write(out / MANIFEST, lambda p: p.write_text(json.dumps(man, indent=1)))
         return man
     if old.get("digest") != camp.digest():
-        raise DesignError("--out", str(out),
-                          f"holds campaign '{old.get('campaign')}' from {old.get('source')} (digest {old.get('digest')}); "
-                          f"{source} resolves to a different campaign (digest {camp.digest()}): use another --out")
+        raise DesignError(
+            "--out",
+            str(out),
+            f"holds campaign '{old.get('campaign')}' from {old.get('source')} (digest {old.get('digest')}); "
+            f"{source} resolves to a different campaign (digest {camp.digest()}): use another --out",
+        )
     if old.get("chunks") != [c.variants.tolist() for c in chunks]:
-        raise DesignError("--out", str(out), f"holds campaign '{old.get('campaign')}' cut into other chunks (made by "
-                          f"warpcat {old.get('warpcat')}); its finished chunks cannot be combined with this "
-                          "version's: use another --out")
+        raise DesignError(
+            "--out",
+            str(out),
+            f"holds campaign '{old.get('campaign')}' cut into other chunks (made by "
+            f"warpcat {old.get('warpcat')}); its finished chunks cannot be combined with this "
+            "version's: use another --out",
+        )
     if old.get("warpcat") != __version__:
-        print(f"warpcat: warning: {out} was started with warpcat {old.get('warpcat')}; its remaining chunks run "
-              f"with {__version__}", file=sys.stderr)
+        print(
+            f"warpcat: warning: {out} was started with warpcat {old.get('warpcat')}; its remaining chunks run "
+            f"with {__version__}",
+            file=sys.stderr,
+        )
     return old
 
 
 def finished(out: Path, chunks: list[cp.Chunk]) -> dict[int, str]:
     """Chunk index -> 'done' or 'failed' for the chunks whose file is complete."""
     import pyarrow.parquet as pq
+
     out_ = {}
     for c in chunks:
         p = chunk_path(out, c.index)
@@ -242,6 +283,7 @@ def read_table(out: Path, chunks_only: bool = False):
     no chunk is finished): table.parquet when the campaign is complete, else the chunk files."""
     import pyarrow as pa
     import pyarrow.parquet as pq
+
     out = Path(out)
     if (out / TABLE).exists() and not chunks_only:
         return pq.read_table(out / TABLE)
@@ -261,6 +303,7 @@ def _log(out: Path, entries: list[dict]) -> None:
 
 # ---------------------------------------------------------------- the campaign
 
+
 @dataclass
 class Summary:
     out: Path
@@ -278,10 +321,22 @@ class Summary:
     """Only the plan was shown (--plan)."""
 
 
-def sweep(path: str | Path, out: str | Path | None = None, *, resume: bool = False, workers: int | None = None,
-          scheduler: str | None = None, device: str = "cpu", retry_failed: bool = False, progress: bool = True,
-          threads: int | None = None, plan: bool = False, plan_only: bool = False, yes: bool = False,
-          show=print) -> Summary:
+def sweep(
+    path: str | Path,
+    out: str | Path | None = None,
+    *,
+    resume: bool = False,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    device: str = "cpu",
+    retry_failed: bool = False,
+    progress: bool = True,
+    threads: int | None = None,
+    plan: bool = False,
+    plan_only: bool = False,
+    yes: bool = False,
+    show=print,
+) -> Summary:
     """Run (or resume) the campaign in `path` into `out`; returns what was done. `plan`: show the
     plan (warpcat.campaigns.plan) with `show` first; `plan_only`: show it and stop; an estimate
     beyond CONFIRM_HOURS is refused unless `yes`."""
@@ -303,17 +358,39 @@ def sweep(path: str | Path, out: str | Path | None = None, *, resume: bool = Fal
             p = make_plan(camp, table, chunks, todo, out, device=device)
             show(p.describe(camp.name))
             if plan_only:
-                return Summary(out=out, variants=camp.nvariant, chunks=len(chunks), computed=0, skipped=len(chunks) - len(todo),
-                               failed=0, wall_s=time.perf_counter() - t0, complete=not todo, planned=True)
+                return Summary(
+                    out=out,
+                    variants=camp.nvariant,
+                    chunks=len(chunks),
+                    computed=0,
+                    skipped=len(chunks) - len(todo),
+                    failed=0,
+                    wall_s=time.perf_counter() - t0,
+                    complete=not todo,
+                    planned=True,
+                )
             if p.needs_confirmation() and not yes:
-                raise DesignError("--yes", None, f"is needed to start a campaign estimated at {duration(p.estimate_s)} "
-                                  f"(beyond {CONFIRM_HOURS:g} h); check the plan above, or run part of it")
+                raise DesignError(
+                    "--yes",
+                    None,
+                    f"is needed to start a campaign estimated at {duration(p.estimate_s)} "
+                    f"(beyond {CONFIRM_HOURS:g} h); check the plan above, or run part of it",
+                )
         open_dir(out, camp, chunks, str(path), resume)
         state = finished(out, chunks)
         todo = [c for c in chunks if c.index not in state or (retry_failed and state[c.index] == "failed")]
         skipped = len(chunks) - len(todo)
         from tqdm import tqdm
-        bar = tqdm(total=camp.nvariant, initial=camp.nvariant - sum(len(c.variants) for c in todo), unit="variant", desc=camp.name, file=sys.stderr, disable=not progress, smoothing=0.05)
+
+        bar = tqdm(
+            total=camp.nvariant,
+            initial=camp.nvariant - sum(len(c.variants) for c in todo),
+            unit="variant",
+            desc=camp.name,
+            file=sys.stderr,
+            disable=not progress,
+            smoothing=0.05,
+        )
         computed = failed = 0
         shown = [0]  # variants of the chunk in flight already shown on the bar
 
@@ -331,7 +408,8 @@ def sweep(path: str | Path, out: str | Path | None = None, *, resume: bool = Fal
                 bar.close()
                 raise OutputError(
                     f"writing {chunk_path(out, index)} failed: {describe_os_error(e)}; the {kept} finished chunk(s) "
-                    f"are kept in {out}: {remedy(e)}, then run the same command again to resume") from None
+                    f"are kept in {out}: {remedy(e)}, then run the same command again to resume"
+                ) from None
             _log(out, log)
             computed += 1
             failed += log[-1]["status"] == "failed"
@@ -345,6 +423,7 @@ def sweep(path: str | Path, out: str | Path | None = None, *, resume: bool = Fal
                 if step:
                     shown[0] += step
                     bar.update(step)
+
             return update
 
         try:
@@ -355,51 +434,86 @@ def sweep(path: str | Path, out: str | Path | None = None, *, resume: bool = Fal
                 _run_dask(camp, table, todo, workers, scheduler, device, finish)
         except KeyboardInterrupt:
             bar.close()  # before the message, so the bar does not overwrite it
-            print(f"warpcat sweep: interrupted; {skipped + computed} of {len(chunks)} chunks are finished in {out}: "
-                  "rerun the same command to resume", file=sys.stderr)
+            print(
+                f"warpcat sweep: interrupted; {skipped + computed} of {len(chunks)} chunks are finished in {out}: "
+                "rerun the same command to resume",
+                file=sys.stderr,
+            )
             raise
         finally:
             bar.close()
         complete = len(finished(out, chunks)) == len(chunks)
         if complete:
             import pyarrow.parquet as pq
+
             t = read_table(out, chunks_only=True)
             try:
                 _atomic_write(out / TABLE, lambda p: pq.write_table(t, p))
             except OSError as e:
                 try:
-                    _log(out, [{"table": TABLE, "status": "write_failed", "message": f"{e}",
-                                "time": datetime.now(timezone.utc).isoformat(timespec="seconds")}])
+                    _log(
+                        out,
+                        [
+                            {
+                                "table": TABLE,
+                                "status": "write_failed",
+                                "message": f"{e}",
+                                "time": datetime.now(UTC).isoformat(timespec="seconds"),
+                            }
+                        ],
+                    )
                 except OSError:
                     pass
                 raise OutputError(
                     f"writing {out / TABLE} failed: {describe_os_error(e)}; all {len(chunks)} chunks are finished "
                     f"and kept in {out}/{CHUNKS}: {remedy(e)}, then run the same command again to write the "
-                    "table") from None
-        return Summary(out=out, variants=camp.nvariant, chunks=len(chunks), computed=computed, skipped=skipped,
-                       failed=failed, wall_s=time.perf_counter() - t0, complete=complete)
+                    "table"
+                ) from None
+        return Summary(
+            out=out,
+            variants=camp.nvariant,
+            chunks=len(chunks),
+            computed=computed,
+            skipped=skipped,
+            failed=failed,
+            wall_s=time.perf_counter() - t0,
+            complete=complete,
+        )
 
 
 def _run_dask(camp, table, todo, workers, scheduler, device, finish) -> None:
     try:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError:
-        raise DesignError("--workers" if workers else "--scheduler", workers or scheduler,
-                          "needs Dask: install the optional extra with `uv sync --extra cluster`") from None
+        raise DesignError(
+            "--workers" if workers else "--scheduler",
+            workers or scheduler,
+            "needs Dask: install the optional extra with `uv sync --extra cluster`",
+        ) from None
     gpu = device.startswith("cuda")
     resources = {"GPU": 1} if gpu else None
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               resources=resources)
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, resources=resources
+        )
         client = Client(cluster)
         threads = max(1, (os.cpu_count() or 1) // workers)
     else:
         client = Client(scheduler)
         threads = None
     try:
-        futures = [client.submit(run_job, camp.job(c, table, device, threads), key=f"{camp.name}-chunk-{c.index}",
-                                 pure=False, retries=1, resources=resources) for c in todo]
+        futures = [
+            client.submit(
+                run_job,
+                camp.job(c, table, device, threads),
+                key=f"{camp.name}-chunk-{c.index}",
+                pure=False,
+                retries=1,
+                resources=resources,
+            )
+            for c in todo
+        ]
         index = {f.key: c.index for f, c in zip(futures, todo)}
         for fut in as_completed(futures):
             cols, log = fut.result()
@@ -412,6 +526,9 @@ def _run_dask(camp, table, todo, workers, scheduler, device, finish) -> None:
 
 def describe(s: Summary) -> str:
     rate = s.variants / s.wall_s if s.wall_s > 0 else math.nan
-    return (f"{s.out}: {s.chunks} chunks ({s.computed} run now, {s.skipped} found finished, {s.failed} failed); "
-            + ("complete" if s.complete else "incomplete: rerun the same command to resume")
-            + f"; {s.wall_s:.1f} s" + (f" ({rate:.2f} variants/s over the whole campaign)" if s.computed and not s.skipped else ""))
+    return (
+        f"{s.out}: {s.chunks} chunks ({s.computed} run now, {s.skipped} found finished, {s.failed} failed); "
+        + ("complete" if s.complete else "incomplete: rerun the same command to resume")
+        + f"; {s.wall_s:.1f} s"
+        + (f" ({rate:.2f} variants/s over the whole campaign)" if s.computed and not s.skipped else "")
+    )

@@ -22,8 +22,11 @@ from warpcat.errors import DesignError
 DISTRIBUTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...], str]] = {
     "normal": (("std",), ("mean",), "mean (default 0) and standard deviation std > 0"),
     "uniform": (("low", "high"), (), "low < high"),
-    "truncnorm": (("std", "low", "high"), ("mean",),
-                  "mean (default 0), std > 0 and the bounds low < high (in the field's units)"),
+    "truncnorm": (
+        ("std", "low", "high"),
+        ("mean",),
+        "mean (default 0), std > 0 and the bounds low < high (in the field's units)",
+    ),
     "lognormal": (("median", "sigma"), (), "median > 0 and the shape sigma > 0 (standard deviation of ln x)"),
 }
 """Distribution name -> (required parameters, optional parameters, what is allowed)."""
@@ -40,8 +43,9 @@ def check_distribution_name(name, where: str) -> None:
     """Refuse a distribution name that is not one of DISTRIBUTIONS, naming the nearest."""
     if name not in DISTRIBUTIONS:
         near = difflib.get_close_matches(str(name), list(DISTRIBUTIONS), n=1, cutoff=0.0)
-        raise DesignError(where, name, f"must be one of {sorted(DISTRIBUTIONS)}"
-                          + (f"; did you mean '{near[0]}'?" if near else ""))
+        raise DesignError(
+            where, name, f"must be one of {sorted(DISTRIBUTIONS)}" + (f"; did you mean '{near[0]}'?" if near else "")
+        )
 
 
 def make_distribution(spec: dict, where: str):
@@ -93,8 +97,16 @@ def uniforms(method: str, seed: int, nsample: int, dims: list[int]) -> list[np.n
     if method == "random":
         cols = []
         for i, d in enumerate(dims):
-            cols.append(np.stack([np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(k, i))))
-                                  .random(d) for k in range(nsample)]) if nsample else np.zeros((0, d)))
+            cols.append(
+                np.stack(
+                    [
+                        np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(k, i)))).random(d)
+                        for k in range(nsample)
+                    ]
+                )
+                if nsample
+                else np.zeros((0, d))
+            )
         out = cols
     else:
         if method == "lhs":
@@ -106,7 +118,7 @@ def uniforms(method: str, seed: int, nsample: int, dims: list[int]) -> list[np.n
         plan = engine.random(nsample)
         out, j = [], 0
         for d in dims:
-            out.append(plan[:, j:j + d])
+            out.append(plan[:, j : j + d])
             j += d
     # a quantile of exactly 0 would map to -inf: keep u inside the open interval
     tiny = np.finfo(float).eps
