@@ -106,6 +106,13 @@ OPTION_FIELDS = {
 
 def _apply(design, args):
     """The design with the run options of the command line applied, validated."""
+    if getattr(args, "pantograph", None):
+        from warpcat.design.pantographs import pantograph
+
+        try:
+            design.pantograph = pantograph(args.pantograph, design.pantograph.contact_stiffness)
+        except DesignError as e:
+            raise DesignError("--pantograph", e.value, e.allowed) from None
     run, given = design.run, set()
     for field, option in OPTION_FIELDS.items():
         value = getattr(args, option[2:], None)
@@ -555,6 +562,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--strict", action="store_true", help="exit status 1 when a quantity is outside its range or the run is flagged"
     )
     p.add_argument("--trace", metavar="OUT.csv", help="write the recorded traces as CSV")
+    p.add_argument(
+        "--pantograph",
+        metavar="NAME",
+        help="a pantograph model of the library (two-stage-en50318, three-stage-benchmark); the contact "
+        "stiffness stays the design's",
+    )
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("design", help="design files")

@@ -80,7 +80,12 @@ def _convert(tp, value, path: str):
 
 
 def design_from_dict(data: dict) -> Design:
-    """Build and validate a design from nested dicts (as read from TOML)."""
+    """Build and validate a design from nested dicts (as read from TOML); a pantograph may name
+    a model of the library (warpcat.design.pantographs)."""
+    from warpcat.design.pantographs import expand
+
+    if isinstance(data, dict) and "pantograph" in data:
+        data = dict(data, pantograph=expand(data["pantograph"]))
     return _build(Design, data, "").validate()
 
 

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from warpcat.design.spec import Catenary, Damping, Design, Droppers, Pantograph, PantographStage, Run, SteadyArm, Wire
+from warpcat.design import pantographs
+from warpcat.design.spec import Catenary, Damping, Design, Droppers, Run, SteadyArm, Wire
 from warpcat.errors import DesignError
 
 ASSUMED: dict[str, str] = {
@@ -47,14 +48,7 @@ def en50318_2002() -> Design:
         steady_arm=SteadyArm(linear_density=1.0, length=1.0),  # length assumed (docs/model.md §3)
         damping=Damping(alpha=0.0, beta=0.0),
     )
-    pantograph = Pantograph(
-        stages=[
-            PantographStage(mass=7.2, stiffness=4200.0, damping=10.0),
-            PantographStage(mass=15.0, stiffness=50.0, damping=90.0),
-        ],
-        uplift_force=120.0,
-        contact_stiffness=5.0e4,
-    )
+    pantograph = pantographs.pantograph("two-stage-en50318", contact_stiffness=5.0e4)
     return Design(catenary=catenary, pantograph=pantograph, run=Run(speed_kmh=250.0))
 
 
