@@ -210,6 +210,7 @@ def cmd_validate(args) -> int:
 def cmd_run(args) -> int:
     from warpcat.dynamics.batch import run_batch
     from warpcat.post.row import ranges, row
+    from warpcat.post.spectrum import run_spectrum
 
     design, source = _load(args)
     design = _apply(design, args)
@@ -226,6 +227,7 @@ def cmd_run(args) -> int:
     if args.json:
         bad = None if result.bad_step is None or result.bad_step[0] < 0 else int(result.bad_step[0])
         out = row(result, 0, stats) | {"ranges": ranges(stats, speed), "first_unconverged_step": bad, "design": source}
+        out["spectrum"] = run_spectrum(result, 0)
         print(json.dumps(out, indent=2))
     else:
         print(en.format_table(speed, stats))
@@ -236,6 +238,11 @@ def cmd_run(args) -> int:
         )
     if args.trace:
         write_trace(result, 0, args.trace)
+    if args.plot:
+        from warpcat.post.spectrum import plot
+
+        plot(result, 0, args.plot, f"{source}, {speed:g} km/h, {result.integrator}")
+        print(f"wrote {args.plot}", file=sys.stderr)
     _close_recording(rec, result)
     outside = checks is not None and not all(c.passed for c in checks)
     return 1 if (args.strict and (flagged or outside)) else 0
@@ -562,6 +569,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--strict", action="store_true", help="exit status 1 when a quantity is outside its range or the run is flagged"
     )
     p.add_argument("--trace", metavar="OUT.csv", help="write the recorded traces as CSV")
+    p.add_argument("--plot", metavar="OUT.png", help="plot the filtered force and its spectrum")
     p.add_argument(
         "--pantograph",
         metavar="NAME",
@@ -777,7 +785,7 @@ def check_outputs(args) -> None:
     """Every output path of the command checked writable before anything runs (an error names
     the option and the path): --trace, --rrd, --results, --out, a campaign report's DIR."""
     dirs = OUTPUT_DIRS.get(args.command, ())
-    for name in ("trace", "rrd", "out", "results", "campaign"):
+    for name in ("trace", "plot", "rrd", "out", "results", "campaign"):
         value = getattr(args, name, None)
         if not value:  # not asked for, or a default (sweep --rrd alone: DIR/campaign.rrd)
             continue

@@ -43,7 +43,15 @@ EXTRA: dict[str, dict[str, tuple[str, str, str]]] = {
         "ranges": ("object|null", "", "per quantity [low, high, passed] (null: no range at this speed)"),
         "first_unconverged_step": ("integer|null", "", "first Newmark step that missed its tolerances"),
     },
-    "run": {"design": ("string", "", "the preset or design file")},
+    "run": {
+        "design": ("string", "", "the preset or design file"),
+        "spectrum": (
+            "object",
+            "",
+            "PSD of the filtered force over the analysis section: frequency_hz, psd_N2_per_hz, span_passing_hz, "
+            "dropper_passing_hz, integral_N2, variance_N2 (warpcat.post.spectrum)",
+        ),
+    },
     "campaign": {
         "campaign, variant, grid_point, sample, chunk": ("", "", "where the row is in its campaign"),
         "<input path>": ("", "", "each varied input's value, by its dotted path"),
