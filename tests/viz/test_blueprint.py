@@ -186,6 +186,10 @@ def test_run_opens_on_the_wires_with_the_ranges_set(run_rrd):
     )
     assert labels["0 mm"][1] == 0 and labels["1200 mm"][1] == pytest.approx(-15 * 1.2)
     check_plots(views, ents, "250_kmh")
+    spec = named(views, "contact-force spectrum (analysis section)")
+    assert spec["class"] == "2D" and spec["origin"] == "250_kmh/spectrum"
+    line = np.array(rows(ents["/250_kmh/spectrum/psd"], ":strips")[0][1][0])
+    assert np.all(np.diff(line[:, 0]) > 0) and line[:, 1].max() <= 0  # frequency rightward, PSD upward from 0
     stats = named(views, "EN 50318 statistics (analysis section)")
     assert stats["class"] == "TextDocument"
     text = rows(ents["/250_kmh/statistics"], ":text")[0][1][0]

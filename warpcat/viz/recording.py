@@ -15,6 +15,8 @@ Entity paths, per logged variant LABEL:
   LABEL/droppers/span_SS/dropper_D           forces of the droppers near the pantograph [N]
   LABEL/wires/...                            geometry (warpcat.viz.geometry)
   LABEL/statistics                           the EN 50318 table (Markdown)
+  LABEL/spectrum/...                         the contact-force PSD over the analysis section
+                                             (warpcat.viz.spectrum; static)
   LABEL/view                                 what the blueprint of LABEL needs (warpcat view)
 
 The blueprint cannot place rerun's time cursor (rerun removed that in 0.27): the viewer opens
@@ -32,7 +34,11 @@ import numpy as np
 from warpcat.dynamics.snapshots import SnapshotRequest
 from warpcat.errors import DesignError
 from warpcat.post import en50318 as en
+from warpcat.post.spectrum import run_spectrum
 from warpcat.viz.geometry import POSITION, GeometrySettings, WireFrame, WireSink, time_columns, wire_frame
+from warpcat.viz.spectrum import H as SPECTRUM_H
+from warpcat.viz.spectrum import W as SPECTRUM_W
+from warpcat.viz.spectrum import log_spectrum
 
 PLAY_MM_PER_S = 20_000
 """Playback rate of the position timeline: 20 m of line per second at 1x (a 60 m span in 3 s;
@@ -271,6 +277,8 @@ def log_traces(
             )
         else:
             table = en.markdown_table(float(result.speed_kmh[v]), en.run_statistics(result, v))
+    if x_mid[-1] >= a1:
+        log_spectrum(rec, name, run_spectrum(result, v), 2.0 * run.filter_hz)
     rec.log(f"{name}/statistics", rr.TextDocument(table, media_type=rr.MediaType.MARKDOWN), static=True)
     frame = frame or wire_frame(GeometrySettings(), cat.encumbrance, cat.n_spans * cat.span_length)
     in_masts = [k for k in range(uplift_mm.shape[1]) if int(result.masts[k]) in inside] or list(
@@ -386,10 +394,15 @@ def variant_views(view: VariantView):
         masts,
     )
     panto = _plot(f"{v}/pantograph", "pantograph stages [mm]", cursor_window(view.span_mm), view.panto_y)
+    spectrum = rrb.Spatial2DView(
+        origin=f"{v}/spectrum",
+        name="contact-force spectrum (analysis section)",
+        visual_bounds=rrb.VisualBounds2D(x_range=[-16.0, SPECTRUM_W + 6.0], y_range=[-SPECTRUM_H - 16.0, 14.0]),
+    )
     return rrb.Vertical(
         wire_view(view),
         rrb.Horizontal(force_near(view), force_overview(view), column_shares=[3, 2]),
-        rrb.Horizontal(stats, drops, rrb.Tabs(uplift, panto), column_shares=[2, 2, 2]),
+        rrb.Horizontal(stats, drops, rrb.Tabs(uplift, panto, spectrum), column_shares=[2, 2, 2]),
         row_shares=[3.6, 3, 3.4],
         name=v,
     )
