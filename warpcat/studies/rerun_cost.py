@@ -67,7 +67,7 @@ def measure(design=None, repeats: int = 3, log=print) -> dict:
         "design": "en50318-2002",
         "speed_kmh": 250.0,
         "fps": GeometrySettings().fps,
-        "vscale": wire_frame(GeometrySettings(), design.catenary.encumbrance, design.catenary.span_length).vscale,
+        "vscale": wire_frame(GeometrySettings(), design.catenary.encumbrance, design.catenary.length).vscale,
         "repeats": repeats,
         "rows": rows,
     }
