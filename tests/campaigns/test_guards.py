@@ -160,3 +160,29 @@ def test_chunks_written_with_the_old_column_names_still_read(tmp_path):
         ref = new.to_pylist()[v]
         assert r["elements_between_droppers"] == ref["elements_between_droppers"] and r["std_N"] == ref["std_N"]
         assert (r["status_bits"] is None) == (v in old_ids)
+
+
+def test_a_refused_directory_gets_no_lock_files(tmp_path):
+    from warpcat.errors import DesignError
+
+    path = write(tmp_path, 5)
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("a user's file")
+    with pytest.raises(DesignError, match="holds no manifest.json"):
+        sw.sweep(path, out, progress=False)
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+
+
+def test_a_bad_combination_of_mesh_changing_inputs_is_refused_before_any_work(tmp_path):
+    from warpcat.campaigns import files as cp
+    from warpcat.errors import DesignError
+
+    f = tmp_path / "combo.toml"
+    f.write_text(
+        '[campaign]\nname = "combo"\ndesign = "en50318-2002"\n'
+        '[[grid]]\npath = "catenary.encumbrance"\nvalues = [1.2, 0.3]\n'
+        '[[grid]]\npath = "catenary.presag"\nvalues = [0.0, 0.5]\n'
+    )
+    with pytest.raises(DesignError, match=r"catenary.presag = 0.5: .*encumbrance 0.3 m \(variant 3, from grid\[1\]\)"):
+        cp.load(f)

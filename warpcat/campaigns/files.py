@@ -284,6 +284,25 @@ class Campaign:
                         ) from None
             if progress is not None:
                 progress(n + 1, len(self.inputs))
+        self._check_groups(table)
+
+    def _check_groups(self, table: dict) -> None:
+        """Each distinct combination of the mesh-changing inputs (a batch group) on the base
+        design: their values build the design every chunk of the group runs."""
+        split = [i.path for i in self.inputs if i.kernel is None]
+        if len(split) < 2:
+            return  # one input alone is checked above
+        codes = np.stack([_codes(table[p]) if table[p].ndim == 1 else _codes_rows(table[p]) for p in split], axis=1)
+        _, first = np.unique(codes, axis=0, return_index=True)
+        for k in sorted(int(i) for i in first):
+            vals = {p: self.values_of(table, k)[p] for p in split}
+            try:
+                fl.with_values(self.design, vals).validate()
+            except DesignError as e:
+                where = next((i.where for i in self.inputs if i.path == e.field), None)
+                raise DesignError(
+                    e.field, e.value, f"{e.allowed} (variant {k}" + (f", from {where})" if where else ")")
+                ) from None
 
     def _candidates(self, inp: Input, col: np.ndarray) -> list[int]:
         """Variants whose value of `inp` stands for all: the first of each grid value, or the
@@ -340,6 +359,11 @@ def _key(x):
     if isinstance(x, np.ndarray):
         return x.tobytes()
     return x
+
+
+def _codes_rows(col: np.ndarray) -> np.ndarray:
+    """Each row's rank among the column's distinct rows (per-dropper values)."""
+    return np.unique(col.reshape(len(col), -1), axis=0, return_inverse=True)[1].ravel()
 
 
 def _codes(col: np.ndarray) -> np.ndarray:

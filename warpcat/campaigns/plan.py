@@ -21,6 +21,7 @@ import numpy as np
 
 from warpcat.campaigns import files as cp
 from warpcat.design.spec import DEFAULT_NEWMARK_DT
+from warpcat.errors import DesignError, SolveError
 
 CALIBRATION_VARIANTS = 64
 """At most this many variants of the first chunk run in the calibration (a chunk's batch
@@ -69,7 +70,7 @@ class Plan:
             f"in {n(self.groups)} batch group(s); {n(self.done)} chunk(s) already finished",
         ]
         if est is None:
-            lines.append("  estimated wall time: not estimated")
+            lines.append(f"  estimated wall time: {self.basis or 'not estimated'}")
         else:
             lines.append(
                 f"  estimated wall time: {duration(est)} for {n(self.todo_variants)} variants "
@@ -104,21 +105,21 @@ def variant_steps(camp: cp.Campaign, table: dict, ids: np.ndarray, dt: float) ->
     return (x1 - x0) / (speed / 3.6) / dt
 
 
-def from_log(out: Path) -> tuple[float, int] | None:
-    """(seconds, variants) of the chunks this directory finished, from log.jsonl."""
+def from_log(out: Path) -> tuple[float, set[int]] | None:
+    """(seconds, chunk indices) of the chunk runs this directory logged as done (log.jsonl)."""
     log = Path(out) / "log.jsonl"
     if not log.exists():
         return None
-    secs = n = 0
+    secs, done = 0.0, set()
     for line in log.read_text().splitlines():
         try:
             e = json.loads(line)
         except json.JSONDecodeError:
             continue
-        if e.get("status") == "done":
+        if e.get("status") == "done" and "chunk" in e:
             secs += float(e.get("seconds", 0.0))
-            n += int(e.get("variants", 0))
-    return (secs, n) if n else None
+            done.add(int(e["chunk"]))
+    return (secs, done) if done else None
 
 
 def calibrate(camp: cp.Campaign, table: dict, chunk: cp.Chunk, device: str = "cpu") -> tuple[float, float, float]:
@@ -170,15 +171,21 @@ def make_plan(
         return plan
     logged = from_log(out)
     if logged is not None:
-        done_ids = np.setdiff1d(np.concatenate([c.variants for c in chunks]), todo_ids)
+        by_index = {c.index: c for c in chunks}
+        done = [by_index[i].variants for i in logged[1] if i in by_index]
+        done_ids = np.concatenate(done) if done else np.zeros(0, dtype=np.int64)
         dt = camp.design.run.dt or DEFAULT_NEWMARK_DT
         steps_done = float(variant_steps(camp, table, done_ids, dt).sum()) if len(done_ids) else 0.0
         if steps_done > 0:
             plan.step_s = logged[0] / steps_done
             plan.variant_steps = float(variant_steps(camp, table, todo_ids, dt).sum())
-            plan.basis = f"rate of the {plan.done} chunk(s) finished here, {logged[0]:.0f} s in all"
+            plan.basis = f"rate of the {len(done)} chunk(s) run here, {logged[0]:.0f} s of chunk time in all"
             return plan
-    step_s, prep_s, dt = calibrate(camp, table, todo[0], device)
+    try:
+        step_s, prep_s, dt = calibrate(camp, table, todo[0], device)
+    except (DesignError, SolveError) as e:  # the chunk's variants will be flagged when it runs
+        plan.basis = f"not estimated: the calibration run failed ({e})"
+        return plan
     plan.step_s, plan.prepare_s = step_s, prep_s
     plan.variant_steps = float(variant_steps(camp, table, todo_ids, dt).sum())
     n = min(CALIBRATION_VARIANTS, len(todo[0].variants))

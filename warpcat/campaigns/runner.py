@@ -222,19 +222,19 @@ def read_manifest(out: Path) -> dict | None:
     return json.loads(p.read_text()) if p.exists() else None
 
 
-def open_dir(out: Path, camp: cp.Campaign, chunks: list[cp.Chunk], source: str, resume: bool) -> dict:
-    """Create the campaign directory, or check that it holds this campaign."""
+def check_dir(out: Path, camp: cp.Campaign, chunks: list[cp.Chunk], source: str, resume: bool) -> dict | None:
+    """Refuse a directory that cannot take this campaign (before anything is written there);
+    returns its manifest, or None for a new or empty directory."""
     out = Path(out)
     old = read_manifest(out)
     if old is None:
         if resume:
             raise DesignError("--resume", str(out), f"no campaign to resume there ({MANIFEST} not found)")
+        if out.exists() and not out.is_dir():
+            raise DesignError("--out", str(out), "is a file; give a directory")
         if out.exists() and any(p.name not in LOCK_FILES for p in out.iterdir()):
             raise DesignError("--out", str(out), f"exists and holds no {MANIFEST}: choose an empty or new directory")
-        man = manifest_for(camp, chunks, source)
-        out.mkdir(parents=True, exist_ok=True)
-        _atomic_write(out / MANIFEST, lambda p: p.write_text(json.dumps(man, indent=1)))
-        return man
+        return None
     if old.get("digest") != camp.digest():
         raise DesignError(
             "--out",
@@ -250,6 +250,18 @@ def open_dir(out: Path, camp: cp.Campaign, chunks: list[cp.Chunk], source: str, 
             f"warpcat {old.get('warpcat')}); its finished chunks cannot be combined with this "
             "version's: use another --out",
         )
+    return old
+
+
+def open_dir(out: Path, camp: cp.Campaign, chunks: list[cp.Chunk], source: str, resume: bool) -> dict:
+    """Create the campaign directory, or check that it holds this campaign."""
+    out = Path(out)
+    old = check_dir(out, camp, chunks, source, resume)
+    if old is None:
+        man = manifest_for(camp, chunks, source)
+        out.mkdir(parents=True, exist_ok=True)
+        _atomic_write(out / MANIFEST, lambda p: p.write_text(json.dumps(man, indent=1)))
+        return man
     if old.get("warpcat") != __version__:
         print(
             f"warpcat: warning: {out} was started with warpcat {old.get('warpcat')}; its remaining chunks run "
@@ -286,7 +298,7 @@ def read_table(out: Path, chunks_only: bool = False):
 
     out = Path(out)
     if (out / TABLE).exists() and not chunks_only:
-        return pq.read_table(out / TABLE)
+        return _current(pq.read_table(out / TABLE))
     files = sorted((out / CHUNKS).glob("chunk-*.parquet"))
     if not files:
         return None
@@ -351,6 +363,7 @@ def sweep(
     out = Path(out) if out is not None else default_out(camp)
     table = camp.table()
     chunks = camp.chunks(table)
+    check_dir(out, camp, chunks, str(path), resume)  # before the plan's calibration and the lock's files
     with nullcontext() if plan_only else DirectoryLock(out):  # a plan alone reads the directory
         if plan or plan_only:
             state = finished(out, chunks) if _holds(out, camp) else {}

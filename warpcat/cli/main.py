@@ -789,6 +789,8 @@ def check_outputs(args) -> None:
         value = getattr(args, name, None)
         if not value:  # not asked for, or a default (sweep --rrd alone: DIR/campaign.rrd)
             continue
+        if args.command == "report" and name == "results" and not getattr(args, "campaign", None):
+            continue  # `warpcat report [--check]` reads the results files
         option = "DIR" if name == "campaign" else "--" + name
         if name == "results" or name in dirs:
             check_writable_dir(option, value)

@@ -26,6 +26,8 @@ section is the time selection, and Play loops over it, PLAY_MM_PER_S along the l
 
 from __future__ import annotations
 
+import atexit
+import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -141,8 +143,21 @@ class Recording:
         if not sinks:
             raise ValueError("a recording needs a file or a viewer")
         self.rec.set_sinks(*sinks)
+        self.closed = False
+        if self.path is not None:
+            atexit.register(self._abandon)
         if spawn and layout is not None:
             rr.send_blueprint(layout, recording=self.rec)
+
+    def _abandon(self) -> None:
+        """At exit without close() (an error, Ctrl-C): the data logged so far, without the
+        blueprint, go to the recording's path rather than stay in the .partial file."""
+        if not self.closed and self._partial.exists():
+            try:
+                self.rec.flush()
+                os.replace(self._partial, self.path)
+            except OSError:
+                pass
 
     @property
     def _partial(self) -> Path:
@@ -173,6 +188,9 @@ class Recording:
         import rerun as rr
         from rerun.chunk import RrdReader
 
+        self.closed = True
+        if self.path is not None:
+            atexit.unregister(self._abandon)
         if self.layout is not None:
             bp = self.layout
         elif self.views:
