@@ -95,8 +95,6 @@ def test_a_plan_beyond_a_day_needs_yes(tmp_path, capsys):
 
 @pytest.mark.parametrize("code,words", [(errno.ENOSPC, "no space left"), (errno.EROFS, "read-only")])
 def test_a_failed_chunk_write_is_told_in_words_and_a_rerun_resumes(tmp_path, monkeypatch, code, words):
-    from test_sweep import SMALL  # noqa: F401  (the same small campaign)
-
     path = write(tmp_path, 5)
     out = tmp_path / "out"
     real = sw.write_chunk

@@ -16,6 +16,7 @@ import pytest
 from warpcat.campaigns import files as cp
 from warpcat.campaigns import runner as sw
 from warpcat.cli.main import main
+from warpcat.post.row import STATISTICS
 
 # a 3-span line, 2 elements between droppers and 0.5 ms steps: a run takes a fraction of a second
 SMALL = """
@@ -218,7 +219,7 @@ def test_the_nominal_sample_reproduces_warpcat_run(tmp_path, capsys):
         if r["sample"] == 0 and r["run.speed_kmh"] == 260.0 and r["catenary.contact_wire.tension"] == 22000.0
     )
     assert all(x == 0.0 for x in row["catenary.droppers.length_error"])
-    for key in cp.STATISTICS[:-1]:
+    for key in STATISTICS[:-1]:
         assert row[key] == ran[key], key
 
 

@@ -54,7 +54,8 @@ def test_the_three_stage_model_in_the_kernels_matches_the_float64_reference():
     r = reference_run(design, speed_kmh=250.0, elements=15, dt=dt, max_steps=steps)
     n = r.nrec(0)
     assert w.nrec(0) == n and w.ok(0) and r.ok(0) and w.panto.shape[2] == 3
-    assert np.max(np.abs(w.fc[0, :n] - r.fc[0, :n])) < 1e-9 * np.max(np.abs(r.fc[0, :n]))
+    measured = 2.1e-11  # the contact-force record's largest difference, relative, when this test was written
+    assert np.max(np.abs(w.fc[0, :n] - r.fc[0, :n])) < 3 * measured * np.max(np.abs(r.fc[0, :n]))
     for k in range(3):
         b = r.panto[0, :n, k]
         assert np.max(np.abs(w.panto[0, :n, k] - b)) <= np.spacing(np.max(np.abs(b)).astype(np.float32))

@@ -49,18 +49,6 @@ VARY_KEYS = ("path", "distribution", "per", "apply")
 APPLY = ("value", "add", "relative")
 MAX_VARIANTS = 10_000_000
 MAX_CHUNK = 100_000
-STATISTICS = (
-    "mean_N",
-    "std_N",
-    "stat_max_N",
-    "stat_min_N",
-    "max_N",
-    "min_N",
-    "uplift_mm",
-    "contact_loss_pct",
-    "sigma_over_fm",
-)
-"""Statistic columns of a campaign table: the eight EN 50318 quantities and sigma / Fm."""
 
 
 def _refuse_unknown(table: dict, allowed, where: str) -> None:

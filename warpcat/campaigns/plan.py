@@ -98,11 +98,10 @@ def duration(s: float) -> str:
 
 
 def variant_steps(camp: cp.Campaign, table: dict, ids: np.ndarray, dt: float) -> np.ndarray:
-    """Time steps of each variant: the run's length over its speed, over the time step dt."""
-    run, cat = camp.design.run, camp.design.catenary
-    x0, x1 = run.span_range(cat)
+    """Time steps of each variant (Run.steps, as run_batch counts them)."""
+    run = camp.design.run
     speed = table["run.speed_kmh"][ids].astype(float) if "run.speed_kmh" in table else np.full(len(ids), run.speed_kmh)
-    return (x1 - x0) / (speed / 3.6) / dt
+    return run.steps(camp.design.catenary, speed, dt)
 
 
 def from_log(out: Path) -> tuple[float, set[int]] | None:

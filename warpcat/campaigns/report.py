@@ -17,12 +17,12 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from warpcat.campaigns.files import STATISTICS
 from warpcat.campaigns.runner import LOG, read_manifest, read_table
 from warpcat.design.paths import LENGTH_ERROR
 from warpcat.errors import DesignError
 from warpcat.post import en50318 as en
 from warpcat.post.row import FIELDS as ROW_FIELDS
+from warpcat.post.row import STATISTICS
 from warpcat.publish.results import renders, save
 from warpcat.publish.tables import markdown_table
 

@@ -42,8 +42,8 @@ from warpcat.device import get_device
 from warpcat.dynamics.batch import run_batch
 from warpcat.errors import DesignError, OutputError, describe_os_error, remedy
 from warpcat.post.row import FIELDS as ROW_FIELDS
+from warpcat.post.row import STATISTICS, row
 from warpcat.post.row import STATUSES as ROW_STATUSES
-from warpcat.post.row import row
 
 FORMAT = 1
 MANIFEST = "manifest.json"
@@ -124,7 +124,7 @@ def _rows(job: cp.Job, rows: list[dict]) -> dict:
         cols[path] = [v.tolist() if isinstance(v, np.ndarray) else v for v in vals]
     for key in ROW_FIELDS:
         cols[key] = [r[key] for r in rows]
-    for key in cp.STATISTICS:  # NaN, not null, where there are no statistics (as the tables always had)
+    for key in STATISTICS:  # NaN, not null, where there are no statistics (as the tables always had)
         cols[key] = [float("nan") if x is None else x for x in cols[key]]
     return cols
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from warpcat.checks import check_count, check_int_range
 from warpcat.checks import check_nonnegative as _nonnegative
 from warpcat.checks import check_positive as _positive
@@ -325,6 +327,12 @@ class Run:
         x0 = L / 2 if self.start_position is None else self.start_position
         x1 = catenary.length - L / 2 if self.end_position is None else self.end_position
         return x0, x1
+
+    def steps(self, catenary: Catenary, speed_kmh, dt: float):
+        """Time steps of dt [s] the pantograph takes over span_range at speed_kmh (a number or
+        an array)."""
+        x0, x1 = self.span_range(catenary)
+        return np.ceil((x1 - x0) / (np.asarray(speed_kmh, dtype=float) / 3.6 * dt))
 
     def analysis_range(self, catenary: Catenary) -> tuple[float, float]:
         """Analysis section [m]: by default spans 5 and 6 of the reference line, x in [4L, 6L]."""

@@ -198,7 +198,7 @@ def _plan(prep: Prepared, scheme: Integrator, opts: Options) -> Plan:
             messages[v] = why
     speeds = np.array([variants.get("speed_kmh", v) for v in range(nv)])
     run_ok = status == 0
-    nsteps = np.where(run_ok, np.ceil((x1 - x0) / (speeds / 3.6 * dt)), 0).astype(np.int32)
+    nsteps = np.where(run_ok, run.steps(design.catenary, speeds, dt), 0).astype(np.int32)
     fc_static = np.array([prep.state(v).contact_force if run_ok[v] else np.nan for v in range(nv)])
     nrec = max(1, int(nsteps.max()) // every)
     if opts.max_steps is not None:

@@ -14,6 +14,9 @@ STATUSES = ("ok", "not_converged", "diverged", "invalid", "failed")
 """ok; not_converged (statistics given, a Newmark step missed its tolerances); diverged;
 invalid (refused input or a failed static solve); failed (a campaign chunk raised twice)."""
 
+STATISTICS = tuple(k for k, _, _ in en.QUANTITIES) + ("sigma_over_fm",)
+"""The statistic fields: the eight EN 50318 quantities and sigma / Fm."""
+
 FIELDS: dict[str, tuple[str, str, str]] = {
     "speed_kmh": ("number", "km/h", "pantograph speed"),
     "integrator": ("string", "", "newmark or explicit"),
@@ -69,10 +72,9 @@ def status_of(result, v: int) -> str:
 
 def statistics(stats: dict | None) -> dict:
     """The statistics fields of a row from run_statistics (None: all null)."""
-    keys = [k for k, _, _ in en.QUANTITIES]
     if stats is None:
-        return {k: None for k in keys} | {"sigma_over_fm": None}
-    return {k: stats[k] for k in keys} | {"sigma_over_fm": stats["std_N"] / stats["mean_N"]}
+        return dict.fromkeys(STATISTICS)
+    return {k: stats[k] for k in STATISTICS[:-1]} | {"sigma_over_fm": stats["std_N"] / stats["mean_N"]}
 
 
 def row(result, v: int, stats: dict | None = None) -> dict:

@@ -16,6 +16,7 @@ from warpcat.campaigns import files as cp
 from warpcat.campaigns.report import _columns, inputs_of
 from warpcat.campaigns.runner import read_table
 from warpcat.dynamics.batch import run_batch
+from warpcat.viz.frame import bounds, log_frame, scale
 from warpcat.viz.geometry import GeometrySettings
 from warpcat.viz.recording import Recording, blueprint_of, label_path, variant_views
 
@@ -32,7 +33,6 @@ SCATTER_STATS = {
 PLOT_W, PLOT_H = 100.0, 70.0
 """Scatter plots are drawn in a PLOT_W x PLOT_H box, each axis scaled to its data, with tick
 labels in the data's units (rerun's 2D views keep one aspect ratio); y is drawn upward."""
-AXIS = (120, 120, 120)
 POINT, PICKED = (70, 130, 200), (230, 40, 40)
 
 
@@ -76,14 +76,7 @@ def log_scatter(
     x, y, variants = x[m], y[m], variants[m]
     xl, xh = float(np.min(x)), float(np.max(x))
     yl, yh = float(np.min(y)), float(np.max(y))
-    xh, yh = (xh if xh > xl else xl + 1.0), (yh if yh > yl else yl + 1.0)
-
-    def px(v):
-        return (np.asarray(v) - xl) / (xh - xl) * PLOT_W
-
-    def py(v):  # rerun's 2D y points down: larger values drawn higher
-        return -(np.asarray(v) - yl) / (yh - yl) * PLOT_H
-
+    px, py = scale(xl, xh, PLOT_W), scale(yl, yh, PLOT_H, up=True)
     hot = np.array([int(v) in picked for v in variants])
     colors = np.where(hot[:, None], [PICKED], [POINT])
     labels = [picked.get(int(v), f"variant {int(v)}") for v in variants]
@@ -98,19 +91,9 @@ def log_scatter(
         ),
         static=True,
     )
-    ticks_x, ticks_y = np.linspace(xl, xh, 3), np.linspace(yl, yh, 3)
-    frame = [[[0, 0], [PLOT_W, 0], [PLOT_W, -PLOT_H], [0, -PLOT_H], [0, 0]]]
-    frame += [[[px(t), 0], [px(t), 2.0]] for t in ticks_x] + [[[0, py(t)], [-2.0, py(t)]] for t in ticks_y]
-    rec.log(f"{path}/frame", rr.LineStrips2D(frame, colors=[AXIS], radii=rr.Radius.ui_points(1.0)), static=True)
-    pos = [[px(t), 7.0] for t in ticks_x] + [[-12.0, py(t)] for t in ticks_y]
-    text = [tick_text(t) for t in ticks_x] + [tick_text(t) for t in ticks_y]
-    pos += [[PLOT_W / 2, 16.0], [PLOT_W * 0.15, -PLOT_H - 8.0]]
-    text += [xname, yname]
-    rec.log(
-        f"{path}/axes",
-        rr.Points2D(pos, labels=text, radii=rr.Radius.ui_points(0.1), colors=[(200, 200, 200)], show_labels=True),
-        static=True,
-    )
+    xticks = [(float(px(t)), tick_text(t)) for t in np.linspace(xl, xh, 3)]
+    yticks = [(float(py(t)), tick_text(t)) for t in np.linspace(yl, yh, 3)]
+    log_frame(rec, path, PLOT_W, PLOT_H, xticks, yticks, xname, yname)
 
 
 def short_input(name: str) -> str:
@@ -147,12 +130,12 @@ def log_campaign(
     picked = pick(cols, camp.nominal, k)
     inputs = scatter_inputs(cols, manifest)
     settings = settings or GeometrySettings()
-    bounds = rrb.VisualBounds2D(x_range=[-26.0, PLOT_W + 14.0], y_range=[-PLOT_H - 14.0, 22.0])
+    box = bounds(PLOT_W, PLOT_H)
     scatter_tabs = [
         rrb.Grid(
             *[
                 rrb.Spatial2DView(
-                    origin=f"campaign/scatter/{s}/{label_path(i)}", name=f"{title} vs {i}", visual_bounds=bounds
+                    origin=f"campaign/scatter/{s}/{label_path(i)}", name=f"{title} vs {i}", visual_bounds=box
                 )
                 for s, title in SCATTER_STATS.items()
             ],

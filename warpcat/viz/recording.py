@@ -33,10 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
+from warpcat.checks import check_writable_file
 from warpcat.dynamics.snapshots import SnapshotRequest
-from warpcat.errors import DesignError
 from warpcat.post import en50318 as en
 from warpcat.post.spectrum import run_spectrum
+from warpcat.viz.frame import bounds
 from warpcat.viz.geometry import POSITION, GeometrySettings, WireFrame, WireSink, time_columns, wire_frame
 from warpcat.viz.spectrum import H as SPECTRUM_H
 from warpcat.viz.spectrum import W as SPECTRUM_W
@@ -134,8 +135,7 @@ class Recording:
         self.rec = rr.RecordingStream(application_id)
         sinks = []
         if self.path is not None:
-            if not self.path.parent.is_dir():
-                raise DesignError("--rrd", str(self.path), "must be a file in an existing directory")
+            check_writable_file("--rrd", self.path)
             sinks.append(rr.FileSink(str(self._partial)))
         if spawn:
             rr.spawn(connect=False)
@@ -415,7 +415,7 @@ def variant_views(view: VariantView):
     spectrum = rrb.Spatial2DView(
         origin=f"{v}/spectrum",
         name="contact-force spectrum (analysis section)",
-        visual_bounds=rrb.VisualBounds2D(x_range=[-16.0, SPECTRUM_W + 6.0], y_range=[-SPECTRUM_H - 16.0, 14.0]),
+        visual_bounds=bounds(SPECTRUM_W, SPECTRUM_H),
     )
     return rrb.Vertical(
         wire_view(view),
