@@ -120,7 +120,10 @@ def test_one_span_design_is_refused_by_its_span_count(tmp_path, capsys):
     f.write_text(capsys.readouterr().out.replace("n_spans = 10", "n_spans = 1"))
     assert main(["run", "--design", str(f)] + FAST) == 2
     err = capsys.readouterr().err
-    assert "catenary.n_spans = 1: the default run (from L/2 to n_spans L - L/2) needs n_spans >= 2" in err
+    assert (
+        "catenary.n_spans = 1: the default run (from the middle of the first span to the middle of the last) "
+        "needs 2 spans or more" in err
+    )
     f.write_text(f.read_text().replace("n_spans = 1", "n_spans = 5"))
     assert main(["run", "--design", str(f)] + FAST) == 2
     assert "catenary.n_spans = 5: the default analysis section, spans 5 and 6" in capsys.readouterr().err

@@ -31,7 +31,7 @@ def test_the_spectrum_s_integral_is_the_variance_of_the_record(speed, capsys, tm
     assert len(s["frequency_hz"]) == len(s["psd_N2_per_hz"]) and s["frequency_hz"][0] == 0.0
     from warpcat.design.presets import preset
 
-    span, dropper = passing_frequencies(speed, preset("en50318-2002").catenary)
+    span, dropper = passing_frequencies(speed, preset("en50318-2002").catenary, (240.0, 360.0))
     assert s["span_passing_hz"] == span == pytest.approx(speed / 3.6 / 60.0, rel=1e-15)
     assert s["dropper_passing_hz"] == dropper == pytest.approx(9 * span, rel=1e-15)
     assert png.stat().st_size > 10_000

@@ -146,7 +146,7 @@ class Campaign:
     @property
     def ndropper(self) -> int:
         c = self.design.catenary
-        return c.n_spans * len(c.droppers.positions)
+        return c.layout().n_droppers
 
     def digest(self) -> str:
         """Hash of the resolved campaign (the same content gives the same hash, wherever the file is)."""
@@ -313,7 +313,7 @@ class Campaign:
         first = self.values_of(table, int(chunk.variants[0]))
         design = fl.with_values(self.design, {p: x for p, x in first.items() if p in split}).validate()
         params = sorted({i.kernel for i in self.inputs if i.kernel is not None})
-        nd = design.catenary.n_spans * len(design.catenary.droppers.positions)
+        nd = design.catenary.layout().n_droppers
         overrides: dict[str, list] = {p: [] for p in params}
         inputs: dict[str, list] = {i.path: [] for i in self.inputs}
         for k in chunk.variants:
@@ -341,6 +341,27 @@ class Campaign:
             device=device,
             threads=threads,
         )
+
+
+def _check_dropper_count(design: Design, grid: list[Input]) -> None:
+    """Per-dropper draws need the same droppers in every variant: refuse a grid value (of
+    n_spans, a spans entry, a span type's positions ...) that changes their number."""
+    nd = design.catenary.layout().n_droppers
+    for g in grid:
+        if g.apply != "value" or not (g.path.startswith("catenary.") and "span" in g.path):
+            continue
+        for j, x in enumerate(g.values):
+            try:
+                n = fl.with_values(design, {g.path: x}).catenary.layout().n_droppers
+            except (KeyError, TypeError, ValueError):
+                continue  # an invalid value: refused by the checks that follow, in its own words
+            if n != nd:
+                raise DesignError(
+                    f"{g.where}.values[{j}]",
+                    x,
+                    f"gives {n} droppers, the base design {nd}: per-dropper draws need a fixed number of "
+                    f"droppers; do not vary {g.path} on the grid",
+                )
 
 
 def _key(x):
@@ -523,12 +544,8 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
                         raise DesignError(f"{where}.per", per, f'only per = "dropper" is allowed, on {fl.LENGTH_ERROR}')
                 inp.per = per
                 vary.append(inp)
-    if any(g.path == "catenary.n_spans" for g in grid) and any(v.per == "dropper" for v in vary):
-        raise DesignError(
-            "grid.path",
-            "catenary.n_spans",
-            "per-dropper draws need a fixed number of droppers; do not put n_spans on the grid",
-        )
+    if any(v.per == "dropper" for v in vary):
+        _check_dropper_count(design, grid)
 
     sampling = head.get("sampling", "random")
     if sampling not in SAMPLINGS:

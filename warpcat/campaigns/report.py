@@ -93,11 +93,11 @@ def _dropper_label(name: str, manifest: dict) -> str:
     """'catenary.droppers.length_error[42]' -> with its span and position, from the design."""
     if not name.startswith(LENGTH_ERROR + "["):
         return name
+    from warpcat.design.io import design_from_dict
+
     j = int(name[len(LENGTH_ERROR) + 1 : -1])
-    catenary = tomllib.loads(manifest["design_toml"])["catenary"]
-    pos, span = catenary["droppers"]["positions"], catenary["span_length"]
-    s, i = divmod(j, len(pos))
-    return f"dropper {j} (span {s + 1}, x = {s * span + pos[i]:g} m)"
+    lay = design_from_dict(tomllib.loads(manifest["design_toml"])).catenary.layout()
+    return f"dropper {j} (span {lay.dropper_span[j] + 1}, x = {lay.dropper_x[j]:g} m)"
 
 
 def _f(x: float, nd: int = 2) -> str:

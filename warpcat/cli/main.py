@@ -266,17 +266,30 @@ def write_trace(result, v: int, path: str) -> None:
 
 def cmd_design(args) -> int:
     from warpcat.design.io import design_to_toml, load_design
+    from warpcat.design.spans import LIST_PATHS, as_list
 
-    if args.design:
-        print(design_to_toml(load_design(args.design)), end="")
-    else:
+    design = load_design(args.design) if args.design else preset(args.name or "en50318-2002")
+    comments = {}
+    if not args.design:
         from warpcat.studies.assumptions import design_comments
 
         name = args.name or "en50318-2002"
         print(f"# warpcat design: preset {name}; values marked 'assumed' are documented in docs/model.md §3")
         print("\n".join(design_comments()))
-        print(design_to_toml(preset(name), ASSUMED if name == "en50318-2002" else None), end="")
+        comments = dict(ASSUMED) if name == "en50318-2002" else {}
+    if args.spans:
+        shorthand = design.catenary.spans is None
+        as_list(design.catenary)
+        if shorthand:
+            comments = {LIST_PATHS.get(k, k): v for k, v in comments.items()}
+    print(design_to_toml(design, comments), end="")
     return 0
+
+
+def _presag_mm(c) -> str:
+    """The pre-sag in mm: one value, or each span type's."""
+    mm = sorted({round(1000 * float(p), 6) for p in c.layout().presags})
+    return "/".join(f"{p:g}" for p in mm)
 
 
 def cmd_formfind(args) -> int:
@@ -290,24 +303,27 @@ def cmd_formfind(args) -> int:
     design, source = _load(args)
     design = copy.deepcopy(design)
     if args.presag is not None:
-        design.catenary.presag = args.presag
+        design.catenary.set_presag(args.presag)
     design.catenary.droppers.unstressed_lengths = None
     try:
         design.validate()
     except DesignError as e:
-        if e.field == "catenary.presag" and args.presag is not None:
+        if e.field.startswith("catenary.") and e.field.endswith("presag") and args.presag is not None:
             raise DesignError("--presag", e.value, e.allowed) from None
         raise
     n = _check_elements(args.elements)
     print(
-        f"warpcat formfind: {source}, pre-sag {1000 * design.catenary.presag:g} mm, gradient {args.gradient}, "
+        f"warpcat formfind: {source}, pre-sag {_presag_mm(design.catenary)} mm, gradient {args.gradient}, "
         f"{n} elements between droppers, targets: {args.targets}",
         file=sys.stderr,
     )
     r = formfind(design, gradient=args.gradient, elements=n, targets=args.targets)
     c = design.catenary
-    nd = len(c.droppers.positions)
-    k = min(4, c.n_spans - 1)  # span 5 of the reference line: far from the ends
+    lay = c.layout()
+    k = min(4, lay.n_spans - 1)  # span 5 of the reference line: far from the ends
+    pos = lay.positions[k]
+    nd = len(pos)
+    j0 = int(np.searchsorted(lay.dropper_span, k))
     a = r.analytic
     from warpcat.fem.mesh import CW, MW
     from warpcat.statics import nonlinear as nl
@@ -317,16 +333,16 @@ def cmd_formfind(args) -> int:
     forces = nl.dropper_forces(mesh_model, q, r.lengths)
     dn = mesh_model.mesh.dropper_nodes
     geo = q[nl.ndof(dn, MW, 1)] - q[nl.ndof(dn, CW, 1)]
-    print(f"dropper lengths of span {k + 1} (first {min(5, nd)} droppers; the span is symmetric), mm")
+    print(f"dropper lengths of span {k + 1} (its first {min(5, nd)} of {nd} droppers), mm")
     print(
         f"{'dropper':>7s} {'x [m]':>7s} {'analytic':>9s} {'FE':>9s} {'diff':>7s} {'analytic':>9s} {'FE':>9s} "
         f"{'force [N]':>9s}"
     )
     print(f"{'':7s} {'':7s} {'length':>9s} {'length':>9s} {'':7s} {'unstr.':>9s} {'unstr.':>9s}")
     for i in range(min(5, nd)):
-        j = k * nd + i
+        j = j0 + i
         print(
-            f"{i + 1:7d} {c.droppers.positions[i]:7.2f} {1000 * a.geometric[j]:9.2f} {1000 * geo[j]:9.2f} "
+            f"{i + 1:7d} {pos[i]:7.2f} {1000 * a.geometric[j]:9.2f} {1000 * geo[j]:9.2f} "
             f"{1000 * (geo[j] - a.geometric[j]):7.2f} {1000 * a.unstressed(c.droppers.stiffness)[j]:9.2f} "
             f"{1000 * r.lengths[j]:9.2f} {forces[j]:9.2f}"
         )
@@ -583,6 +599,11 @@ def build_parser() -> argparse.ArgumentParser:
     q = dsub.add_parser("show", help="print a preset or a design file as TOML")
     q.add_argument("name", nargs="?", choices=sorted(PRESETS))
     q.add_argument("--design", metavar="FILE.toml")
+    q.add_argument(
+        "--spans",
+        action="store_true",
+        help="write the line as its list of spans (catenary.spans and [[catenary.span_types]]); the same figures",
+    )
     q.set_defaults(func=cmd_design)
 
     p = sub.add_parser("formfind", help="nonlinear form-finding of the dropper lengths (BFGS)")

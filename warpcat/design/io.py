@@ -151,8 +151,8 @@ def design_to_toml(design: Design, comments: dict[str, str] | None = None) -> st
             if kind == "table":
                 table(v, sub, f"[{sub}]")
             else:
-                for item in v:
-                    table(item, sub, f"[[{sub}]]")
+                for i, item in enumerate(v):
+                    table(item, f"{sub}[{i}]", f"[[{sub}]]")
 
     table(design, "", None)
     return "\n".join(out).rstrip() + "\n"

@@ -15,6 +15,8 @@ import numpy as np
 from warpcat.checks import check_count, check_int_range
 from warpcat.checks import check_nonnegative as _nonnegative
 from warpcat.checks import check_positive as _positive
+from warpcat.design.spans import Layout, SpanType, check_positions, check_presag, check_spans
+from warpcat.design.spans import layout as spans_layout
 from warpcat.errors import DesignError
 
 GRAVITY = 9.81
@@ -66,8 +68,9 @@ class Wire:
 class Droppers:
     """Vertical tension-only droppers joining the contact and messenger wires."""
 
-    positions: list[float]
-    """Dropper positions measured from the span's first mast [m]; the same in every span."""
+    positions: list[float] | None = None
+    """Dropper positions measured from the span's first mast [m], the same in every span (the
+    uniform shorthand); None with `catenary.spans`, whose span types give their own."""
     stiffness: float = 1.0e5
     """Stiffness in tension [N/m]; zero in compression (tension-only)."""
     mass: float = 0.0
@@ -81,29 +84,17 @@ class Droppers:
     from form-finding; None: chosen by the linear statics so the contact wire meets
     the pre-sag targets."""
 
-    def validate(self, path: str, span_length: float, n_spans: int) -> None:
-        if not self.positions:
-            raise DesignError(f"{path}.positions", self.positions, "needs at least one dropper")
-        last = 0.0
-        for i, p in enumerate(self.positions):
-            if not (isinstance(p, (int, float)) and 0.0 < p < span_length):
-                raise DesignError(
-                    f"{path}.positions[{i}]", p, f"must lie strictly inside the span, 0 < x < {span_length} m"
-                )
-            if p <= last and i > 0:
-                raise DesignError(f"{path}.positions[{i}]", p, f"must be larger than the previous position {last} m")
-            last = p
+    def validate(self, path: str, n_droppers: int) -> None:
         _positive(f"{path}.stiffness", self.stiffness, "N/m")
         _nonnegative(f"{path}.mass", self.mass, "kg")
         _nonnegative(f"{path}.clamp_mass_contact", self.clamp_mass_contact, "kg")
         _nonnegative(f"{path}.clamp_mass_messenger", self.clamp_mass_messenger, "kg")
         if self.unstressed_lengths is not None:
-            need = n_spans * len(self.positions)
-            if len(self.unstressed_lengths) != need:
+            if len(self.unstressed_lengths) != n_droppers:
                 raise DesignError(
                     f"{path}.unstressed_lengths",
                     f"<{len(self.unstressed_lengths)} values>",
-                    f"needs one length per dropper of the line: {need} values",
+                    f"needs one length per dropper of the line: {n_droppers} values",
                 )
             for i, ell in enumerate(self.unstressed_lengths):
                 _positive(f"{path}.unstressed_lengths[{i}]", ell, "m")
@@ -145,47 +136,85 @@ class Damping:
         _nonnegative(f"{path}.beta", self.beta, "s")
 
 
-@dataclass
+@dataclass(kw_only=True)
 class Catenary:
-    """A simple catenary of identical spans (docs/model.md §2)."""
+    """A simple catenary (docs/model.md §2): `n_spans` identical spans (the shorthand), or the
+    span types named by `spans`, one by one (warpcat.design.spans)."""
 
-    n_spans: int
-    """Number of spans [-]."""
-    span_length: float
-    """Span length L [m]; masts at x = k L."""
+    n_spans: int | None = None
+    """Number of spans [-] (shorthand)."""
+    span_length: float | None = None
+    """Span length L [m]; masts at x = k L (shorthand)."""
     encumbrance: float
     """System height at the masts [m]: the messenger wire's support height above y = 0."""
-    presag: float
-    """Contact-wire pre-sag at mid-span [m] (positive down); 0 = level contact wire."""
+    presag: float | None = None
+    """Contact-wire pre-sag at mid-span [m] (positive down); 0 = level contact wire (shorthand)."""
     contact_wire: Wire
     """Contact wire (CW)."""
     messenger_wire: Wire
     """Messenger wire (MW)."""
     droppers: Droppers
-    """Droppers, the same layout in every span."""
+    """Droppers: their stiffness and masses everywhere; their positions in every span (shorthand)."""
     steady_arm: SteadyArm = field(default_factory=SteadyArm)
     """Steady arm at each interior mast."""
     damping: Damping = field(default_factory=Damping)
     """Catenary Rayleigh damping."""
+    spans: list[str] | None = None
+    """The line span by span: the name of each span's type, first mast first; None: the
+    shorthand (n_spans, span_length, presag, droppers.positions)."""
+    span_types: list[SpanType] | None = None
+    """The span types `spans` names: each with its length, dropper positions and pre-sag."""
+
+    SHORTHAND = ("n_spans", "span_length", "presag")
 
     def validate(self, path: str = "catenary") -> None:
-        check_int_range(f"{path}.n_spans", self.n_spans, 1, 1000)
-        _positive(f"{path}.span_length", self.span_length, "m")
         _positive(f"{path}.encumbrance", self.encumbrance, "m")
-        if not (isinstance(self.presag, (int, float)) and 0.0 <= self.presag < self.encumbrance):
-            raise DesignError(
-                f"{path}.presag", self.presag, f"must be >= 0 m and below the encumbrance {self.encumbrance} m"
-            )
+        if self.spans is None:
+            for name in self.SHORTHAND:
+                if getattr(self, name) is None:
+                    raise DesignError(f"{path}.{name}", None, "is required (or list the spans: catenary.spans)")
+            if self.span_types is not None:
+                raise DesignError(f"{path}.span_types", "...", "span types need a spans list (catenary.spans)")
+            check_int_range(f"{path}.n_spans", self.n_spans, 1, 1000)
+            _positive(f"{path}.span_length", self.span_length, "m")
+            check_presag(f"{path}.presag", self.presag, self.encumbrance)
+            check_positions(f"{path}.droppers.positions", self.droppers.positions, self.span_length)
+        else:
+            given = [n for n in self.SHORTHAND if getattr(self, n) is not None]
+            if self.droppers.positions is not None:
+                given.append("droppers.positions")
+            if given:
+                raise DesignError(
+                    f"{path}.{given[0]}",
+                    getattr(self, given[0], self.droppers.positions),
+                    "give either the spans list (catenary.spans with its span types) or the uniform "
+                    "shorthand (n_spans, span_length, presag, droppers.positions), not both",
+                )
+            check_spans(path, self.span_types, self.spans, self.encumbrance)
         self.contact_wire.validate(f"{path}.contact_wire")
         self.messenger_wire.validate(f"{path}.messenger_wire")
-        self.droppers.validate(f"{path}.droppers", self.span_length, self.n_spans)
+        self.droppers.validate(f"{path}.droppers", self.layout().n_droppers)
         self.steady_arm.validate(f"{path}.steady_arm")
         self.damping.validate(f"{path}.damping")
 
+    def layout(self) -> Layout:
+        """The line span by span: lengths, masts, dropper positions and pre-sags."""
+        return spans_layout(
+            self.n_spans, self.span_length, self.droppers.positions, self.presag, self.span_types, self.spans
+        )
+
+    def set_presag(self, presag: float) -> None:
+        """The same pre-sag [m] in every span."""
+        if self.spans is None:
+            self.presag = presag
+        else:
+            for t in self.span_types:
+                t.presag = presag
+
     @property
     def length(self) -> float:
-        """Line length n_spans * L [m]."""
-        return self.n_spans * self.span_length
+        """Line length [m]."""
+        return self.layout().length
 
 
 @dataclass
@@ -241,13 +270,13 @@ class Run:
     """Elements in the longest dropper interval [-]; None: the integrator's default
     from the mesh-convergence study."""
     start_position: float | None = None
-    """Pantograph start x0 [m]; None: L/2."""
+    """Pantograph start x0 [m]; None: the middle of the first span."""
     end_position: float | None = None
-    """Pantograph end x [m]; None: n_spans L - L/2."""
+    """Pantograph end x [m]; None: the middle of the last span."""
     analysis_start: float | None = None
-    """Start of the analysis section [m]; None: 4 L (spans 5 and 6 of 10)."""
+    """Start of the analysis section [m]; None: mast 4 (spans 5 and 6 of 10)."""
     analysis_end: float | None = None
-    """End of the analysis section [m]; None: 6 L."""
+    """End of the analysis section [m]; None: mast 6."""
     record_dt: float = 1.0e-3
     """Interval of the recorded traces [s]; the contact force is averaged over it."""
     filter_hz: float = 20.0
@@ -276,11 +305,14 @@ class Run:
             _positive(f"{path}.dt", self.dt, "s")
         check_elements(f"{path}.elements_between_droppers", self.elements_between_droppers)
         x0, x1 = self.span_range(catenary)
-        if self.start_position is None and self.end_position is None and catenary.n_spans < 2:
+        n_spans = catenary.layout().n_spans
+        where = "catenary.n_spans" if catenary.spans is None else "catenary.spans"
+        if self.start_position is None and self.end_position is None and n_spans < 2:
             raise DesignError(
-                "catenary.n_spans",
-                catenary.n_spans,
-                "the default run (from L/2 to n_spans L - L/2) needs n_spans >= 2; "
+                where,
+                n_spans,
+                "the default run (from the middle of the first span to the middle of the last) needs "
+                "2 spans or more; "
                 "or set run.start_position and run.end_position",
             )
         if not (0.0 < x0 < x1 < catenary.length):
@@ -290,17 +322,12 @@ class Run:
                 f"start and end must satisfy 0 < start < end < {catenary.length} m",
             )
         a0, a1 = self.analysis_range(catenary)
-        if (
-            self.analysis_start is None
-            and self.analysis_end is None
-            and self.end_position is None
-            and catenary.n_spans < 7
-        ):
+        if self.analysis_start is None and self.analysis_end is None and self.end_position is None and n_spans < 7:
             raise DesignError(
-                "catenary.n_spans",
-                catenary.n_spans,
-                "the default analysis section, spans 5 and 6 (x in [4 L, 6 L]), needs "
-                "n_spans >= 7; or set run.analysis_start and run.analysis_end [m]",
+                where,
+                n_spans,
+                "the default analysis section, spans 5 and 6 (from mast 4 to mast 6), needs "
+                "7 spans or more; or set run.analysis_start and run.analysis_end [m]",
             )
         if not (x0 <= a0 < a1 <= x1):
             raise DesignError(
@@ -323,9 +350,9 @@ class Run:
 
     def span_range(self, catenary: Catenary) -> tuple[float, float]:
         """Start and end x of the pantograph [m]."""
-        L = catenary.span_length
-        x0 = L / 2 if self.start_position is None else self.start_position
-        x1 = catenary.length - L / 2 if self.end_position is None else self.end_position
+        lay = catenary.layout()
+        x0 = float(lay.lengths[0] / 2) if self.start_position is None else self.start_position
+        x1 = float(lay.length - lay.lengths[-1] / 2) if self.end_position is None else self.end_position
         return x0, x1
 
     def steps(self, catenary: Catenary, speed_kmh, dt: float):
@@ -335,10 +362,10 @@ class Run:
         return np.ceil((x1 - x0) / (np.asarray(speed_kmh, dtype=float) / 3.6 * dt))
 
     def analysis_range(self, catenary: Catenary) -> tuple[float, float]:
-        """Analysis section [m]: by default spans 5 and 6 of the reference line, x in [4L, 6L]."""
-        L = catenary.span_length
-        a0 = 4 * L if self.analysis_start is None else self.analysis_start
-        a1 = 6 * L if self.analysis_end is None else self.analysis_end
+        """Analysis section [m]: by default spans 5 and 6, from mast 4 to mast 6."""
+        masts = catenary.layout().masts
+        a0 = float(masts[min(4, len(masts) - 1)]) if self.analysis_start is None else self.analysis_start
+        a1 = float(masts[min(6, len(masts) - 1)]) if self.analysis_end is None else self.analysis_end
         return a0, a1
 
 

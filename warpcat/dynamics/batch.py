@@ -171,7 +171,7 @@ def _prepare(design: Design, overrides: dict | None, opts: Options, device: str)
     DesignError when no variant can run."""
     run = design.run
     mesh_n = opts.elements if opts.elements is not None else run.elements_between_droppers
-    nd_per_line = design.catenary.n_spans * len(design.catenary.droppers.positions)
+    nd_per_line = design.catenary.layout().n_droppers
     variants = make_variants(design, nd_per_line, overrides)
     prep = prepare(design, variants, opts.integrator, mesh_n, device)
     if len(prep.runnable()) == 0:

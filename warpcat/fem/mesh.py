@@ -69,26 +69,30 @@ class Mesh:
 
 def build_mesh(catenary: Catenary, elements_between_droppers: int) -> Mesh:
     """Mesh with `elements_between_droppers` elements in the longest interval between
-    adjacent mast/dropper points and max(1, round(n l / l_longest)) in the others."""
-    L = catenary.span_length
-    points = np.concatenate([[0.0], np.asarray(catenary.droppers.positions, float), [L]])
-    lengths = np.diff(points)
-    counts = np.maximum(1, np.rint(elements_between_droppers * lengths / lengths.max())).astype(int)
-    span_x = [points[0]]
-    dropper_local = []
-    for i, (a, ell, n) in enumerate(zip(points[:-1], lengths, counts)):
-        span_x.extend(a + ell * np.arange(1, n + 1) / n)
-        if i < len(lengths) - 1:
-            dropper_local.append(len(span_x) - 1)
-    span_x = np.asarray(span_x)
-    span_x[-1] = L
-    per_span = len(span_x) - 1
-    x = np.concatenate([k * L + span_x[:-1] for k in range(catenary.n_spans)] + [[catenary.length]])
-    mast_nodes = np.arange(catenary.n_spans + 1) * per_span
-    dropper_nodes = np.concatenate([k * per_span + np.asarray(dropper_local) for k in range(catenary.n_spans)])
+    adjacent mast/dropper points of the line and max(1, round(n l / l_longest)) in the others."""
+    lay = catenary.layout()
+    points = [np.concatenate([[0.0], p, [L]]) for p, L in zip(lay.positions, lay.lengths)]
+    longest = max(float(np.diff(p).max()) for p in points)
+    x: list[np.ndarray] = []
+    mast_nodes, dropper_nodes = [], []
+    first = 0
+    for p, L, m0 in zip(points, lay.lengths, lay.masts):
+        lengths = np.diff(p)
+        counts = np.maximum(1, np.rint(elements_between_droppers * lengths / longest)).astype(int)
+        span_x = [p[0]]
+        for i, (a, ell, n) in enumerate(zip(p[:-1], lengths, counts)):
+            span_x.extend(a + ell * np.arange(1, n + 1) / n)
+            if i < len(lengths) - 1:
+                dropper_nodes.append(first + len(span_x) - 1)
+        span_x = np.asarray(span_x)
+        span_x[-1] = L
+        mast_nodes.append(first)
+        x.append(m0 + span_x[:-1])
+        first += len(span_x) - 1
+    mast_nodes.append(first)
     return Mesh(
-        x=x,
-        mast_nodes=mast_nodes,
-        dropper_nodes=dropper_nodes.astype(int),
+        x=np.concatenate(x + [[lay.length]]),
+        mast_nodes=np.asarray(mast_nodes),
+        dropper_nodes=np.asarray(dropper_nodes, dtype=int),
         elements_between_droppers=elements_between_droppers,
     )

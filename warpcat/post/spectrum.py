@@ -26,11 +26,17 @@ def psd(force: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
     return signal.welch(x, fs=fs, window="boxcar", nperseg=nperseg, noverlap=nperseg // 2, detrend=False)
 
 
-def passing_frequencies(speed_kmh: float, catenary) -> tuple[float, float]:
-    """(span-passing, dropper-passing) frequencies [Hz]: the speed over the span length and over
-    the mean dropper spacing (a span's length over its number of droppers)."""
+def passing_frequencies(speed_kmh: float, catenary, section: tuple[float, float]) -> tuple[float, float]:
+    """(span-passing, dropper-passing) frequencies [Hz] over the spans of the section [m] (all
+    spans where none lies wholly inside): the speed over their mean length and over their mean
+    dropper spacing (their length over their number of droppers)."""
+    lay = catenary.layout()
+    k = lay.spans_within(*section)
+    n = len(k)
+    span = float(np.sum(lay.lengths[k])) / n
+    droppers = sum(len(lay.positions[i]) for i in k) / n
     v = speed_kmh / 3.6
-    return v / catenary.span_length, v * len(catenary.droppers.positions) / catenary.span_length
+    return v / span, v * droppers / span
 
 
 def run_spectrum(result, v: int) -> dict:
@@ -45,7 +51,7 @@ def run_spectrum(result, v: int) -> dict:
     x = result.sample_x(v)
     section = filtered[(x >= a0) & (x <= a1)]
     f, p = psd(section, 1.0 / result.record_dt)
-    span_hz, dropper_hz = passing_frequencies(float(result.speed_kmh[v]), design.catenary)
+    span_hz, dropper_hz = passing_frequencies(float(result.speed_kmh[v]), design.catenary, (a0, a1))
     return {
         "frequency_hz": f.tolist(),
         "psd_N2_per_hz": p.tolist(),

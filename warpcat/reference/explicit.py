@@ -131,7 +131,7 @@ def reference_explicit_run(
     ov = dict(overrides or {})
     if speed_kmh is not None:
         ov["speed_kmh"] = [speed_kmh]
-    var = make_variants(design, cat.n_spans * len(cat.droppers.positions), ov)
+    var = make_variants(design, cat.layout().n_droppers, ov)
     prep = mdl.prepare(design, var, "explicit", elements)
     dt, too_fast = choose_dt(prep, dt if dt is not None else run.dt)
     if variant in too_fast:

@@ -82,11 +82,11 @@ def analytic_lengths(design: Design, vd: VariantData, bending: bool = True) -> A
     - under each dropper pull F the beam node sits lam F / (2T) above the string's corner.
     Without them (bending=False) this is the plain string method of docs/model.md §5."""
     c = design.catenary
-    L, ns = c.span_length, c.n_spans
-    pos = np.asarray(c.droppers.positions)
-    xs = np.concatenate([k * L + pos for k in range(ns)])
-    s = (np.tile(pos, ns) - pos[0]) / max(pos[-1] - pos[0], 1e-12)
-    yc = -c.presag * 4.0 * s * (1.0 - s)
+    lay = c.layout()
+    ns = lay.n_spans
+    xs = lay.dropper_x
+    yc = lay.presag_targets()
+    first = np.concatenate([[0], np.cumsum([len(p) for p in lay.positions])])
     Tc, Tm = vd.T
     wc, wm = vd.rho[0] * GRAVITY, vd.rho[1] * GRAVITY
     d = c.droppers
@@ -104,9 +104,9 @@ def analytic_lengths(design: Design, vd: VariantData, bending: bool = True) -> A
         # along the chord towards the other (higher) end
         left = wc * ell / 2 - Tc * chord
         right = wc * ell / 2 + Tc * chord
-        masts = [k for k in range(1, ns) if a < k * L < b]
+        masts = [k for k in range(1, ns) if a < lay.masts[k] < b]
         for k in masts:
-            xm = k * L
+            xm = lay.masts[k]
             left += P * (b - xm) / ell
             right += P * (xm - a) / ell
             aa, bb = xm - a, b - xm
@@ -118,23 +118,24 @@ def analytic_lengths(design: Design, vd: VariantData, bending: bool = True) -> A
     F += GRAVITY * (d.clamp_mass_contact + d.mass / 2)
     # MW: simply supported string per span under its weight and the dropper pulls
     ym = np.zeros(len(xs))
-    nd = len(pos)
     reaction = np.zeros(ns + 1)  # support reactions of the string spans
     for k in range(ns):
-        f_k = F[k * nd : (k + 1) * nd] + GRAVITY * (d.clamp_mass_messenger + d.mass / 2)
+        L, pos, j0 = lay.lengths[k], lay.positions[k], first[k]
+        f_k = F[j0 : first[k + 1]] + GRAVITY * (d.clamp_mass_messenger + d.mass / 2)
         reaction[k] += wm * L / 2 + np.sum(f_k * (L - pos) / L)
         reaction[k + 1] += wm * L / 2 + np.sum(f_k * pos / L)
         for i, xi in enumerate(pos):
             # bending moment of a simply supported span at xi
             m_w = wm * xi * (L - xi) / 2
             m_p = sum(fj * (xj * (L - xi) / L if xj <= xi else xi * (L - xj) / L) for fj, xj in zip(f_k, pos))
-            ym[k * nd + i] = c.encumbrance - (m_w + m_p) / Tm
+            ym[j0 + i] = c.encumbrance - (m_w + m_p) / Tm
     if bending:
         lam = np.sqrt(vd.EI[1] / Tm)
         lift = lam * reaction / (2 * Tm)
         lift[[0, -1]] = 0.0
         for k in range(ns):
-            ym[k * nd : (k + 1) * nd] += lift[k] + (lift[k + 1] - lift[k]) * pos / L
+            pos = lay.positions[k]
+            ym[first[k] : first[k + 1]] += lift[k] + (lift[k + 1] - lift[k]) * pos / lay.lengths[k]
         ym += lam * (F + GRAVITY * (d.clamp_mass_messenger + d.mass / 2)) / (2 * Tm)
     return Analytic(x=xs, cw=yc, force=F, mw=ym, cw_mast=cw_mast)
 

@@ -61,10 +61,7 @@ class StaticState:
 def presag_targets(mesh: Mesh, design: Design) -> np.ndarray:
     """Target CW height at each dropper node [m]: -presag on a parabola through zero at
     the first and last dropper of every span (docs/model.md §5)."""
-    c = design.catenary
-    pos = np.asarray(c.droppers.positions)
-    s = (np.tile(pos, c.n_spans) - pos[0]) / max(pos[-1] - pos[0], 1e-12)
-    return -c.presag * 4.0 * s * (1.0 - s)
+    return design.catenary.layout().presag_targets()
 
 
 def _solve_fixed(K: sp.csr_matrix, b: np.ndarray, fixed: np.ndarray, values: np.ndarray) -> np.ndarray:

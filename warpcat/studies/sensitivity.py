@@ -62,8 +62,13 @@ def _edit(fn):
 def _scale_span(factor: float):
     def fn(d: Design):
         c, r = d.catenary, d.run
-        c.span_length *= factor
-        c.droppers.positions = [p * factor for p in c.droppers.positions]
+        if c.spans is None:
+            c.span_length *= factor
+            c.droppers.positions = [p * factor for p in c.droppers.positions]
+        else:
+            for t in c.span_types:
+                t.length *= factor
+                t.dropper_positions = [p * factor for p in t.dropper_positions]
         for name in ("start_position", "end_position", "analysis_start", "analysis_end"):
             if getattr(r, name) is not None:
                 setattr(r, name, getattr(r, name) * factor)
@@ -75,10 +80,13 @@ def _held_ends(d: Design):
     """One more span at each end; start, end and analysis section shifted by one span, so only
     their distance to the held line ends changes."""
     c, r = d.catenary, d.run
-    L = c.span_length
+    L = float(c.layout().lengths[0])
     x0, x1 = r.span_range(c)
     a0, a1 = r.analysis_range(c)
-    c.n_spans += 2
+    if c.spans is None:
+        c.n_spans += 2
+    else:
+        c.spans = c.spans[:1] + c.spans + c.spans[-1:]
     r.start_position, r.end_position = x0 + L, x1 + L
     r.analysis_start, r.analysis_end = a0 + L, a1 + L
 
@@ -92,7 +100,7 @@ def working_height_uplift(design: Design, elements: int, iterations: int = 4) ->
     equal one whose roof spring is unstretched at the working height: F' = F + k_roof y_frame,
     with y_frame the step-2 frame height under F' (a fixed point; k_roof times the catenary's
     compliance is about 0.02, so a few passes settle it)."""
-    nd = design.catenary.n_spans * len(design.catenary.droppers.positions)
+    nd = design.catenary.layout().n_droppers
     k_roof = design.pantograph.stages[-1].stiffness
     f = design.pantograph.uplift_force
     for _ in range(iterations):

@@ -125,7 +125,7 @@ class Recording:
         self.settings.check()
         self.design = design
         c = design.catenary if design is not None else None
-        self.frame = wire_frame(self.settings, c.encumbrance if c else 1.2, c.n_spans * c.span_length if c else 600.0)
+        self.frame = wire_frame(self.settings, c.encumbrance if c else 1.2, c.length if c else 600.0)
         self.labels = {v: label_path(s) for v, s in labels.items()}
         self.path = Path(path) if path is not None else None
         self.application_id = application_id
@@ -298,7 +298,7 @@ def log_traces(
     if x_mid[-1] >= a1:
         log_spectrum(rec, name, run_spectrum(result, v), 2.0 * run.filter_hz)
     rec.log(f"{name}/statistics", rr.TextDocument(table, media_type=rr.MediaType.MARKDOWN), static=True)
-    frame = frame or wire_frame(GeometrySettings(), cat.encumbrance, cat.n_spans * cat.span_length)
+    frame = frame or wire_frame(GeometrySettings(), cat.encumbrance, cat.length)
     in_masts = [k for k in range(uplift_mm.shape[1]) if int(result.masts[k]) in inside] or list(
         range(uplift_mm.shape[1])
     )
@@ -307,7 +307,7 @@ def log_traces(
         title=frame.title(),
         wire_x=tuple(frame.x_range),
         wire_y=tuple(frame.y_range),
-        span_mm=int(round(1000 * cat.span_length)),
+        span_mm=int(round(1000 * float(np.max(cat.layout().lengths)))),
         run_mm=(int(round(1000 * x0)), int(round(1000 * x_end[-1]))),
         analysis_mm=(int(round(1000 * a0)), int(round(1000 * a1))),
         force_y=headroom(float(min(np.min(fc), 0.0)), float(max(np.max(fc), *limits, 0.0))),
