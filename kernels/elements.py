@@ -79,25 +79,27 @@ def chain_apply(
     cy: f64,
     v: int,
     k: int,
+    k0: int,
+    k1: int,
 ) -> f64:
-    """Row k of C (cx x[v] + cy y[v]) for the pantograph chain C built from the link
-    coefficients c[ic] (springs [N/m] or dampers [N s/m]): link k joins stage k to k + 1, the
-    last one joins the last stage to the roof (held at y = 0). Host twin: warpcat.fem.laws.chain_matrix."""
-    ns = c.shape[1]
+    """Row k of C (cx x[v] + cy y[v]) for the chain C of the pantograph whose stages are
+    k0 .. k1 - 1, built from the link coefficients c[ic] (springs [N/m] or dampers [N s/m]):
+    link k joins stage k to k + 1, the last one joins the last stage to the roof (held at
+    y = 0). Host twin: warpcat.fem.laws.chain_matrix."""
     zk = cx * x[v, k] + cy * y[v, k]
     out = c[ic, k] * zk
-    if k + 1 < ns:
+    if k + 1 < k1:
         out = out - c[ic, k] * (cx * x[v, k + 1] + cy * y[v, k + 1])
-    if k > 0:
+    if k > k0:
         out = out + c[ic, k - 1] * (zk - (cx * x[v, k - 1] + cy * y[v, k - 1]))
     return out
 
 
 @wp.func
-def chain_diagonal(c: wp.array2d(dtype=f64), ic: int, k: int) -> f64:
-    """C[k, k] of the pantograph chain (see chain_apply)."""
+def chain_diagonal(c: wp.array2d(dtype=f64), ic: int, k: int, k0: int) -> f64:
+    """C[k, k] of the chain of the pantograph whose first stage is k0 (see chain_apply)."""
     d = c[ic, k]
-    if k > 0:
+    if k > k0:
         d = d + c[ic, k - 1]
     return d
 

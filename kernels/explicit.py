@@ -20,7 +20,7 @@ import warp as wp
 
 from .elements import chain_apply, contact_force, dropper_tension_change, hermite, locate
 from .lanes import lane_add, lane_get, wire_row
-from .recorder import record_step
+from .recorder import record_contact, record_step
 from .structs import CPU_OPTIONS, STATUS_DIVERGED, Model, Params, Record, State
 
 f64 = wp.float64
@@ -48,8 +48,8 @@ def explicit_kernel(lanes: int, damped: bool = True):
         """Matrix group of each pack (all its lanes share it), shape (npack,)."""
         nsteps: wp.array(dtype=int)
         """Steps of the pack's longest run, shape (npack,)."""
-        fc: wp.array(dtype=f64)
-        """Work: each lane's contact force of the step [N], shape (nslot,)."""
+        fc: wp.array2d(dtype=f64)
+        """Work: each lane's contact force of each pantograph in the step [N], shape (nslot, npanto)."""
         fd: wp.array2d(dtype=vec)
         """Work: slot 0 zero, slot d + 1 dropper d's force change of the step [N], shape
         (npack, 1 + ndropper)."""
@@ -100,23 +100,26 @@ def explicit_kernel(lanes: int, damped: bool = True):
         pk = pack0 + wp.tid()
         grp = ps.group[pk]
         nnode = m.x.shape[0]
-        ns = s.yp.shape[1]
+        npanto = m.panto_offset.shape[0]
         kd = p.k_d[grp]
         beta = p.beta
         decay = f64(1.0) - dt * p.alpha
         zero = vec()
         last = wp.min(step0 + nsteps, ps.nsteps[pk])
         for step in range(step0, last):
-            # contact force of every lane from the old state
+            # contact force of every lane and pantograph from the old state
             for l in range(lanes):
                 v = pk * lanes + l
                 speed = p.speed[v % p.speed.shape[0]]
-                xp = p.x0 + speed * f64(step) * dt
-                e = locate(m.x, s.elem[v], xp)
-                s.elem[v] = e
-                h = m.x[e + 1] - m.x[e]
-                n = hermite((xp - m.x[e]) / h, h)
-                ps.fc[v] = contact_force(p.k_c[v % p.k_c.shape[0]], s.yp[v, 0] - cw_height(m, p, ps, pk, l, v, e, n))
+                for q in range(npanto):
+                    xp = (p.x0 - m.panto_offset[q]) + speed * f64(step) * dt
+                    e = locate(m.x, s.elem[v, q], xp)
+                    s.elem[v, q] = e
+                    h = m.x[e + 1] - m.x[e]
+                    n = hermite((xp - m.x[e]) / h, h)
+                    ps.fc[v, q] = contact_force(
+                        p.k_c[v % p.k_c.shape[0], q], s.yp[v, m.panto_first[q]] - cw_height(m, p, ps, pk, l, v, e, n)
+                    )
             # the droppers' force changes from the old state (their rows are still unvisited): slot
             # d + 1 of fd, added to the CW row of their node and taken from its MW row
             for d in range(m.dropper_node.shape[0]):
@@ -169,40 +172,46 @@ def explicit_kernel(lanes: int, damped: bool = True):
                 mwb = mwc
                 mtb = mtc
                 node += 1
-            # lane by lane: the contact on the catenary and the head, the pantograph, the recorder
+            # lane by lane: each contact on the catenary and its head, the pantographs, the recorder
             for l in range(lanes):
                 v = pk * lanes + l
-                fc = ps.fc[v]
-                e = s.elem[v]
-                if fc != f64(0.0):
-                    h = m.x[e + 1] - m.x[e]
-                    speed = p.speed[v % p.speed.shape[0]]
-                    xp = p.x0 + speed * f64(step) * dt
-                    n = hermite((xp - m.x[e]) / h, h)
-                    for j in range(4):
-                        i = 4 * e + j + 2 * (j // 2)
-                        if m.fixed[i] == 0:
-                            dv = p.gain[grp, i] * fc * n[j]
-                            lane_add(ps.v, pk, i, l, dv)
-                            lane_add(ps.u, pk, i, l, dt * dv)
+                speed = p.speed[v % p.speed.shape[0]]
+                for q in range(npanto):
+                    fc = ps.fc[v, q]
+                    e = s.elem[v, q]
+                    if fc != f64(0.0):
+                        h = m.x[e + 1] - m.x[e]
+                        xp = (p.x0 - m.panto_offset[q]) + speed * f64(step) * dt
+                        n = hermite((xp - m.x[e]) / h, h)
+                        for j in range(4):
+                            i = 4 * e + j + 2 * (j // 2)
+                            if m.fixed[i] == 0:
+                                dv = p.gain[grp, i] * fc * n[j]
+                                lane_add(ps.v, pk, i, l, dv)
+                                lane_add(ps.u, pk, i, l, dt * dv)
                 if step < s.nsteps[v] and (s.status[v] & STATUS_DIVERGED) == 0:
                     ipm = v % p.stage_m.shape[0]
                     ipk = v % p.stage_k.shape[0]
                     ipr = v % p.stage_r.shape[0]
-                    uplift = p.uplift[v % p.uplift.shape[0]]
-                    for k in range(ns):
-                        fk = -chain_apply(p.stage_k, ipk, s.yp, f64(1.0), s.vp, f64(0.0), v, k) - chain_apply(
-                            p.stage_r, ipr, s.yp, f64(0.0), s.vp, f64(1.0), v, k
-                        )
-                        if k == 0:
-                            fk = fk - fc
-                        if k == ns - 1:
-                            fk = fk + uplift
-                        s.ap[v, k] = fk / p.stage_m[ipm, k]
-                    for k in range(ns):
+                    iu = v % p.uplift.shape[0]
+                    for q in range(npanto):
+                        k0 = m.panto_first[q]
+                        k1 = m.panto_first[q + 1]
+                        for k in range(k0, k1):
+                            fk = -chain_apply(
+                                p.stage_k, ipk, s.yp, f64(1.0), s.vp, f64(0.0), v, k, k0, k1
+                            ) - chain_apply(p.stage_r, ipr, s.yp, f64(0.0), s.vp, f64(1.0), v, k, k0, k1)
+                            if k == k0:
+                                fk = fk - ps.fc[v, q]
+                            if k == k1 - 1:
+                                fk = fk + p.uplift[iu, q]
+                            s.ap[v, k] = fk / p.stage_m[ipm, k]
+                    for k in range(s.yp.shape[1]):
                         s.vp[v, k] = s.vp[v, k] + dt * s.ap[v, k]
                         s.yp[v, k] = s.yp[v, k] + dt * s.vp[v, k]
-                    speed = p.speed[v % p.speed.shape[0]]
-                    record_step(m, p, s, r, ps.u, pk, l, v, step, p.x0 + speed * f64(step) * dt, fc)
+                    for q in range(npanto):
+                        xq = (p.x0 - m.panto_offset[q]) + speed * f64(step) * dt
+                        record_contact(p, s, v, q, xq, ps.fc[v, q])
+                    record_step(m, s, r, ps.u, pk, l, v, step)
 
     return vec, Pack, explicit_steps

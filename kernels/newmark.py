@@ -33,7 +33,7 @@ import warp as wp
 
 from .elements import chain_apply, chain_diagonal, chain_upper, contact_force, dropper_correction_solve, hermite, locate
 from .lanes import lane_add, lane_get, wire_row, wire_row_lanes
-from .recorder import record_step
+from .recorder import record_contact, record_step
 from .structs import CPU_OPTIONS, STATUS_DIVERGED, STATUS_NOT_CONVERGED, Model, Params, Record, State
 
 f64 = wp.float64
@@ -119,9 +119,18 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
         c: wp.array2d(dtype=f64)
         """Work: dropper corrections [N], shape (nslot, ndropper)."""
         h: wp.array2d(dtype=f64)
-        """Work: n^T t_j, the CW under the pantograph per unit c_j [m/N], shape (nslot, ndropper)."""
+        """Work: n_q^T t_j, the CW under pantograph q per unit c_j [m/N], at q ndropper + j,
+        shape (nslot, npanto ndropper)."""
         z: wp.array2d(dtype=f64)
-        """Work: the contact window, forward then final values, shape (nslot, 2 nz)."""
+        """Work: each pantograph's contact window, forward then final values, 2 nz entries a
+        pantograph, shape (nslot, npanto 2 nz)."""
+        pc: wp.array2d(dtype=f64)
+        """Work, 6 a pantograph: n^T z (its own), the CW there with no contact and dropper
+        corrections, the head with no contact force, the head per unit contact force, the
+        contact force, the window's first dof; shape (nslot, 6 npanto)."""
+        gq: wp.array2d(dtype=f64)
+        """Work: n_q^T z_r, the CW under pantograph q per unit contact force of r (0 where
+        their windows do not meet), at q npanto + r, shape (nslot, npanto^2)."""
 
     @wp.func
     def take_row(ps: Pack, pk: int, i: int, cm_u: f64, cm_v: f64, a0: f64, a1: f64, dt: f64) -> vec:
@@ -193,46 +202,50 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
         return out
 
     @wp.func
-    def pantograph_free(p: Params, s: State, v: int, a0: f64, a1: f64, a2: f64, uplift: f64):
-        """Tridiagonal Newmark system of the chain (a0 M + K + a1 C): the positions with no
-        contact force into s.pw[v, 2 ns + k], the response to a unit downward force on the
-        head into s.pw[v, 3 ns + k] (so y = free - f_c response). [0, 2 ns): factor."""
-        ns = s.yp.shape[1]
+    def pantograph_free(p: Params, s: State, v: int, a0: f64, a1: f64, a2: f64, uplift: f64, k0: int, k1: int):
+        """Tridiagonal Newmark system of the chain (a0 M + K + a1 C) of the pantograph whose
+        stages are k0 .. k1 - 1, in its 4 ns entries of s.pw from b = 4 k0 (ns = k1 - k0): the
+        positions with no contact force into s.pw[v, b + 2 ns + k], the response to a unit
+        downward force on the head into s.pw[v, b + 3 ns + k] (so y = free - f_c response).
+        [b, b + 2 ns): factor."""
+        ns = k1 - k0
+        b = 4 * k0
         im = v % p.stage_m.shape[0]
         ik = v % p.stage_k.shape[0]
         ir = v % p.stage_r.shape[0]
-        for k in range(ns):
-            d = a0 * p.stage_m[im, k] + chain_diagonal(p.stage_k, ik, k) + a1 * chain_diagonal(p.stage_r, ir, k)
+        for kk in range(ns):
+            k = k0 + kk
+            d = a0 * p.stage_m[im, k] + chain_diagonal(p.stage_k, ik, k, k0) + a1 * chain_diagonal(p.stage_r, ir, k, k0)
             rhs = p.stage_m[im, k] * (a0 * s.yp[v, k] + a2 * s.vp[v, k] + s.ap[v, k]) + chain_apply(
-                p.stage_r, ir, s.yp, a1, s.vp, f64(1.0), v, k
+                p.stage_r, ir, s.yp, a1, s.vp, f64(1.0), v, k, k0, k1
             )
-            if k == ns - 1:
+            if kk == ns - 1:
                 rhs = rhs + uplift
-            s.pw[v, k] = d
-            if k + 1 < ns:
-                s.pw[v, ns + k] = chain_upper(p.stage_k, ik, k) + a1 * chain_upper(p.stage_r, ir, k)
-            s.pw[v, 2 * ns + k] = rhs
-            s.pw[v, 3 * ns + k] = f64(0.0)
-        s.pw[v, 3 * ns] = f64(1.0)
+            s.pw[v, b + kk] = d
+            if kk + 1 < ns:
+                s.pw[v, b + ns + kk] = chain_upper(p.stage_k, ik, k) + a1 * chain_upper(p.stage_r, ir, k)
+            s.pw[v, b + 2 * ns + kk] = rhs
+            s.pw[v, b + 3 * ns + kk] = f64(0.0)
+        s.pw[v, b + 3 * ns] = f64(1.0)
         for k in range(1, ns):
-            w = s.pw[v, ns + k - 1] / s.pw[v, k - 1]
-            s.pw[v, k] = s.pw[v, k] - w * s.pw[v, ns + k - 1]
-            s.pw[v, 2 * ns + k] = s.pw[v, 2 * ns + k] - w * s.pw[v, 2 * ns + k - 1]
-            s.pw[v, 3 * ns + k] = s.pw[v, 3 * ns + k] - w * s.pw[v, 3 * ns + k - 1]
+            w = s.pw[v, b + ns + k - 1] / s.pw[v, b + k - 1]
+            s.pw[v, b + k] = s.pw[v, b + k] - w * s.pw[v, b + ns + k - 1]
+            s.pw[v, b + 2 * ns + k] = s.pw[v, b + 2 * ns + k] - w * s.pw[v, b + 2 * ns + k - 1]
+            s.pw[v, b + 3 * ns + k] = s.pw[v, b + 3 * ns + k] - w * s.pw[v, b + 3 * ns + k - 1]
         for kk in range(ns):
             k = ns - 1 - kk
-            y = s.pw[v, 2 * ns + k]
-            r = s.pw[v, 3 * ns + k]
+            y = s.pw[v, b + 2 * ns + k]
+            r = s.pw[v, b + 3 * ns + k]
             if k + 1 < ns:
-                y = y - s.pw[v, ns + k] * s.pw[v, 2 * ns + k + 1]
-                r = r - s.pw[v, ns + k] * s.pw[v, 3 * ns + k + 1]
-            s.pw[v, 2 * ns + k] = y / s.pw[v, k]
-            s.pw[v, 3 * ns + k] = r / s.pw[v, k]
+                y = y - s.pw[v, b + ns + k] * s.pw[v, b + 2 * ns + k + 1]
+                r = r - s.pw[v, b + ns + k] * s.pw[v, b + 3 * ns + k + 1]
+            s.pw[v, b + 2 * ns + k] = y / s.pw[v, b + k]
+            s.pw[v, b + 3 * ns + k] = r / s.pw[v, b + k]
 
     @wp.func
-    def contact_window(m: Model, f: Influence, ps: Pack, grp: int, v: int, e: int, n: wp.vec4d) -> int:
-        """z = A^-1 n on dofs [rb, rt] into ps.z[v, nz + r - rb] (forward values in [0, nz));
-        returns rb."""
+    def contact_window(m: Model, f: Influence, ps: Pack, grp: int, v: int, e: int, n: wp.vec4d, zo: int) -> int:
+        """z = A^-1 n on dofs [rb, rt] into ps.z[v, zo + nz + r - rb] (forward values in
+        [zo, zo + nz)); returns rb."""
         ndof = 4 * m.x.shape[0]
         nz = 8 * f.window[grp] + 16
         rb = wp.max(0, 4 * (e - f.window[grp] - 1))
@@ -252,15 +265,15 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
                     acc = n[3]
                 for mm in range(1, 6):
                     if r - mm >= r0:
-                        acc = acc - f.band[grp, r, mm] * ps.z[v, r - mm - rb]
-            ps.z[v, r - rb] = acc
+                        acc = acc - f.band[grp, r, mm] * ps.z[v, zo + r - mm - rb]
+            ps.z[v, zo + r - rb] = acc
         for rr in range(rt - rb + 1):
             r = rt - rr
-            acc = ps.z[v, r - rb] * f.band[grp, r, 0]
+            acc = ps.z[v, zo + r - rb] * f.band[grp, r, 0]
             for mm in range(1, 6):
                 if r + mm <= rt:
-                    acc = acc - f.band[grp, r + mm, mm] * ps.z[v, nz + r + mm - rb]
-            ps.z[v, nz + r - rb] = acc
+                    acc = acc - f.band[grp, r + mm, mm] * ps.z[v, zo + nz + r + mm - rb]
+            ps.z[v, zo + nz + r - rb] = acc
         return rb
 
     @wp.func
@@ -281,51 +294,80 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
         tol_f: f64,
         max_iter: int,
     ) -> int:
-        """Droppers and contact of lane l at the step's end (see the module docstring);
-        applies the corrections to (u, v, a) and the pantograph update. Returns the sweeps
-        (negative when not converged)."""
+        """Droppers and the contacts of lane l at the step's end, the first pantograph at xp (see
+        the module docstring); applies the corrections to (u, v, a) and the pantograph updates.
+        Returns the sweeps (negative when not converged)."""
         grp = ps.lane_group[v]
-        ns = s.yp.shape[1]
+        npanto = m.panto_offset.shape[0]
         nd = m.dropper_node.shape[0]
         ndof = 4 * m.x.shape[0]
         W = f.window[grp]
         reach = f.reach[grp]
         nwin = 4 * (2 * W + 1)
-        kc = p.k_c[v % p.k_c.shape[0]]
+        ikc = v % p.k_c.shape[0]
         kd = p.k_d[grp]
         ie = p.s1[v]
-        uplift = p.uplift[v % p.uplift.shape[0]]
-        pantograph_free(p, s, v, a0, a1, a2, uplift)
-        e = locate(m.x, s.elem[v], xp)
-        s.elem[v] = e
-        n = contact_shape(m, e, xp)
-        rb = contact_window(m, f, ps, grp, v, e, n)
+        iu = v % p.uplift.shape[0]
         nz = 8 * W + 16
-        i0 = 4 * e
-        g_nn = (
-            n[0] * ps.z[v, nz + i0 - rb]
-            + n[1] * ps.z[v, nz + i0 + 1 - rb]
-            + n[2] * ps.z[v, nz + i0 + 4 - rb]
-            + n[3] * ps.z[v, nz + i0 + 5 - rb]
-        )
-        cw_free = cw_at(m, p, ps, pk, l, v, e, n, 1)
-        head_free = s.pw[v, 2 * ns]
-        head_resp = s.pw[v, 3 * ns]
+        zs = ps.z.shape[1] // npanto
         for d in range(nd):
             node = m.dropper_node[d]
             ps.s0[v, d] = lane_get(ps.u, pk, 4 * node + 2, l) - lane_get(ps.u, pk, 4 * node, l)
             ps.c[v, d] = f64(0.0)
-            hd = f64(0.0)
-            off = 4 * (e - node + W)
-            if off >= 0 and off + 5 < nwin:
-                hd = (
-                    n[0] * f.t[grp, d, off]
-                    + n[1] * f.t[grp, d, off + 1]
-                    + n[2] * f.t[grp, d, off + 4]
-                    + n[3] * f.t[grp, d, off + 5]
-                )
-            ps.h[v, d] = hd
-        fc = f64(0.0)
+        for q in range(npanto):
+            k0 = m.panto_first[q]
+            k1 = m.panto_first[q + 1]
+            ns = k1 - k0
+            pantograph_free(p, s, v, a0, a1, a2, p.uplift[iu, q], k0, k1)
+            xq = xp - m.panto_offset[q]
+            e = locate(m.x, s.elem[v, q], xq)
+            s.elem[v, q] = e
+            n = contact_shape(m, e, xq)
+            zo = q * zs
+            rb = contact_window(m, f, ps, grp, v, e, n, zo)
+            i0 = 4 * e
+            ps.pc[v, 6 * q] = (
+                n[0] * ps.z[v, zo + nz + i0 - rb]
+                + n[1] * ps.z[v, zo + nz + i0 + 1 - rb]
+                + n[2] * ps.z[v, zo + nz + i0 + 4 - rb]
+                + n[3] * ps.z[v, zo + nz + i0 + 5 - rb]
+            )
+            ps.pc[v, 6 * q + 1] = cw_at(m, p, ps, pk, l, v, e, n, 1)
+            ps.pc[v, 6 * q + 2] = s.pw[v, 4 * k0 + 2 * ns]
+            ps.pc[v, 6 * q + 3] = s.pw[v, 4 * k0 + 3 * ns]
+            ps.pc[v, 6 * q + 4] = f64(0.0)
+            ps.pc[v, 6 * q + 5] = f64(rb)
+            for d in range(nd):
+                node = m.dropper_node[d]
+                hd = f64(0.0)
+                off = 4 * (e - node + W)
+                if off >= 0 and off + 5 < nwin:
+                    hd = (
+                        n[0] * f.t[grp, d, off]
+                        + n[1] * f.t[grp, d, off + 1]
+                        + n[2] * f.t[grp, d, off + 4]
+                        + n[3] * f.t[grp, d, off + 5]
+                    )
+                ps.h[v, q * nd + d] = hd
+        # the contacts' couplings where one's window holds another's element
+        for q in range(npanto):
+            for r in range(npanto):
+                g = f64(0.0)
+                if r != q:
+                    e = s.elem[v, q]
+                    n = contact_shape(m, e, xp - m.panto_offset[q])
+                    rb = int(ps.pc[v, 6 * r + 5])
+                    rt = wp.min(ndof - 1, rb + nz - 1)
+                    i0 = 4 * e
+                    if i0 >= rb and i0 + 5 <= rt:
+                        zo = r * zs + nz - rb
+                        g = (
+                            n[0] * ps.z[v, zo + i0]
+                            + n[1] * ps.z[v, zo + i0 + 1]
+                            + n[2] * ps.z[v, zo + i0 + 4]
+                            + n[3] * ps.z[v, zo + i0 + 5]
+                        )
+                ps.gq[v, q * npanto + r] = g
         sweeps = int(0)
         done = int(0)
         while sweeps < max_iter and done == 0:
@@ -333,7 +375,9 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
             worst_f = f64(0.0)
             worst_w = f64(0.0)
             for d in range(nd):
-                s_rest = ps.s0[v, d] - ps.h[v, d] * fc
+                s_rest = ps.s0[v, d]
+                for q in range(npanto):
+                    s_rest = s_rest - ps.h[v, q * nd + d] * ps.pc[v, 6 * q + 4]
                 for k in range(2 * reach + 1):
                     i = d - reach + k
                     if i >= 0 and i < nd and i != d:
@@ -344,17 +388,23 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
                 worst_f = wp.max(worst_f, dc)
                 worst_w = wp.max(worst_w, gdd * dc)
                 ps.c[v, d] = c_new
-            cw = cw_free
-            for d in range(nd):
-                cw = cw + ps.h[v, d] * ps.c[v, d]
-            fc_new = contact_force(kc, head_free - cw) / (f64(1.0) + kc * (head_resp + g_nn))
-            dfc = wp.abs(fc_new - fc)
-            worst_f = wp.max(worst_f, dfc)
-            worst_w = wp.max(worst_w, (head_resp + g_nn) * dfc)
-            fc = fc_new
+            for q in range(npanto):
+                cw = ps.pc[v, 6 * q + 1]
+                for d in range(nd):
+                    cw = cw + ps.h[v, q * nd + d] * ps.c[v, d]
+                for r in range(npanto):
+                    if r != q:
+                        cw = cw + ps.gq[v, q * npanto + r] * ps.pc[v, 6 * r + 4]
+                kc = p.k_c[ikc, q]
+                comply = ps.pc[v, 6 * q + 3] + ps.pc[v, 6 * q]
+                fc_new = contact_force(kc, ps.pc[v, 6 * q + 2] - cw) / (f64(1.0) + kc * comply)
+                dfc = wp.abs(fc_new - ps.pc[v, 6 * q + 4])
+                worst_f = wp.max(worst_f, dfc)
+                worst_w = wp.max(worst_w, comply * dfc)
+                ps.pc[v, 6 * q + 4] = fc_new
             if worst_f <= tol_f and worst_w <= tol_w:
                 done = 1
-        # w = w0 + sum_j c_j t_j + fc z, on (u, v, a) through the linear Newmark update
+        # w = w0 + sum_j c_j t_j + sum_q fc_q z_q, on (u, v, a) through the linear Newmark update
         for d in range(nd):
             cd = ps.c[v, d]
             if cd != f64(0.0):
@@ -366,32 +416,44 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
                         lane_add(ps.u, pk, r, l, dw)
                         lane_add(ps.v, pk, r, l, a1 * dw)
                         lane_add(ps.a, pk, r, l, a0 * dw)
-        if fc != f64(0.0):
-            rt = wp.min(ndof - 1, rb + nz - 1)
-            for r in range(rb, rt + 1):
-                dw = fc * ps.z[v, nz + r - rb]
-                lane_add(ps.u, pk, r, l, dw)
-                lane_add(ps.v, pk, r, l, a1 * dw)
-                lane_add(ps.a, pk, r, l, a0 * dw)
         dt = f64(2.0) / a1
-        for k in range(ns):
-            y = s.pw[v, 2 * ns + k] - fc * s.pw[v, 3 * ns + k]
-            dy = y - s.yp[v, k]
-            an = a0 * (dy - dt * s.vp[v, k]) - s.ap[v, k]
-            s.vp[v, k] = a1 * dy - s.vp[v, k]
-            s.ap[v, k] = an
-            s.yp[v, k] = y
+        for q in range(npanto):
+            fc = ps.pc[v, 6 * q + 4]
+            if fc != f64(0.0):
+                rb = int(ps.pc[v, 6 * q + 5])
+                rt = wp.min(ndof - 1, rb + nz - 1)
+                zo = q * zs + nz - rb
+                for r in range(rb, rt + 1):
+                    dw = fc * ps.z[v, zo + r]
+                    lane_add(ps.u, pk, r, l, dw)
+                    lane_add(ps.v, pk, r, l, a1 * dw)
+                    lane_add(ps.a, pk, r, l, a0 * dw)
+            k0 = m.panto_first[q]
+            ns = m.panto_first[q + 1] - k0
+            b = 4 * k0
+            for kk in range(ns):
+                k = k0 + kk
+                y = s.pw[v, b + 2 * ns + kk] - fc * s.pw[v, b + 3 * ns + kk]
+                dy = y - s.yp[v, k]
+                an = a0 * (dy - dt * s.vp[v, k]) - s.ap[v, k]
+                s.vp[v, k] = a1 * dy - s.vp[v, k]
+                s.ap[v, k] = an
+                s.yp[v, k] = y
         if done == 0:
             return -sweeps
         return sweeps
 
     @wp.func
     def record(m: Model, p: Params, s: State, ps: Pack, r: Record, pk: int, l: int, v: int, step: int, xp: f64):
-        """The contact force at the step's end into the recorder."""
-        e = s.elem[v]
-        n = contact_shape(m, e, xp)
-        fc = contact_force(p.k_c[v % p.k_c.shape[0]], s.yp[v, 0] - cw_at(m, p, ps, pk, l, v, e, n, 1))
-        record_step(m, p, s, r, ps.u, pk, l, v, step, xp, fc)
+        """Every pantograph's contact force at the step's end into the recorder."""
+        ikc = v % p.k_c.shape[0]
+        for q in range(m.panto_offset.shape[0]):
+            e = s.elem[v, q]
+            xq = xp - m.panto_offset[q]
+            n = contact_shape(m, e, xq)
+            fc = contact_force(p.k_c[ikc, q], s.yp[v, m.panto_first[q]] - cw_at(m, p, ps, pk, l, v, e, n, 1))
+            record_contact(p, s, v, q, xq, fc)
+        record_step(m, s, r, ps.u, pk, l, v, step)
 
     @wp.kernel(module="unique", enable_backward=False, module_options=CPU_OPTIONS)
     def newmark_steps(

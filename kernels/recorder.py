@@ -41,28 +41,37 @@ def snap_droppers(m: Model, r: Record, u: Any, pk: int, l: int, v: int, j: int):
 
 
 @wp.func
-def record_step(m: Model, p: Params, s: State, r: Record, u: Any, pk: int, l: int, v: int, step: int, xp: f64, fc: f64):
-    """Accumulate the contact force fc [N] of variant v's step (lane l of pack pk of the packed
-    displacement u); at the end of an interval write the sample. Sets STATUS_DIVERGED when the
-    head or the CW under it is not finite or too far away."""
-    s.fc_sum[v] = s.fc_sum[v] + fc
-    if xp >= p.a_start and xp <= p.a_end:
-        s.n_analysis[v] = s.n_analysis[v] + 1
+def record_contact(p: Params, s: State, v: int, q: int, xq: f64, fc: f64):
+    """Accumulate the contact force fc [N] of pantograph q of variant v at xq [m] in this step."""
+    s.fc_sum[v, q] = s.fc_sum[v, q] + fc
+    if xq >= p.a_start and xq <= p.a_end:
+        s.n_analysis[v, q] = s.n_analysis[v, q] + 1
         if fc <= f64(0.0):
-            s.n_loss[v] = s.n_loss[v] + 1
+            s.n_loss[v, q] = s.n_loss[v, q] + 1
+
+
+@wp.func
+def record_step(m: Model, s: State, r: Record, u: Any, pk: int, l: int, v: int, step: int):
+    """After every pantograph's record_contact of variant v's step (lane l of pack pk of the
+    packed displacement u): at the end of an interval write the sample. Sets STATUS_DIVERGED
+    when a head or the CW under it is not finite or too far away."""
     if r.snap_every > 0:
         if (step + 1) % r.snap_every == 0:
             snap_frame(m, s, r, u, pk, l, v, (step + 1) // r.snap_every - 1)
     if (step + 1) % r.every == 0:
         j = (step + 1) // r.every - 1
-        if j < r.fc.shape[1]:
-            r.fc[v, j] = s.fc_sum[v] / f64(r.every)
+        npanto = s.fc_sum.shape[1]
+        if j < r.fc.shape[2]:
+            for q in range(npanto):
+                r.fc[v, q, j] = s.fc_sum[v, q] / f64(r.every)
             for k in range(s.yp.shape[1]):
                 r.panto[v, j, k] = wp.float32(s.yp[v, k])
             for k in range(r.mast_node.shape[0]):
                 r.mast[v, j, k] = wp.float32(u[pk, 4 * r.mast_node[k]][l])
-        s.fc_sum[v] = f64(0.0)
+        for q in range(npanto):
+            s.fc_sum[v, q] = f64(0.0)
         snap_droppers(m, r, u, pk, l, v, (step + 1) // r.every - 1)
-        y = wp.abs(s.yp[v, 0]) + wp.abs(u[pk, 4 * s.elem[v]][l])
-        if not wp.isfinite(y) or y > f64(DIVERGENCE_LIMIT):
-            s.status[v] = s.status[v] | STATUS_DIVERGED
+        for q in range(npanto):
+            y = wp.abs(s.yp[v, m.panto_first[q]]) + wp.abs(u[pk, 4 * s.elem[v, q]][l])
+            if not wp.isfinite(y) or y > f64(DIVERGENCE_LIMIT):
+                s.status[v] = s.status[v] | STATUS_DIVERGED

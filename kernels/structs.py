@@ -49,6 +49,11 @@ class Model:
     """Node of each mast, shape (nmast,)."""
     fixed: wp.array(dtype=int)
     """1 for dofs held at their static value, shape (ndof,)."""
+    panto_first: wp.array(dtype=int)
+    """Index of each pantograph's first stage in the stage arrays, and nstage last, shape
+    (npanto + 1,)."""
+    panto_offset: wp.array(dtype=f64)
+    """Each pantograph's distance behind the first [m], shape (npanto,)."""
 
 
 @wp.struct
@@ -76,21 +81,22 @@ class Params:
     drop_slot: wp.array(dtype=int)
     """Explicit: 1 + the dropper at each node, 0 where none, shape (nnode,) (Newmark: (1,))."""
     stage_m: wp.array2d(dtype=f64)
-    """Pantograph stage masses [kg], head first, shape (1 or nslot, nstage)."""
+    """Pantograph stage masses [kg], head first, pantograph by pantograph (Model.panto_first),
+    shape (1 or nslot, nstage)."""
     stage_k: wp.array2d(dtype=f64)
     """Pantograph stage springs [N/m], shape (1 or nslot, nstage)."""
     stage_r: wp.array2d(dtype=f64)
     """Pantograph stage dampers [N s/m], shape (1 or nslot, nstage)."""
-    uplift: wp.array(dtype=f64)
-    """Static uplift on the lowest stage [N], shape (1 or nslot,)."""
-    k_c: wp.array(dtype=f64)
-    """Contact stiffness [N/m], shape (1 or nslot,)."""
+    uplift: wp.array2d(dtype=f64)
+    """Static uplift on each pantograph's lowest stage [N], shape (1 or nslot, npanto)."""
+    k_c: wp.array2d(dtype=f64)
+    """Contact stiffness of each pantograph [N/m], shape (1 or nslot, npanto)."""
     alpha: f64
     """Rayleigh mass coefficient [1/s]."""
     beta: f64
     """Rayleigh stiffness coefficient [s]."""
     x0: f64
-    """Pantograph start position [m]."""
+    """Start position of the first pantograph [m]."""
     a_start: f64
     """Analysis section start [m]."""
     a_end: f64
@@ -106,19 +112,20 @@ class State:
     ap: wp.array2d(dtype=f64)
     """Pantograph stage accelerations [m/s^2], shape (nslot, nstage)."""
     pw: wp.array2d(dtype=f64)
-    """Work array for the pantograph solve, shape (nslot, 4 nstage)."""
+    """Work array for the pantograph solves, 4 entries a stage, shape (nslot, 4 nstage)."""
     nsteps: wp.array(dtype=int)
     """Steps of each variant's run, shape (nslot,)."""
-    elem: wp.array(dtype=int)
-    """Element under the pantograph, shape (nslot,)."""
+    elem: wp.array2d(dtype=int)
+    """Element under each pantograph, shape (nslot, npanto)."""
     status: wp.array(dtype=int)
     """STATUS_* bit flags, shape (nslot,)."""
-    fc_sum: wp.array(dtype=f64)
-    """Contact force summed over the current recording interval [N], shape (nslot,)."""
-    n_analysis: wp.array(dtype=int)
-    """Steps with the pantograph in the analysis section, shape (nslot,)."""
-    n_loss: wp.array(dtype=int)
-    """Of those, steps with zero contact force, shape (nslot,)."""
+    fc_sum: wp.array2d(dtype=f64)
+    """Contact force of each pantograph summed over the current recording interval [N], shape
+    (nslot, npanto)."""
+    n_analysis: wp.array2d(dtype=int)
+    """Steps with each pantograph in the analysis section, shape (nslot, npanto)."""
+    n_loss: wp.array2d(dtype=int)
+    """Of those, steps with its contact force zero, shape (nslot, npanto)."""
     max_iter: wp.array(dtype=int)
     """Newmark: most iterations any step needed, shape (nslot,)."""
     bad_step: wp.array(dtype=int)
@@ -129,8 +136,9 @@ class State:
 class Record:
     every: int
     """Steps per recorded sample."""
-    fc: wp.array2d(dtype=f64)
-    """Contact force averaged over each sample interval [N], shape (nslot, nrec)."""
+    fc: wp.array3d(dtype=f64)
+    """Contact force of each pantograph averaged over each sample interval [N], shape (nslot,
+    npanto, nrec)."""
     panto: wp.array3d(dtype=wp.float32)
     """Pantograph stage positions at the end of each interval [m], shape (nslot, nrec, nstage)."""
     mast: wp.array3d(dtype=wp.float32)

@@ -101,7 +101,7 @@ def variant_steps(camp: cp.Campaign, table: dict, ids: np.ndarray, dt: float) ->
     """Time steps of each variant (Run.steps, as run_batch counts them)."""
     run = camp.design.run
     speed = table["run.speed_kmh"][ids].astype(float) if "run.speed_kmh" in table else np.full(len(ids), run.speed_kmh)
-    return run.steps(camp.design.catenary, speed, dt)
+    return run.steps(camp.design.catenary, speed, dt, camp.design.behind)
 
 
 def from_log(out: Path) -> tuple[float, set[int]] | None:

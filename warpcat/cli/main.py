@@ -163,7 +163,7 @@ def cmd_validate(args) -> int:
     t0 = time.perf_counter()
     print(f"warpcat validate: {source}, integrator {design.run.integrator}, both speeds in one batch", file=sys.stderr)
     rec = _recording(args, design, {k: f"{s:g}_kmh" for k, s in enumerate(SPEEDS)})
-    x0, _ = design.run.span_range(design.catenary)
+    x0, _ = design.span_range()
     result = run_batch(
         design,
         {"speed_kmh": list(SPEEDS)},
@@ -216,7 +216,7 @@ def cmd_run(args) -> int:
     design = _apply(design, args)
     speed = design.run.speed_kmh
     rec = _recording(args, design, {0: f"{speed:g}_kmh"})
-    x0, _ = design.run.span_range(design.catenary)
+    x0, _ = design.span_range()
     result = run_batch(design, device=args.device, progress=not args.json, snapshots=rec.snapshots(x0) if rec else None)
     if not result.ran(0):
         print(f"warpcat: run failed: {result.messages.get(0)}", file=sys.stderr)

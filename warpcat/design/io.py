@@ -86,6 +86,8 @@ def design_from_dict(data: dict) -> Design:
 
     if isinstance(data, dict) and "pantograph" in data:
         data = dict(data, pantograph=expand(data["pantograph"]))
+    if isinstance(data, dict) and isinstance(data.get("pantographs"), list):
+        data = dict(data, pantographs=[expand(t, f"pantographs[{q}]") for q, t in enumerate(data["pantographs"])])
     return _build(Design, data, "").validate()
 
 

@@ -244,6 +244,8 @@ class Pantograph:
     """Static uplift force on the lowest stage [N]."""
     contact_stiffness: float
     """Penalty contact stiffness k_c [N/m]."""
+    offset: float = 0.0
+    """Distance behind the train's first pantograph [m] (0 for the first)."""
 
     def validate(self, path: str = "pantograph") -> None:
         if not self.stages:
@@ -252,6 +254,7 @@ class Pantograph:
             s.validate(f"{path}.stages[{i}]")
         _positive(f"{path}.uplift_force", self.uplift_force, "N")
         _positive(f"{path}.contact_stiffness", self.contact_stiffness, "N/m")
+        _nonnegative(f"{path}.offset", self.offset, "m")
 
 
 @dataclass
@@ -292,7 +295,8 @@ class Run:
     """Newmark: sweeps allowed per step (the reference: active-set passes); a step that needs
     more keeps its last iterate and the variant is flagged as not converged [-]."""
 
-    def validate(self, catenary: Catenary, path: str = "run") -> None:
+    def validate(self, catenary: Catenary, path: str = "run", behind: float = 0.0) -> None:
+        """`behind`: the distance from the train's first pantograph to its last [m]."""
         _positive(f"{path}.speed_kmh", self.speed_kmh, "km/h")
         c = catenary.contact_wire.wave_speed
         if self.speed_kmh / 3.6 >= c:
@@ -304,7 +308,7 @@ class Run:
         if self.dt is not None:
             _positive(f"{path}.dt", self.dt, "s")
         check_elements(f"{path}.elements_between_droppers", self.elements_between_droppers)
-        x0, x1 = self.span_range(catenary)
+        x0, x1 = self.span_range(catenary, behind)
         n_spans = catenary.layout().n_spans
         where = "catenary.n_spans" if catenary.spans is None else "catenary.spans"
         if self.start_position is None and self.end_position is None and n_spans < 2:
@@ -315,11 +319,12 @@ class Run:
                 "2 spans or more; "
                 "or set run.start_position and run.end_position",
             )
-        if not (0.0 < x0 < x1 < catenary.length):
+        if not (0.0 < x0 - behind and x0 < x1 < catenary.length):
             raise DesignError(
                 f"{path}.start_position",
                 self.start_position,
-                f"start and end must satisfy 0 < start < end < {catenary.length} m",
+                f"start and end must satisfy 0 < start < end < {catenary.length} m"
+                + (f", with the last pantograph {behind} m behind the first on the line at the start" if behind else ""),
             )
         a0, a1 = self.analysis_range(catenary)
         if self.analysis_start is None and self.analysis_end is None and self.end_position is None and n_spans < 7:
@@ -329,11 +334,12 @@ class Run:
                 "the default analysis section, spans 5 and 6 (from mast 4 to mast 6), needs "
                 "7 spans or more; or set run.analysis_start and run.analysis_end [m]",
             )
-        if not (x0 <= a0 < a1 <= x1):
+        if not (x0 <= a0 < a1 <= x1 - behind):
             raise DesignError(
                 f"{path}.analysis_start",
                 self.analysis_start,
-                f"the analysis section must lie inside the run [{x0}, {x1}] m",
+                f"the analysis section must lie inside the run [{x0}, {x1 - behind}] m"
+                + (" of every pantograph of the train" if behind else ""),
             )
         _positive(f"{path}.record_dt", self.record_dt, "s")
         if not (0 < self.filter_hz < 0.5 / self.record_dt):
@@ -348,17 +354,19 @@ class Run:
         _positive(f"{path}.force_tolerance", self.force_tolerance, "N")
         check_count(f"{path}.max_iterations", self.max_iterations)
 
-    def span_range(self, catenary: Catenary) -> tuple[float, float]:
-        """Start and end x of the pantograph [m]."""
+    def span_range(self, catenary: Catenary, behind: float = 0.0) -> tuple[float, float]:
+        """Start and end x of the (first) pantograph [m]; by default from the middle of the first
+        span plus `behind` (the train's length from its first pantograph to its last [m], so the
+        last starts there) to the middle of the last span."""
         lay = catenary.layout()
-        x0 = float(lay.lengths[0] / 2) if self.start_position is None else self.start_position
+        x0 = float(lay.lengths[0] / 2 + behind) if self.start_position is None else self.start_position
         x1 = float(lay.length - lay.lengths[-1] / 2) if self.end_position is None else self.end_position
         return x0, x1
 
-    def steps(self, catenary: Catenary, speed_kmh, dt: float):
+    def steps(self, catenary: Catenary, speed_kmh, dt: float, behind: float = 0.0):
         """Time steps of dt [s] the pantograph takes over span_range at speed_kmh (a number or
         an array)."""
-        x0, x1 = self.span_range(catenary)
+        x0, x1 = self.span_range(catenary, behind)
         return np.ceil((x1 - x0) / (np.asarray(speed_kmh, dtype=float) / 3.6 * dt))
 
     def analysis_range(self, catenary: Catenary) -> tuple[float, float]:
@@ -371,14 +379,58 @@ class Run:
 
 @dataclass
 class Design:
-    """A full case: catenary, pantograph and run."""
+    """A full case: catenary, the train's pantographs and run."""
 
     catenary: Catenary
-    pantograph: Pantograph
+    pantograph: Pantograph | None = None
+    """The pantograph of a one-pantograph train."""
     run: Run = field(default_factory=Run)
+    pantographs: list[Pantograph] | None = None
+    """A train of several pantographs, first (offset 0) to last, each with its offset behind the
+    first; instead of `pantograph`."""
+
+    @property
+    def train(self) -> list[Pantograph]:
+        """The pantographs, first to last."""
+        return [self.pantograph] if self.pantographs is None else self.pantographs
+
+    @property
+    def behind(self) -> float:
+        """Distance from the first pantograph to the last [m]."""
+        return float(self.train[-1].offset)
+
+    def span_range(self) -> tuple[float, float]:
+        """Start and end x of the first pantograph [m]; pantograph q runs offset_q behind it."""
+        return self.run.span_range(self.catenary, self.behind)
 
     def validate(self) -> Design:
         self.catenary.validate("catenary")
-        self.pantograph.validate("pantograph")
-        self.run.validate(self.catenary, "run")
+        if (self.pantograph is None) == (self.pantographs is None):
+            raise DesignError(
+                "pantographs" if self.pantograph is not None else "pantograph",
+                None if self.pantograph is None else "...",
+                "give either [pantograph] (one) or [[pantographs]] (a train), not both"
+                if self.pantograph is not None
+                else "is required: [pantograph], or [[pantographs]] for a train",
+            )
+        if self.pantographs is None:
+            self.pantograph.validate("pantograph")
+            if self.pantograph.offset != 0.0:
+                raise DesignError("pantograph.offset", self.pantograph.offset, "must be 0 for a single pantograph")
+        else:
+            if not self.pantographs:
+                raise DesignError("pantographs", [], "needs at least one pantograph")
+            last = 0.0
+            for q, pan in enumerate(self.pantographs):
+                pan.validate(f"pantographs[{q}]")
+                if q == 0 and pan.offset != 0.0:
+                    raise DesignError("pantographs[0].offset", pan.offset, "must be 0: offsets are behind the first")
+                if q > 0 and not pan.offset > last:
+                    raise DesignError(
+                        f"pantographs[{q}].offset",
+                        pan.offset,
+                        f"must be larger than the offset of the pantograph before it, {last} m",
+                    )
+                last = pan.offset
+        self.run.validate(self.catenary, "run", self.behind)
         return self

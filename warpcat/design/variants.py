@@ -24,11 +24,11 @@ PARAMETERS: dict[str, tuple[str, str, str]] = {
     "dropper_stiffness": ("", "N/m", "dropper stiffness in tension"),
     "dropper_offset": ("dropper", "m", "change of each dropper's unstressed length"),
     "steady_arm_mass": ("", "kg", "steady-arm mass"),
-    "stage_mass": ("stage", "kg", "pantograph stage masses, head first"),
-    "stage_stiffness": ("stage", "N/m", "pantograph stage springs, head first"),
-    "stage_damping": ("stage", "N s/m", "pantograph stage dampers, head first"),
-    "uplift_force": ("", "N", "static uplift force"),
-    "contact_stiffness": ("", "N/m", "penalty contact stiffness"),
+    "stage_mass": ("stage", "kg", "pantograph stage masses, head first, pantograph by pantograph"),
+    "stage_stiffness": ("stage", "N/m", "pantograph stage springs, head first, pantograph by pantograph"),
+    "stage_damping": ("stage", "N s/m", "pantograph stage dampers, head first, pantograph by pantograph"),
+    "uplift_force": ("pantograph", "N", "static uplift force of each pantograph"),
+    "contact_stiffness": ("pantograph", "N/m", "penalty contact stiffness of each pantograph"),
 }
 
 MATRIX_KEYS = ("cw_tension", "mw_tension", "cw_density", "mw_density", "dropper_stiffness", "steady_arm_mass")
@@ -41,8 +41,8 @@ STEP2_KEYS = STEP1_KEYS + ("stage_stiffness", "uplift_force", "contact_stiffness
 
 def nominal(design: Design, ndropper: int) -> dict[str, np.ndarray]:
     """Every parameter at its design value, shape (1, ...)."""
-    c, p = design.catenary, design.pantograph
-    st = p.stages
+    c, train = design.catenary, design.train
+    st = [s for p in train for s in p.stages]
     vals = {
         "speed_kmh": design.run.speed_kmh,
         "cw_tension": c.contact_wire.tension,
@@ -55,8 +55,8 @@ def nominal(design: Design, ndropper: int) -> dict[str, np.ndarray]:
         "stage_mass": [s.mass for s in st],
         "stage_stiffness": [s.stiffness for s in st],
         "stage_damping": [s.damping for s in st],
-        "uplift_force": p.uplift_force,
-        "contact_stiffness": p.contact_stiffness,
+        "uplift_force": [p.uplift_force for p in train],
+        "contact_stiffness": [p.contact_stiffness for p in train],
     }
     return {k: np.asarray(v, dtype=np.float64)[None, ...] for k, v in vals.items()}
 
@@ -98,6 +98,8 @@ def make_variants(design: Design, ndropper: int, overrides: dict | None = None) 
             raise DesignError(f"variants.{name}", "...", f"unknown parameter; allowed: {sorted(PARAMETERS)}")
         arr = np.asarray(raw, dtype=np.float64)
         trail = values[name].shape[1:]
+        if PARAMETERS[name][0] == "pantograph" and trail == (1,) and arr.ndim <= 1:
+            arr = arr.reshape(-1, 1)  # one pantograph: one value per variant
         if arr.ndim == len(trail):
             arr = arr[None, ...]
         if arr.shape[1:] != trail:
@@ -190,14 +192,35 @@ class VariantData:
     k_sa: float
     """Steady-arm vertical stiffness [N/m]."""
     stage_m: np.ndarray
+    """Stage masses [kg], head first, pantograph by pantograph, shape (nstage,)."""
     stage_k: np.ndarray
     stage_r: np.ndarray
-    uplift: float
-    k_c: float
+    uplift: np.ndarray
+    """Static uplift of each pantograph [N], shape (npanto,)."""
+    k_c: np.ndarray
+    """Contact stiffness of each pantograph [N/m], shape (npanto,)."""
+    first: np.ndarray
+    """Index of each pantograph's first stage, and nstage last, shape (npanto + 1,)."""
+    offsets: np.ndarray
+    """Each pantograph's distance behind the first [m], shape (npanto,)."""
     speed: float
     """Pantograph speed [m/s]."""
     alpha: float
     beta: float
+
+    @property
+    def npanto(self) -> int:
+        return len(self.first) - 1
+
+    def stages(self, q: int) -> slice:
+        """The stages of pantograph q in stage_m, stage_k, stage_r."""
+        return slice(int(self.first[q]), int(self.first[q + 1]))
+
+
+def stage_first(design: Design) -> np.ndarray:
+    """Index of each pantograph's first stage in the train's stage arrays, and the stage count
+    last, shape (npanto + 1,)."""
+    return np.concatenate([[0], np.cumsum([len(p.stages) for p in design.train])]).astype(int)
 
 
 def variant_data(design: Design, var: Variants, v: int) -> VariantData:
@@ -215,8 +238,10 @@ def variant_data(design: Design, var: Variants, v: int) -> VariantData:
         stage_m=np.atleast_1d(g("stage_mass", v)),
         stage_k=np.atleast_1d(g("stage_stiffness", v)),
         stage_r=np.atleast_1d(g("stage_damping", v)),
-        uplift=g("uplift_force", v),
-        k_c=g("contact_stiffness", v),
+        uplift=np.atleast_1d(g("uplift_force", v)),
+        k_c=np.atleast_1d(g("contact_stiffness", v)),
+        first=stage_first(design),
+        offsets=np.array([p.offset for p in design.train]),
         speed=g("speed_kmh", v) / 3.6,
         alpha=c.damping.alpha,
         beta=c.damping.beta,

@@ -188,7 +188,7 @@ def _plan(prep: Prepared, scheme: Integrator, opts: Options) -> Plan:
     every = max(1, int(round(run.record_dt / dt)))
     nv = variants.nvariant
     mast_ids = np.arange(len(prep.mesh.mast_nodes)) if opts.masts == "all" else analysis_masts(prep.mesh, design)
-    x0, x1 = run.span_range(design.catenary)
+    x0, x1 = design.span_range()
     status = np.zeros(nv, dtype=np.int32)
     messages: dict[int, str] = {}
     for v in range(nv):
@@ -198,8 +198,11 @@ def _plan(prep: Prepared, scheme: Integrator, opts: Options) -> Plan:
             messages[v] = why
     speeds = np.array([variants.get("speed_kmh", v) for v in range(nv)])
     run_ok = status == 0
-    nsteps = np.where(run_ok, run.steps(design.catenary, speeds, dt), 0).astype(np.int32)
-    fc_static = np.array([prep.state(v).contact_force if run_ok[v] else np.nan for v in range(nv)])
+    nsteps = np.where(run_ok, run.steps(design.catenary, speeds, dt, design.behind), 0).astype(np.int32)
+    npanto = len(design.train)
+    fc_static = np.array(
+        [prep.state(v).contact_force if run_ok[v] else np.full(npanto, np.nan) for v in range(nv)]
+    ).reshape(nv, npanto)
     nrec = max(1, int(nsteps.max()) // every)
     if opts.max_steps is not None:
         nsteps = np.minimum(nsteps, opts.max_steps).astype(np.int32)
@@ -290,11 +293,16 @@ def _collect(prep: Prepared, scheme: Integrator, batch: DeviceBatch, plan: Plan,
         pu = scheme.pack.u.numpy().reshape(lay.npack, ndof + PAD, lay.lanes)
         u_end = np.where(blank[:, None], 0.0, pu[take // lay.lanes, :ndof, take % lay.lanes])
     messages = dict(plan.messages)
-    x0, _ = run.span_range(prep.design.catenary)
+    x0, _ = prep.design.span_range()
     for v in np.flatnonzero(status & ks.STATUS_DIVERGED):
         messages.setdefault(int(v), f"diverged (NaN or displacement above {ks.DIVERGENCE_LIMIT} m)")
     for v in np.flatnonzero(status & ks.STATUS_NOT_CONVERGED):
         messages.setdefault(int(v), not_converged_message(run, int(bad_step[v]), plan.dt, x0, plan.speeds[v]))
+    fc = gather(rec.fc.numpy())
+    n_analysis, n_loss = gather(st.n_analysis.numpy()), gather(st.n_loss.numpy())
+    train = None
+    if fc.shape[1] > 1:
+        train = {"fc": fc, "n_analysis": n_analysis, "n_loss": n_loss, "static_contact_force": plan.fc_static}
     return BatchResult(
         design=prep.design,
         mesh=prep.mesh,
@@ -303,15 +311,16 @@ def _collect(prep: Prepared, scheme: Integrator, batch: DeviceBatch, plan: Plan,
         record_dt=plan.every * plan.dt,
         speed_kmh=plan.speeds,
         nsteps=plan.nsteps,
-        fc=gather(rec.fc.numpy()),
+        fc=fc[:, 0],
         panto=gather(rec.panto.numpy()),
         mast=gather(rec.mast.numpy()),
-        n_analysis=gather(st.n_analysis.numpy()),
-        n_loss=gather(st.n_loss.numpy()),
+        n_analysis=n_analysis[:, 0],
+        n_loss=n_loss[:, 0],
         max_iterations=gather(st.max_iter.numpy()),
         status=status,
         messages=messages,
-        static_contact_force=plan.fc_static,
+        static_contact_force=plan.fc_static[:, 0],
+        train=train,
         bad_step=bad_step,
         packing=lay.packing,
         u_end=u_end,

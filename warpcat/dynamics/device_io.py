@@ -11,6 +11,7 @@ import numpy as np
 import warp as wp
 
 from warpcat.dynamics.layout import PAD, Layout
+from warpcat.design.variants import stage_first
 from warpcat.dynamics.prepare import Prepared
 from warpcat.fem.mesh import Mesh
 from warpcat.kernels import structs as ks
@@ -42,9 +43,11 @@ def struct_bytes(struct) -> int:
     return sum(a.capacity for a in vars(struct).values() if isinstance(a, wp.array))
 
 
-def put_model(mesh: Mesh, device) -> ks.Model:
-    """The shared Model struct of a batch on `device`."""
+def put_model(mesh: Mesh, design, device) -> ks.Model:
+    """The shared Model struct of a batch on `device`: the mesh and the train's layout."""
     dm = ks.Model()
+    dm.panto_first = wp.array(stage_first(design).astype(np.int32), dtype=int, device=device)
+    dm.panto_offset = wp.array(np.array([p.offset for p in design.train]), dtype=wp.float64, device=device)
     fixed = np.zeros(mesh.ndof, dtype=np.int32)
     fixed[mesh.fixed_dofs] = 1
     dm.x = wp.array(mesh.x, dtype=wp.float64, device=device)
@@ -87,7 +90,7 @@ def put_params(prep: Prepared, order: np.ndarray, device, tables: dict[str, np.n
     p.k_c = arr(per_variant("contact_stiffness"))
     p.alpha = wp.float64(design.catenary.damping.alpha)
     p.beta = wp.float64(design.catenary.damping.beta)
-    x0, _ = design.run.span_range(design.catenary)
+    x0, _ = design.span_range()
     a0, a1 = design.run.analysis_range(design.catenary)
     p.x0, p.a_start, p.a_end = wp.float64(x0), wp.float64(a0), wp.float64(a1)
     return p
@@ -98,8 +101,10 @@ def put_state(prep: Prepared, layout: Layout, status: np.ndarray, nsteps: np.nda
     (status: of every batch variant; 0: it runs)."""
     order, nslot = layout.order, layout.nslot
     mesh = prep.mesh
-    ns = len(prep.design.pantograph.stages)
-    x0, _ = prep.design.run.span_range(prep.design.catenary)
+    ns = int(stage_first(prep.design)[-1])
+    offsets = [p.offset for p in prep.design.train]
+    npanto = len(offsets)
+    x0, _ = prep.design.span_range()
     yp0 = np.zeros((nslot, ns))
     for k, v in enumerate(order):
         if status[v] == 0:
@@ -110,22 +115,26 @@ def put_state(prep: Prepared, layout: Layout, status: np.ndarray, nsteps: np.nda
     st.ap = wp.zeros((nslot, ns), dtype=wp.float64, device=device)
     st.pw = wp.zeros((nslot, 4 * ns), dtype=wp.float64, device=device)
     st.nsteps = wp.array(nsteps[order], dtype=int, device=device)
-    st.elem = wp.array(np.full(nslot, mesh.element_at(x0), dtype=np.int32), dtype=int, device=device)
+    elem = np.array([mesh.element_at(x0 - o) for o in offsets], dtype=np.int32)
+    st.elem = wp.array(np.tile(elem, (nslot, 1)), dtype=int, device=device)
     st.status = wp.array(status[order], dtype=int, device=device)
-    st.fc_sum = wp.zeros(nslot, dtype=wp.float64, device=device)
-    st.n_analysis = wp.zeros(nslot, dtype=int, device=device)
-    st.n_loss = wp.zeros(nslot, dtype=int, device=device)
+    st.fc_sum = wp.zeros((nslot, npanto), dtype=wp.float64, device=device)
+    st.n_analysis = wp.zeros((nslot, npanto), dtype=int, device=device)
+    st.n_loss = wp.zeros((nslot, npanto), dtype=int, device=device)
     st.max_iter = wp.zeros(nslot, dtype=int, device=device)
     st.bad_step = wp.array(np.full(nslot, -1, dtype=np.int32), dtype=int, device=device)
     return st
 
 
-def put_record(mesh: Mesh, nslot: int, nrec: int, nstage: int, every: int, mast_ids: np.ndarray, device) -> ks.Record:
-    """The recorder of `nslot` slots, `nrec` samples of `every` steps each; no snapshots (a
-    SnapshotRequest sizes them: warpcat.dynamics.snapshots.attach)."""
+def put_record(
+    mesh: Mesh, nslot: int, nrec: int, npanto: int, nstage: int, every: int, mast_ids: np.ndarray, device
+) -> ks.Record:
+    """The recorder of `nslot` slots, `nrec` samples of `every` steps each, for a train of
+    `npanto` pantographs with `nstage` stages in all; no snapshots (a SnapshotRequest sizes them:
+    warpcat.dynamics.snapshots.attach)."""
     rec = ks.Record()
     rec.every = every
-    rec.fc = wp.zeros((nslot, nrec), dtype=wp.float64, device=device)
+    rec.fc = wp.zeros((nslot, npanto, nrec), dtype=wp.float64, device=device)
     rec.panto = wp.zeros((nslot, nrec, nstage), dtype=wp.float32, device=device)
     rec.mast = wp.zeros((nslot, nrec, len(mast_ids)), dtype=wp.float32, device=device)
     rec.mast_node = wp.array(mesh.mast_nodes[mast_ids].astype(np.int32), dtype=int, device=device)
@@ -179,7 +188,7 @@ def put_batch(
     """Model, Params, State and Record of a batch on `device` (status, nsteps: of every batch
     variant)."""
     order, lanes = layout.order, layout.lanes
-    ns = len(prep.design.pantograph.stages)
+    first = stage_first(prep.design)
 
     def ints(a):
         return wp.array(a.astype(np.int32), dtype=int, device=device)
@@ -187,10 +196,10 @@ def put_batch(
     return DeviceBatch(
         device=device,
         layout=layout,
-        model=put_model(prep.mesh, device),
+        model=put_model(prep.mesh, prep.design, device),
         params=put_params(prep, order, device, tables),
         state=put_state(prep, layout, status, nsteps, device),
-        record=put_record(prep.mesh, layout.nslot, nrec, ns, every, mast_ids, device),
+        record=put_record(prep.mesh, layout.nslot, nrec, len(first) - 1, int(first[-1]), every, mast_ids, device),
         pack_group=ints(np.maximum(prep.groups[order[::lanes]], 0)),
         pack_steps=ints(nsteps[order].reshape(layout.npack, lanes).max(axis=1)),
     )

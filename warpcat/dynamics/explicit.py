@@ -59,7 +59,7 @@ class ExplicitIntegrator(Integrator):
             np.ascontiguousarray(e0.reshape(npack, lanes, -1).transpose(0, 2, 1)), dtype=self.vec, device=dev
         )
         ps.group, ps.nsteps = batch.pack_group, batch.pack_steps
-        ps.fc = wp.zeros(lay.nslot, dtype=wp.float64, device=dev)
+        ps.fc = wp.zeros((lay.nslot, batch.model.panto_offset.shape[0]), dtype=wp.float64, device=dev)
         ps.fd = wp.zeros((npack, 1 + len(prep.mesh.dropper_nodes)), dtype=self.vec, device=dev)
         self.pack, self.extra, self.dt = ps, [ps], dt
 
@@ -128,9 +128,11 @@ def stable_dt(prep: Prepared, v: int | None = None) -> float:
     lam_cat, worst = _catenary_bound(mesh, grp)
     ms = vd.stage_m
     # pantograph chain: Gershgorin bound of its M^-1 K
-    lam_pan = float(np.max(np.sum(np.abs(laws.chain_matrix(vd.stage_k)), axis=1) / ms))
-    # catenary and pantograph are separate blocks joined by the contact: Weyl's inequality
-    lam = max(lam_cat, lam_pan) + vd.k_c * (1.0 / ms[0] + worst)
+    lam_pan = float(np.max(np.sum(np.abs(laws.train_chain(vd.stage_k, vd.first)), axis=1) / ms))
+    # catenary and pantographs are separate blocks joined by the contacts: Weyl's inequality,
+    # a rank-one term per contact
+    heads = ms[vd.first[:-1]]
+    lam = max(lam_cat, lam_pan) + float(np.sum(vd.k_c * (1.0 / heads + worst)))
     w = np.sqrt(lam)
     xi_d = 0.5 * (vd.beta * w + vd.alpha / w)
     return 2.0 / w * (np.sqrt(1.0 + xi_d**2) - xi_d)

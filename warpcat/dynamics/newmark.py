@@ -79,8 +79,11 @@ class NewmarkIntegrator(Integrator):
             ps.mass = wp.array(interleave(masses, slot_group, lanes), dtype=vec, device=dev)
         ps.s0 = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
         ps.c = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
-        ps.h = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
-        ps.z = wp.zeros((nslot, 2 * (8 * wmax + 16)), dtype=wp.float64, device=dev)
+        npanto = batch.model.panto_offset.shape[0]
+        ps.h = wp.zeros((nslot, npanto * nd), dtype=wp.float64, device=dev)
+        ps.z = wp.zeros((nslot, npanto * 2 * (8 * wmax + 16)), dtype=wp.float64, device=dev)
+        ps.pc = wp.zeros((nslot, 6 * npanto), dtype=wp.float64, device=dev)
+        ps.gq = wp.zeros((nslot, npanto * npanto), dtype=wp.float64, device=dev)
         self.infl, self.pack, self.extra = infl, ps, [infl, ps]
         self.scalars = [
             wp.float64(dt),

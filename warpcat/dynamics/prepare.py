@@ -109,7 +109,7 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int |
     `elements`: elements between droppers (None: the design's, else the integrator's default)."""
     n = next(x for x in (elements, design.run.elements_between_droppers, DEFAULT_ELEMENTS[integrator]) if x is not None)
     mesh = build_mesh(design.catenary, n)
-    x0, _ = design.run.span_range(design.catenary)
+    x0, _ = design.span_range()
     valid = [v for v in range(variants.nvariant) if v not in variants.invalid]
     groups, greps = _table(variants, MATRIX_KEYS, valid)
     step1, s1reps = _table(variants, STEP1_KEYS, valid, groups)
@@ -145,7 +145,7 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int |
                 B=g.B,
                 n=g.contact0,
                 factors=factors,
-                matrices=(groups[v], vd.stage_k.tobytes(), float(vd.k_c)),
+                matrices=(groups[v], vd.stage_k.tobytes(), vd.k_c.tobytes()),
             )
             u2_rows[r2] = u2
             statics.append(

@@ -29,15 +29,17 @@ class BatchResult:
     nsteps: np.ndarray
     """Steps run by each variant, shape (nv,)."""
     fc: np.ndarray
-    """Contact force averaged over each record interval [N], shape (nv, nrec)."""
+    """Contact force (of the first pantograph) averaged over each record interval [N], shape
+    (nv, nrec)."""
     panto: np.ndarray
-    """Pantograph stage positions [m], shape (nv, nrec, nstage)."""
+    """Pantograph stage positions [m], shape (nv, nrec, nstage): every stage of the train, head
+    first, pantograph by pantograph."""
     mast: np.ndarray
     """CW displacement from step 1 at the recorded masts [m], shape (nv, nrec, len(masts))."""
     n_analysis: np.ndarray
-    """Steps inside the analysis section, shape (nv,)."""
+    """Steps with the (first) pantograph inside the analysis section, shape (nv,)."""
     n_loss: np.ndarray
-    """Steps inside the analysis section with zero contact force, shape (nv,)."""
+    """Of those, steps with its contact force zero, shape (nv,)."""
     max_iterations: np.ndarray
     """Newmark: most sweeps of any step (the reference: active-set passes; 0 for explicit),
     shape (nv,)."""
@@ -63,10 +65,45 @@ class BatchResult:
     [m, rad], shape (nv, ndof)."""
     masts: np.ndarray | None = None
     """The mast (0 .. n_spans, index into mesh.mast_nodes) of each column of `mast`; None: all."""
+    train: dict | None = None
+    """A train of several pantographs: 'fc' (nv, npanto, nrec), 'n_analysis' and 'n_loss'
+    (nv, npanto), 'static_contact_force' (nv, npanto) of every pantograph; None: one."""
+    offset: float = 0.0
+    """Distance of this result's pantograph behind the first [m] (pantograph(q))."""
+    stages: slice | None = None
+    """This result's pantograph's stages in `panto` (pantograph(q)); None: from the first."""
 
     def __post_init__(self):
         if self.masts is None:
             self.masts = np.arange(len(self.mesh.mast_nodes))
+
+    @property
+    def npanto(self) -> int:
+        return len(self.design.train)
+
+    def pantograph(self, q: int) -> BatchResult:
+        """The result as seen from pantograph q (0: the first): its contact force, counters,
+        static force and position; `panto` and the masts stay the whole train's."""
+        if q == 0 and self.train is None:
+            return self
+        from dataclasses import replace
+
+        first = np.concatenate([[0], np.cumsum([len(p.stages) for p in self.design.train])])
+        t = self.train
+        return replace(
+            self,
+            fc=t["fc"][:, q],
+            n_analysis=t["n_analysis"][:, q],
+            n_loss=t["n_loss"][:, q],
+            static_contact_force=t["static_contact_force"][:, q],
+            offset=float(self.design.train[q].offset),
+            stages=slice(int(first[q]), int(first[q + 1])),
+        )
+
+    def stage_trace(self, v: int) -> np.ndarray:
+        """This result's pantograph's stage positions of variant v [m], shape (nrec, its stages)."""
+        k = self.stages if self.stages is not None else slice(0, len(self.design.train[0].stages))
+        return self.panto[v, :, k]
 
     @property
     def nvariant(self) -> int:
@@ -77,10 +114,11 @@ class BatchResult:
         return int(self.nsteps[v] // round(self.record_dt / self.dt))
 
     def sample_x(self, v: int) -> np.ndarray:
-        """Pantograph position at the middle of each sample interval of variant v [m]."""
-        x0, _ = self.design.run.span_range(self.design.catenary)
+        """Position of this result's pantograph at the middle of each sample interval of variant
+        v [m]."""
+        x0, _ = self.design.span_range()
         t = (np.arange(self.nrec(v)) + 0.5) * self.record_dt
-        return x0 + self.speed_kmh[v] / 3.6 * t
+        return (x0 - self.offset) + self.speed_kmh[v] / 3.6 * t
 
     def ran(self, v: int) -> bool:
         """Variant v was run to its end and has a trace (it may still be flagged not converged)."""

@@ -55,6 +55,16 @@ def steady_arm_weight(m_sa: float) -> float:
     return GRAVITY * m_sa / 2.0
 
 
+def train_chain(c, first) -> np.ndarray:
+    """The chains of a train's pantographs, block by block: pantograph q's links are
+    c[first[q]:first[q + 1]] (chain_matrix)."""
+    c = np.asarray(c, dtype=np.float64)
+    A = np.zeros((len(c), len(c)))
+    for a, b in zip(first[:-1], first[1:]):
+        A[a:b, a:b] = chain_matrix(c[a:b])
+    return A
+
+
 def chain_matrix(c) -> np.ndarray:
     """Matrix of the pantograph chain for link coefficients c (springs [N/m] or dampers
     [N s/m]), head first: link i joins stage i to i + 1, the last joins the last stage to the

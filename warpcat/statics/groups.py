@@ -38,8 +38,8 @@ class Group:
     """Self-weight load vector [N], shape (ndof,)."""
     B: sp.csr_matrix
     """Dropper incidence: B @ u = MW minus CW displacement at each dropper, (ndropper, ndof)."""
-    contact0: np.ndarray
-    """Contact vector at the pantograph's start x0: n @ u = CW displacement there, (ndof,)."""
+    contact0: list[np.ndarray]
+    """Contact vector of each pantograph at its start: n @ u = CW displacement there, (ndof,) each."""
     lengths: np.ndarray | None
     """Unstressed dropper lengths before offsets [m] (None: their statics failed)."""
     error: str | None = None
@@ -71,7 +71,7 @@ def make_group(mesh: Mesh, design: Design, vd: VariantData) -> Group:
     dropper-length solve is kept in Group.error: the batch goes on)."""
     K = asm.stiffness(mesh, vd)
     grav = asm.gravity(mesh, design, vd)
-    x0, _ = design.run.span_range(design.catenary)
+    x0, _ = design.span_range()
     g = Group(
         data=vd,
         K=K,
@@ -79,7 +79,7 @@ def make_group(mesh: Mesh, design: Design, vd: VariantData) -> Group:
         lumped=asm.mass(mesh, design, vd, lumped=True).diagonal(),
         gravity=grav,
         B=asm.dropper_incidence(mesh),
-        contact0=asm.contact_vector(mesh, x0),
+        contact0=[asm.contact_vector(mesh, x0 - p.offset) for p in design.train],
         lengths=None,
     )
     given = design.catenary.droppers.unstressed_lengths

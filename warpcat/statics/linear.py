@@ -49,9 +49,9 @@ class StaticState:
     """Step-2 displacement from step 1 [m, rad], shape (ndof,); None once run_batch has put it
     on the device (Prepared.release_displacements)."""
     y_panto: np.ndarray
-    """Step-2 pantograph stage positions, head first [m], shape (nstage,)."""
-    contact_force: float
-    """Step-2 contact force [N]."""
+    """Step-2 pantograph stage positions, head first, pantograph by pantograph [m], shape (nstage,)."""
+    contact_force: np.ndarray
+    """Step-2 contact force of each pantograph [N], shape (npanto,)."""
 
     def dropper_forces(self, k_d: float) -> np.ndarray:
         """Step-1 dropper tensions [N]."""
@@ -201,53 +201,65 @@ def step2(
     factors: Factors | None = None,
     matrices: tuple = (),
     B: sp.csr_matrix | None = None,
-    n: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray, float]:
-    """Pantograph pressed on at x0: returns (u2, y_panto, contact force). K, B, n: the variant's
-    asm.stiffness, asm.dropper_incidence and asm.contact_vector at x0, when already assembled
-    (a matrix group's). `factors`: factors made for earlier variants, reused where `matrices`
-    (a key naming K, k_d, the pantograph springs and k_c) and the active set agree."""
+    n: list[np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The train pressed on, its first pantograph at x0 and pantograph q offset_q behind:
+    returns (u2, stage positions of every pantograph, contact force of each [N]). K, B, n: the
+    variant's asm.stiffness, asm.dropper_incidence and asm.contact_vector at each pantograph's
+    start, when already assembled (a matrix group's). `factors`: factors made for earlier
+    variants, reused where `matrices` (a key naming K, k_d, the pantograph springs and k_c)
+    and the active set agree."""
     K = asm.stiffness(mesh, vd) if K is None else K
     B = asm.dropper_incidence(mesh) if B is None else B
-    n = asm.contact_vector(mesh, x0) if n is None else n
-    y_cw0 = float(n @ y1)
+    n = contact_vectors(mesh, vd, x0) if n is None else n
+    npanto = vd.npanto
+    y_cw0 = np.array([float(nq @ y1) for nq in n])
     ns = len(vd.stage_m)
-    Kp = laws.chain_matrix(vd.stage_k)
+    Kp = laws.train_chain(vd.stage_k, vd.first)
     fp = np.zeros(ns)
-    fp[-1] = vd.uplift
+    fp[vd.first[1:] - 1] = vd.uplift
     nd = len(e0)
     fixed = mesh.fixed_dofs
     ndof = mesh.ndof
+    heads = vd.first[:-1]
 
     factors = Factors() if factors is None else factors
-    c = np.zeros(ndof + ns)  # penetration = y_head - (y_cw0 + n u) = c x - y_cw0
-    c[:ndof], c[ndof] = -n, 1.0
+    # penetration of pantograph q = y_head - (y_cw0 + n_q u) = c_q x - y_cw0_q
+    c = np.zeros((npanto, ndof + ns))
+    for q in range(npanto):
+        c[q, :ndof], c[q, ndof + heads[q]] = -n[q], 1.0
 
     def factor(drop, contact):
         Ka = K + vd.k_d * B.T @ sp.diags(drop.astype(float)) @ B
         Kfull = sp.bmat([[Ka, None], [None, sp.csr_matrix(Kp)]]).tocsr()
-        if contact:
-            cs = sp.csr_matrix(c)
-            Kfull = Kfull + vd.k_c * (cs.T @ cs)
+        for q in np.flatnonzero(contact):
+            cs = sp.csr_matrix(c[q])
+            Kfull = Kfull + vd.k_c[q] * (cs.T @ cs)
         return _fixed_factor(Kfull.tocsr(), fixed)
 
     def solve(active):
-        drop, contact = active[:nd], bool(active[nd])
+        drop, contact = active[:nd], active[nd:]
         b = np.zeros(ndof + ns)
         # dropper force change: k_d (e0 + B u) on active, 0 on slack, minus the step-1 force
         b[:ndof] = -B.T @ (vd.k_d * drop * e0 - laws.dropper_tension(vd.k_d, e0))
         b[ndof:] = fp
-        if contact:
-            b += vd.k_c * y_cw0 * c
+        for q in np.flatnonzero(contact):
+            b += vd.k_c[q] * y_cw0[q] * c[q]
         x = factors.get(matrices + (active.tobytes(),), lambda: factor(drop, contact))(b)
         u, yp = x[:ndof], x[ndof:]
-        pen = yp[0] - (y_cw0 + n @ u)
-        return x, np.concatenate([laws.dropper_is_taut(e0 + B @ u), [pen > 0]])
+        pen = yp[heads] - (y_cw0 + np.array([nq @ u for nq in n]))
+        return x, np.concatenate([laws.dropper_is_taut(e0 + B @ u), pen > 0])
 
-    x, _ = _active_set(solve, np.concatenate([laws.dropper_is_taut(e0), [True]]), "step 2 (pantograph pressed on)")
+    start = np.concatenate([laws.dropper_is_taut(e0), np.ones(npanto, bool)])
+    x, _ = _active_set(solve, start, "step 2 (pantograph pressed on)")
     u, yp = x[:ndof], x[ndof:].copy()  # a view would keep all of x alive with the few stage heights
-    fc = laws.contact_force(vd.k_c, yp[0] - (y_cw0 + n @ u))
+    fc = np.array([laws.contact_force(vd.k_c[q], yp[heads[q]] - (y_cw0[q] + n[q] @ u)) for q in range(npanto)])
     return u, yp, fc
+
+
+def contact_vectors(mesh: Mesh, vd: VariantData, x0: float) -> list[np.ndarray]:
+    """asm.contact_vector of each pantograph at the start, the first at x0."""
+    return [asm.contact_vector(mesh, x0 - o) for o in vd.offsets]
 
 
 def static_state(mesh: Mesh, design: Design, vd: VariantData, x0: float) -> StaticState:

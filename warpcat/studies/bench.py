@@ -87,7 +87,7 @@ def speed_spread_overrides(nv: int) -> dict:
 
 def full_run_steps(design, speed_kmh: float, dt: float) -> int:
     """Time steps of one variant's whole run (pantograph from x0 to x1)."""
-    x0, x1 = design.run.span_range(design.catenary)
+    x0, x1 = design.span_range()
     return int(math.ceil((x1 - x0) / (speed_kmh / 3.6 * dt)))
 
 

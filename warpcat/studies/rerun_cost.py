@@ -29,7 +29,7 @@ def measure(design=None, repeats: int = 3, log=print) -> dict:
     """Best of `repeats` of each case: run_batch set-up + time loop + logging + flush [s] and the
     file size [bytes]."""
     design = design or preset("en50318-2002")
-    x0, _ = design.run.span_range(design.catenary)
+    x0, _ = design.span_range()
     ov = {"speed_kmh": [250.0]}
     run_batch(design, ov, max_steps=2)  # compile
     best: dict[str, dict] = {}

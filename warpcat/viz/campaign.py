@@ -163,7 +163,7 @@ def log_campaign(
     for chunk in camp.chunks(full, variants=ids):
         job = camp.job(chunk, full, threads=threads)
         labels = {j: picked[int(v)] for j, v in enumerate(job.variants)}
-        x0, _ = job.design.run.span_range(job.design.catenary)
+        x0, _ = job.design.span_range()
         r = run_batch(job.design, job.overrides, threads=threads, snapshots=rec.snapshots(x0, labels))
         rec.log_result(r, labels=labels)
     views = [rec.views[n] for n in names if n in rec.views]

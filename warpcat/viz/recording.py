@@ -231,7 +231,7 @@ def log_traces(
     t_mid = (np.arange(n) + 0.5) * result.record_dt
     x_mid = result.sample_x(v)
     t_end = (np.arange(n) + 1.0) * result.record_dt  # the stages and masts are taken at the interval's end
-    x0, _ = run.span_range(cat)
+    x0, _ = design.span_range()
     x_end = x0 + result.speed_kmh[v] / 3.6 * t_end
     a0, a1 = run.analysis_range(cat)
     sp = result.speed_kmh[v] / 3.6
