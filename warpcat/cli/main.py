@@ -110,7 +110,13 @@ def _apply(design, args):
         from warpcat.design.pantographs import pantograph
 
         try:
-            design.pantograph = pantograph(args.pantograph, design.pantograph.contact_stiffness)
+            models = [pantograph(args.pantograph, p.contact_stiffness) for p in design.train]
+            for m, p in zip(models, design.train):
+                m.offset = p.offset
+            if design.pantographs is None:
+                design.pantograph = models[0]
+            else:
+                design.pantographs = models
         except DesignError as e:
             raise DesignError("--pantograph", e.value, e.allowed) from None
     run, given = design.run, set()
@@ -207,6 +213,27 @@ def cmd_validate(args) -> int:
     return 1 if (args.strict and not all_pass) else 0
 
 
+def pantograph_entry(result, q: int) -> dict:
+    """Pantograph q's entry of `run --json`: its offset, statistics (the top level's names),
+    ranges and spectrum (variant 0)."""
+    from warpcat.post.row import ranges, statistics
+    from warpcat.post.spectrum import run_spectrum
+
+    r = result.pantograph(q)
+    stats = en.run_statistics(r, 0)
+    checks = en.check_ranges(stats, float(r.speed_kmh[0]))
+    return (
+        {"pantograph": q, "offset_m": float(result.design.train[q].offset)}
+        | {"static_contact_force_N": float(r.static_contact_force[0])}
+        | statistics(stats)
+        | {
+            "en50318_pass": None if checks is None else all(c.passed for c in checks),
+            "ranges": ranges(stats, float(r.speed_kmh[0])),
+            "spectrum": run_spectrum(r, 0),
+        }
+    )
+
+
 def cmd_run(args) -> int:
     from warpcat.dynamics.batch import run_batch
     from warpcat.post.row import ranges, row
@@ -228,9 +255,13 @@ def cmd_run(args) -> int:
         bad = None if result.bad_step is None or result.bad_step[0] < 0 else int(result.bad_step[0])
         out = row(result, 0, stats) | {"ranges": ranges(stats, speed), "first_unconverged_step": bad, "design": source}
         out["spectrum"] = run_spectrum(result, 0)
+        out["pantographs"] = [pantograph_entry(result, q) for q in range(result.npanto)]
         print(json.dumps(out, indent=2))
     else:
-        print(en.format_table(speed, stats))
+        for q in range(result.npanto):
+            if result.npanto > 1:
+                print(f"pantograph {q + 1} of {result.npanto}, {design.train[q].offset:g} m behind the first:")
+            print(en.format_table(speed, stats if q == 0 else en.run_statistics(result.pantograph(q), 0)))
         print(
             f"integrator {result.integrator}, dt {result.dt:.3g} s, "
             f"{result.mesh.elements_between_droppers} elements between droppers; "

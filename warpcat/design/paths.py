@@ -1,7 +1,8 @@
 """Dotted field paths of a design (as `warpcat design show` prints them), for campaigns.
 
 A path names one value of a Design: ``run.speed_kmh``, ``catenary.contact_wire.tension``,
-``pantograph.stages[0].mass``, ``catenary.droppers.positions[3]``. One path is not a design
+``pantograph.stages[0].mass``, ``catenary.droppers.positions[3]``, on a train
+``pantographs[1].offset``. One path is not a design
 field but a campaign input: ``catenary.droppers.length_error`` [m], the change of each
 dropper's unstressed length (one value for all droppers, or one per dropper with
 ``per = "dropper"``), added to the installed (form-found or designed) lengths.
@@ -40,7 +41,8 @@ _SCALAR_KERNEL = {
     "pantograph.contact_stiffness": "contact_stiffness",
     LENGTH_ERROR: "dropper_offset",
 }
-_STAGE = re.compile(r"pantograph\.stages\[\d+\]\.(mass|stiffness|damping)$")
+_STAGE = re.compile(r"pantographs?(?:\[\d+\])?\.stages\[\d+\]\.(mass|stiffness|damping)$")
+_TRAIN = re.compile(r"pantographs\[\d+\]\.(uplift_force|contact_stiffness)$")
 _TOKEN = re.compile(r"([A-Za-z_]\w*)(?:\[(\d+)\])?")
 
 
@@ -50,7 +52,10 @@ def kernel_parameter(path: str) -> str | None:
     if path in _SCALAR_KERNEL:
         return _SCALAR_KERNEL[path]
     m = _STAGE.match(path)
-    return f"stage_{m.group(1)}" if m else None
+    if m:
+        return f"stage_{m.group(1)}"
+    m = _TRAIN.match(path)
+    return m.group(1) if m else None
 
 
 def field_types(design: Design) -> dict[str, type]:
@@ -65,7 +70,8 @@ def field_types(design: Design) -> dict[str, type]:
             value = getattr(obj, f.name)
             tp = _strip_optional(hints[f.name])
             if dataclasses.is_dataclass(tp):
-                walk(value, path)
+                if value is not None:
+                    walk(value, path)
             elif typing.get_origin(tp) is list:
                 (item,) = typing.get_args(tp)
                 for i, x in enumerate(value or []):

@@ -247,13 +247,15 @@ class Pantograph:
     offset: float = 0.0
     """Distance behind the train's first pantograph [m] (0 for the first)."""
 
-    def validate(self, path: str = "pantograph") -> None:
+    def validate(self, path: str = "pantograph", lowered: bool = False) -> None:
+        """`lowered`: a trailing pantograph, which may be lowered (uplift and contact stiffness 0)."""
         if not self.stages:
             raise DesignError(f"{path}.stages", self.stages, "needs at least one stage")
         for i, s in enumerate(self.stages):
             s.validate(f"{path}.stages[{i}]")
-        _positive(f"{path}.uplift_force", self.uplift_force, "N")
-        _positive(f"{path}.contact_stiffness", self.contact_stiffness, "N/m")
+        check = _nonnegative if lowered else _positive
+        check(f"{path}.uplift_force", self.uplift_force, "N")
+        check(f"{path}.contact_stiffness", self.contact_stiffness, "N/m")
         _nonnegative(f"{path}.offset", self.offset, "m")
 
 
@@ -422,7 +424,7 @@ class Design:
                 raise DesignError("pantographs", [], "needs at least one pantograph")
             last = 0.0
             for q, pan in enumerate(self.pantographs):
-                pan.validate(f"pantographs[{q}]")
+                pan.validate(f"pantographs[{q}]", lowered=q > 0)
                 if q == 0 and pan.offset != 0.0:
                     raise DesignError("pantographs[0].offset", pan.offset, "must be 0: offsets are behind the first")
                 if q > 0 and not pan.offset > last:

@@ -137,6 +137,8 @@ def _check(design: Design, var: Variants, v: int) -> str | None:
     ]
     for name in positive:
         x = np.atleast_1d(var.get(name, v))
+        if PARAMETERS[name][0] == "pantograph":
+            x = x[:1]  # a trailing pantograph may be lowered: uplift and contact stiffness 0 (below)
         bad = ~(np.isfinite(x) & (x > 0))
         if bad.any():
             return str(
@@ -144,7 +146,7 @@ def _check(design: Design, var: Variants, v: int) -> str | None:
                     f"variants.{name}[{v}]", float(x[bad][0]), f"must be a finite number > 0 {PARAMETERS[name][1]}"
                 )
             )
-    for name in ["steady_arm_mass", "stage_stiffness", "stage_damping"]:
+    for name in ["steady_arm_mass", "stage_stiffness", "stage_damping", "uplift_force", "contact_stiffness"]:
         x = np.atleast_1d(var.get(name, v))
         bad = ~(np.isfinite(x) & (x >= 0))
         if bad.any():

@@ -40,6 +40,14 @@ def _chain(values: np.ndarray) -> np.ndarray:
     return A
 
 
+def _train(values: np.ndarray, first: np.ndarray) -> np.ndarray:
+    """The chains of a train's pantographs, block by block (pantograph q: first[q]:first[q + 1])."""
+    A = np.zeros((len(values), len(values)))
+    for a, b in zip(first[:-1], first[1:]):
+        A[a:b, a:b] = _chain(values[a:b])
+    return A
+
+
 def reference_run(
     design: Design,
     *,
@@ -62,7 +70,7 @@ def reference_run(
         ov["speed_kmh"] = [speed_kmh]
     var = make_variants(design, len(mesh.dropper_nodes), ov)
     vd = variant_data(design, var, variant)
-    x0, x1 = run.span_range(cat)
+    x0, x1 = design.span_range()
     a_start, a_end = run.analysis_range(cat)
     st = static_state(mesh, design, vd, x0)
 
@@ -73,55 +81,60 @@ def reference_run(
     C = vd.alpha * M + vd.beta * K
     a0, a1, a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
     chol = _cholesky_banded(K + vd.k_d * (B.T @ B) + a0 * M + a1 * C)
-    Kp, Cp, Mp = _chain(vd.stage_k), _chain(vd.stage_r), np.diag(vd.stage_m)
+    npanto, heads, offsets = vd.npanto, vd.first[:-1], vd.offsets
+    Kp, Cp, Mp = _train(vd.stage_k, vd.first), _train(vd.stage_r, vd.first), np.diag(vd.stage_m)
     ns = len(vd.stage_m)
-    head = np.zeros(ns)
-    head[0] = 1.0
     Ap = Kp + a0 * Mp + a1 * Cp
-    head_resp = np.linalg.solve(Ap, head)  # stage positions per unit downward force on the head
+    # stage positions per unit downward force on each head (column q: pantograph q's head)
+    unit = np.zeros((ns, npanto))
+    unit[heads, np.arange(npanto)] = 1.0
+    head_resp = np.linalg.solve(Ap, unit)
     fup = np.zeros(ns)
-    fup[-1] = vd.uplift
+    fup[vd.first[1:] - 1] = vd.uplift
     y1_cw = st.y1  # full dof vector; the fixed dofs carry the step-1 heights
     kd, e0 = vd.k_d, st.e0
 
-    def contact_row(xp: float) -> tuple[np.ndarray, float]:
-        nvec = asm.contact_vector(mesh, xp)
-        return nvec[free], float(nvec @ y1_cw)
+    def contact_rows(xp: float) -> tuple[np.ndarray, np.ndarray]:
+        """Each pantograph's contact row (free dofs) and step-1 CW height, the first at xp."""
+        nv = np.array([asm.contact_vector(mesh, xp - o) for o in offsets])
+        return nv[:, free], nv @ y1_cw
 
-    def contact(z_head: float, u: np.ndarray, nrow: np.ndarray, ycw0: float) -> float:
-        return vd.k_c * max(0.0, z_head - (ycw0 + nrow @ u))
+    def contact(q: int, y: np.ndarray, u: np.ndarray, nrow: np.ndarray, ycw0: np.ndarray) -> float:
+        return vd.k_c[q] * max(0.0, y[heads[q]] - (ycw0[q] + nrow[q] @ u))
 
     def solve(x):
         return sla.cho_solve_banded((chol, False), x)
 
     def step_solution(b, bp, nrow, ycw0, slack, touching):
-        """The step's equations with the droppers in `slack` slack and the contact on or off
-        (`touching`), exactly: the matrix holds every dropper taut, a slack dropper's
-        correction c_j = -k_d max(e0, 0) - k_d s_j and the contact force are the unknowns of
-        a small dense system (the Schur complement of the full one)."""
+        """The step's equations with the droppers in `slack` slack and the contacts in
+        `touching` closed, exactly: the matrix holds every dropper taut, a slack dropper's
+        correction c_j = -k_d max(e0, 0) - k_d s_j and the closed contacts' forces are the
+        unknowns of a small dense system (the Schur complement of the full one)."""
         taut_c = np.where(slack, 0.0, kd * np.minimum(e0, 0.0))  # statically slack, taut now
         w_b = solve(b - B.T @ taut_c)
         y_b = np.linalg.solve(Ap, bp)
         S = np.flatnonzero(slack)
-        cols = [-B[j].toarray().ravel() for j in S] + ([nrow] if touching else [])
+        T = np.flatnonzero(touching)
+        cols = [-B[j].toarray().ravel() for j in S] + [nrow[q] for q in T]
         Z = solve(np.array(cols).T) if cols else np.zeros((len(free), 0))
         m = len(S)
-        # unknowns x = (c_S, fc): rows c_j + k_d s_j(x) = -k_d max(e0_j, 0) and
-        # fc / k_c + (n^T w(x) + ycw0) - y_head(x) = 0
+        # unknowns x = (c_S, fc_T): rows c_j + k_d s_j(x) = -k_d max(e0_j, 0) and, for each
+        # closed contact q, fc_q / k_c + (n_q^T w(x) + ycw0_q) - y_head_q(x) = 0
         Mx = np.eye(len(cols))
         rhs = np.zeros(len(cols))
         BS = B[S]
         if m:
             Mx[:m] += kd * (BS @ Z)
             rhs[:m] = -kd * np.maximum(e0[S], 0.0) - kd * (BS @ w_b)
-        if touching:
-            Mx[m] = nrow @ Z
-            Mx[m, m] += 1.0 / vd.k_c + head_resp[0]
-            rhs[m] = y_b[0] - ycw0 - nrow @ w_b
+        for k, q in enumerate(T):
+            Mx[m + k] = nrow[q] @ Z
+            Mx[m + k, m + k] += 1.0 / vd.k_c[q] + head_resp[heads[q], q]
+            rhs[m + k] = y_b[heads[q]] - ycw0[q] - nrow[q] @ w_b
         x = np.linalg.solve(Mx, rhs) if cols else np.zeros(0)
         w = w_b + Z @ x
-        fc = x[m] if touching else 0.0
-        return w, y_b - fc * head_resp
+        fc = np.zeros(npanto)
+        fc[T] = x[m:]
+        return w, y_b - head_resp @ fc
 
     u, v, a = st.u2[free].copy(), np.zeros(len(free)), np.zeros(len(free))
     y, yv, ya = st.y_panto.copy(), np.zeros(ns), np.zeros(ns)
@@ -131,25 +144,26 @@ def reference_run(
         nsteps = min(nsteps, max_steps)
     every = max(1, int(round(run.record_dt / dt)))
     nrec = max(1, nsteps // every)
-    fc_rec = np.zeros((1, nrec))
+    fc_rec = np.zeros((1, npanto, nrec))
     pan_rec = np.zeros((1, nrec, ns), dtype=np.float32)
     mast_rec = np.zeros((1, nrec, len(mesh.mast_nodes)), dtype=np.float32)
-    fsum, n_an, n_loss, worst_iter, status, bad_step = 0.0, 0, 0, 0, 0, -1
+    fsum, n_an, n_loss = np.zeros(npanto), np.zeros(npanto, int), np.zeros(npanto, int)
+    worst_iter, status, bad_step = 0, 0, -1
     slack = ~laws.dropper_is_taut(e0 + B @ u)
-    touching = True
+    touching = np.ones(npanto, bool)
     t_loop = time.perf_counter()
     for step in range(nsteps):
         xp = x0 + speed * (step + 1) * dt
-        nrow, ycw0 = contact_row(xp)
+        nrow, ycw0 = contact_rows(xp)
         b = M @ (a0 * u + a2 * v + a) + C @ (a1 * u + v)
         bp = Mp @ (a0 * y + a2 * yv + ya) + Cp @ (a1 * y + yv) + fup
-        # active set: solve with a guess of the slack droppers and the contact, take the set
+        # active set: solve with a guess of the slack droppers and the contacts, take the set
         # the solution implies, until it stops changing
         for it in range(1, run.max_iterations + 1):  # noqa: B007  (read after the loop)
             w, z = step_solution(b, bp, nrow, ycw0, slack, touching)
             new_slack = ~laws.dropper_is_taut(e0 + B @ w)
-            new_touching = z[0] - (ycw0 + nrow @ w) > 0.0
-            if np.array_equal(new_slack, slack) and new_touching == touching:
+            new_touching = z[heads] - (ycw0 + nrow @ w) > 0.0
+            if np.array_equal(new_slack, slack) and np.array_equal(new_touching, touching):
                 break
             slack, touching = new_slack, new_touching
         else:
@@ -162,22 +176,32 @@ def reference_run(
         ya_new = a0 * (z - y - dt * yv) - ya
         yv = a1 * (z - y) - yv
         y, ya = z, ya_new
-        fc = contact(y[0], u, nrow, ycw0)
-        fsum += fc
-        if a_start <= xp <= a_end:
-            n_an += 1
-            n_loss += fc <= 0.0
+        for q in range(npanto):
+            fc = contact(q, y, u, nrow, ycw0)
+            fsum[q] += fc
+            if a_start <= xp - offsets[q] <= a_end:
+                n_an[q] += 1
+                n_loss[q] += fc <= 0.0
         if (step + 1) % every == 0:
             j = (step + 1) // every - 1
             if j < nrec:
-                fc_rec[0, j] = fsum / every
+                fc_rec[0, :, j] = fsum / every
                 pan_rec[0, j] = y
                 mast_rec[0, j] = _mast_values(u, mesh, free)
-            fsum = 0.0
-            if not np.isfinite(y[0]) or abs(y[0]) > ks.DIVERGENCE_LIMIT:
+            fsum[:] = 0.0
+            if not np.all(np.isfinite(y[heads])) or np.max(np.abs(y[heads])) > ks.DIVERGENCE_LIMIT:
                 status |= ks.STATUS_DIVERGED
                 break
     wall = time.perf_counter() - t_loop
+    fc_static = np.atleast_1d(st.contact_force)
+    train = None
+    if npanto > 1:
+        train = {
+            "fc": fc_rec,
+            "n_analysis": n_an[None],
+            "n_loss": n_loss[None],
+            "static_contact_force": fc_static[None],
+        }
     return BatchResult(
         design=design,
         mesh=mesh,
@@ -186,14 +210,15 @@ def reference_run(
         record_dt=every * dt,
         speed_kmh=np.array([speed * 3.6]),
         nsteps=np.array([nsteps]),
-        fc=fc_rec,
+        fc=fc_rec[:, 0],
         panto=pan_rec,
         mast=mast_rec,
-        n_analysis=np.array([n_an]),
-        n_loss=np.array([n_loss]),
+        n_analysis=n_an[:1],
+        n_loss=n_loss[:1],
         max_iterations=np.array([worst_iter]),
         status=np.array([status]),
-        static_contact_force=np.array([st.contact_force]),
+        static_contact_force=fc_static[:1],
+        train=train,
         wall_s=wall,
         prepare_s=t_loop - t_start,
         bad_step=np.array([bad_step]),
