@@ -130,17 +130,20 @@ def design_to_toml(design: Design, comments: dict[str, str] | None = None) -> st
     comments = comments or {}
     out: list[str] = []
 
-    def table(obj, path: str, header: str | None):
+    def table(obj, path: str, header: str | None, name: str):
+        """`path`: the dotted path of obj, list items indexed (for comments); `name`: its TOML
+        table name (list items not indexed)."""
         scalars, subs = [], []
         for f in dataclasses.fields(obj):
             v = getattr(obj, f.name)
             sub = f"{path}.{f.name}" if path else f.name
+            sub_name = f"{name}.{f.name}" if name else f.name
             if v is None:
                 continue
             if dataclasses.is_dataclass(v):
-                subs.append((v, sub, "table"))
+                subs.append((v, sub, sub_name, "table"))
             elif isinstance(v, list) and v and dataclasses.is_dataclass(v[0]):
-                subs.append((v, sub, "array"))
+                subs.append((v, sub, sub_name, "array"))
             else:
                 note = f"  # {comments[sub]}" if sub in comments else ""
                 scalars.append(f"{f.name} = {_fmt(v)}{note}")
@@ -149,12 +152,12 @@ def design_to_toml(design: Design, comments: dict[str, str] | None = None) -> st
         out.extend(scalars)
         if scalars:
             out.append("")
-        for v, sub, kind in subs:
+        for v, sub, sub_name, kind in subs:
             if kind == "table":
-                table(v, sub, f"[{sub}]")
+                table(v, sub, f"[{sub_name}]", sub_name)
             else:
                 for i, item in enumerate(v):
-                    table(item, f"{sub}[{i}]", f"[[{sub}]]")
+                    table(item, f"{sub}[{i}]", f"[[{sub_name}]]", sub_name)
 
-    table(design, "", None)
+    table(design, "", None, "")
     return "\n".join(out).rstrip() + "\n"

@@ -326,7 +326,9 @@ class Run:
                 f"{path}.start_position",
                 self.start_position,
                 f"start and end must satisfy 0 < start < end < {catenary.length} m"
-                + (f", with the last pantograph {behind} m behind the first on the line at the start" if behind else ""),
+                + (
+                    f", with the last pantograph {behind} m behind the first on the line at the start" if behind else ""
+                ),
             )
         a0, a1 = self.analysis_range(catenary)
         if self.analysis_start is None and self.analysis_end is None and self.end_position is None and n_spans < 7:

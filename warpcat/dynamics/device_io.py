@@ -10,8 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from warpcat.dynamics.layout import PAD, Layout
 from warpcat.design.variants import stage_first
+from warpcat.dynamics.layout import PAD, Layout
 from warpcat.dynamics.prepare import Prepared
 from warpcat.fem.mesh import Mesh
 from warpcat.kernels import structs as ks

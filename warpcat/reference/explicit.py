@@ -84,8 +84,8 @@ def _system(prep: mdl.Prepared, variant: int) -> _System:
         B=asm.dropper_incidence(mesh),
         m=asm.mass(mesh, prep.design, vd, lumped=True).diagonal(),
         free=np.setdiff1d(np.arange(mesh.ndof), mesh.fixed_dofs),
-        Kp=_chain(vd.stage_k),
-        Cp=_chain(vd.stage_r),
+        Kp=_train(vd.stage_k, vd.first),
+        Cp=_train(vd.stage_r, vd.first),
     )
 
 
@@ -97,18 +97,27 @@ def _dropper_force(s: _System, u: np.ndarray) -> np.ndarray:
     return -(s.B.T @ dT)
 
 
-def _catenary_acceleration(s: _System, u: np.ndarray, v: np.ndarray, fc: float, n: np.ndarray) -> np.ndarray:
-    """a = M^-1 (-K (u + beta v) + dropper forces + fc n) - alpha v [m/s^2, rad/s^2], (ndof,)."""
-    f = -(s.K @ (u + s.vd.beta * v)) + _dropper_force(s, u) + fc * n
+def _catenary_acceleration(s: _System, u: np.ndarray, v: np.ndarray, fc: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """a = M^-1 (-K (u + beta v) + dropper forces + sum_q fc_q n_q) - alpha v [m/s^2, rad/s^2], (ndof,)."""
+    f = -(s.K @ (u + s.vd.beta * v)) + _dropper_force(s, u) + fc @ n
     return f / s.m - s.vd.alpha * v
 
 
-def _pantograph_acceleration(s: _System, y: np.ndarray, yv: np.ndarray, fc: float) -> np.ndarray:
-    """Stage accelerations [m/s^2]: uplift on the last stage, -fc on the head, chain forces."""
+def _pantograph_acceleration(s: _System, y: np.ndarray, yv: np.ndarray, fc: np.ndarray) -> np.ndarray:
+    """Stage accelerations [m/s^2]: each pantograph's uplift on its last stage, its -fc on its
+    head, the chain forces."""
     f = -(s.Kp @ y) - s.Cp @ yv
-    f[-1] += s.vd.uplift
-    f[0] -= fc
+    f[s.vd.first[1:] - 1] += s.vd.uplift
+    f[s.vd.first[:-1]] -= fc
     return f / s.vd.stage_m
+
+
+def _train(values: np.ndarray, first: np.ndarray) -> np.ndarray:
+    """The chains of a train's pantographs, block by block (pantograph q: first[q]:first[q + 1])."""
+    A = np.zeros((len(values), len(values)))
+    for a, b in zip(first[:-1], first[1:]):
+        A[a:b, a:b] = _chain(values[a:b])
+    return A
 
 
 def reference_explicit_run(
@@ -138,8 +147,9 @@ def reference_explicit_run(
         raise DesignError(f"variants[{variant}]", "<variant>", too_fast[variant])
     s = _system(prep, variant)
     mesh, vd, st = s.mesh, s.vd, s.st
-    x0, x1 = run.span_range(cat)
+    x0, x1 = design.span_range()
     a_start, a_end = run.analysis_range(cat)
+    heads, offsets, npanto = vd.first[:-1], vd.offsets, vd.npanto
     every = max(1, int(round(run.record_dt / dt)))
     nsteps = int(math.ceil((x1 - x0) / (vd.speed * dt)))
     if max_steps is not None:
@@ -147,37 +157,37 @@ def reference_explicit_run(
     nrec = max(1, nsteps // every)
     ns = len(vd.stage_m)
     mast_cw = dof(mesh.mast_nodes, CW)
-    fc_rec = np.zeros((1, nrec))
+    fc_rec = np.zeros((1, npanto, nrec))
     pan_rec = np.zeros((1, nrec, ns), dtype=np.float32)
     mast_rec = np.zeros((1, nrec, len(mast_cw)), dtype=np.float32)
     free = s.free
     u, v = st.u2.copy(), np.zeros(mesh.ndof)
     y, yv = st.y_panto.copy(), np.zeros(ns)
-    fsum, n_an, n_loss, status = 0.0, 0, 0, 0
+    fsum, n_an, n_loss, status = np.zeros(npanto), np.zeros(npanto, int), np.zeros(npanto, int), 0
     prepare_s = time.perf_counter() - t_prep
     t0 = time.perf_counter()
     for step in range(nsteps):
         xp = x0 + vd.speed * step * dt
-        n = asm.contact_vector(mesh, xp)
-        fc = vd.k_c * max(0.0, y[0] - n @ (st.y1 + u))
+        n = np.array([asm.contact_vector(mesh, xp - o) for o in offsets])
+        fc = vd.k_c * np.maximum(0.0, y[heads] - n @ (st.y1 + u))
         a = _catenary_acceleration(s, u, v, fc, n)
         yv = yv + dt * _pantograph_acceleration(s, y, yv, fc)
         y = y + dt * yv
         v[free] += dt * a[free]
         u[free] += dt * v[free]
         fsum += fc
-        if a_start <= xp <= a_end:
-            n_an += 1
-            n_loss += fc <= 0.0
+        inside = (a_start <= xp - offsets) & (xp - offsets <= a_end)
+        n_an += inside
+        n_loss += inside & (fc <= 0.0)
         if (step + 1) % every == 0:
             j = (step + 1) // every - 1  # < nrec: the record is sized for the capped run
-            fc_rec[0, j] = fsum / every
+            fc_rec[0, :, j] = fsum / every
             pan_rec[0, j] = y
             mast_rec[0, j] = u[mast_cw]
-            fsum = 0.0
-            # as the kernel: the head and the CW at the left node of the element under it
-            size = abs(y[0]) + abs(u[dof(mesh.element_at(xp), CW)])
-            if not np.isfinite(size) or size > ks.DIVERGENCE_LIMIT:
+            fsum[:] = 0.0
+            # as the kernel: each head and the CW at the left node of the element under it
+            size = np.abs(y[heads]) + np.abs(u[[dof(mesh.element_at(xp - o), CW) for o in offsets]])
+            if not np.all(np.isfinite(size)) or np.max(size) > ks.DIVERGENCE_LIMIT:
                 status |= ks.STATUS_DIVERGED
                 break
     wall = time.perf_counter() - t0
@@ -189,14 +199,22 @@ def reference_explicit_run(
         record_dt=every * dt,
         speed_kmh=np.array([var.get("speed_kmh", variant)]),
         nsteps=np.array([nsteps]),
-        fc=fc_rec,
+        fc=fc_rec[:, 0],
         panto=pan_rec,
         mast=mast_rec,
-        n_analysis=np.array([n_an]),
-        n_loss=np.array([n_loss]),
+        n_analysis=n_an[:1],
+        n_loss=n_loss[:1],
         max_iterations=np.array([0]),
         status=np.array([status]),
-        static_contact_force=np.array([st.contact_force]),
+        static_contact_force=np.atleast_1d(st.contact_force)[:1],
+        train=None
+        if npanto == 1
+        else {
+            "fc": fc_rec,
+            "n_analysis": n_an[None],
+            "n_loss": n_loss[None],
+            "static_contact_force": np.atleast_1d(st.contact_force)[None],
+        },
         wall_s=wall,
         prepare_s=prepare_s,
     )
