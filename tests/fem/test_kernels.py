@@ -158,11 +158,18 @@ def _chain_rows(
     out: wp.array2d(dtype=f64),
     diag: wp.array2d(dtype=f64),
     upper: wp.array2d(dtype=f64),
+    first: wp.array(dtype=int),
 ):
+    """Row k of the chains of a train whose pantograph q has stages first[q] .. first[q + 1] - 1."""
     v, k = wp.tid()
-    out[v, k] = chain_apply(c, v, x, cx, y, cy, v, k)
-    diag[v, k] = chain_diagonal(c, v, k)
-    if k + 1 < c.shape[1]:
+    q = 0
+    while first[q + 1] <= k:
+        q += 1
+    k0 = first[q]
+    k1 = first[q + 1]
+    out[v, k] = chain_apply(c, v, x, cx, y, cy, v, k, k0, k1)
+    diag[v, k] = chain_diagonal(c, v, k, k0)
+    if k + 1 < k1:
         upper[v, k] = chain_upper(c, v, k)
 
 
@@ -189,7 +196,9 @@ def test_host_and_warp_point_laws_agree_on_random_inputs():
     assert np.array_equal(taut.astype(bool), laws.dropper_is_taut(e0))
     assert np.allclose(change, laws.dropper_tension_change(k, e0, s), rtol=1e-15, atol=1e-12)
     assert np.array_equal(arm, laws.steady_arm_force(k, s))
-    for ns in (1, 2, 3, 5):
+    for split in ((1,), (2,), (3,), (5,), (2, 3), (3, 1, 2)):  # one pantograph's stages, or a train's
+        first = np.concatenate([[0], np.cumsum(split)]).astype(np.int32)
+        ns = int(first[-1])
         c = rng.uniform(0.0, 5e3, size=(8, ns))
         x, y = rng.normal(size=(8, ns)), rng.normal(size=(8, ns))
         cx, cy = 0.7, -1.3
@@ -206,13 +215,16 @@ def test_host_and_warp_point_laws_agree_on_random_inputs():
                 out,
                 diag,
                 upper,
+                wp.array(first, dtype=int),
             ],
         )
+        inner = np.setdiff1d(np.arange(ns - 1), first[1:-1] - 1)  # links within a pantograph
         for v in range(8):
-            A = laws.chain_matrix(c[v])
+            A = laws.train_chain(c[v], first)
             assert np.allclose(out.numpy()[v], A @ (cx * x[v] + cy * y[v]), rtol=1e-13, atol=1e-9)
             assert np.allclose(diag.numpy()[v], np.diag(A), rtol=1e-15)
-            assert np.allclose(upper.numpy()[v, :-1], np.diag(A, 1), rtol=1e-15)
+            assert np.allclose(upper.numpy()[v, inner], np.diag(A, 1)[inner], rtol=1e-15)
+            assert np.all(np.diag(A, 1)[first[1:-1] - 1] == 0.0)  # no link between pantographs
 
 
 def test_chain_matrix_is_the_series_chain():

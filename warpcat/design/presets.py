@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 from warpcat.design import pantographs
 from warpcat.design.spec import Catenary, Damping, Design, Droppers, Run, SteadyArm, Wire
 from warpcat.errors import DesignError
@@ -52,7 +54,95 @@ def en50318_2002() -> Design:
     return Design(catenary=catenary, pantograph=pantograph, run=Run(speed_kmh=250.0))
 
 
-PRESETS = {"en50318-2002": en50318_2002}
+LINE_55M_SOURCE = (
+    "assumed: published reproductions of the 2015 pantograph-catenary benchmark (Bruni et al., Vehicle System "
+    "Dynamics 53(3)), not checked against the benchmark paper"
+)
+DROPPER_EA = 200.0e3
+"""Axial stiffness EA of the line-55m droppers [N] (assumed, LINE_55M_SOURCE)."""
+DROPPER_LINEAR_DENSITY = 0.117
+"""Mass per length of the line-55m droppers [kg/m] (assumed, LINE_55M_SOURCE)."""
+LINE_55M_MEAN_DROPPER_M = 0.8585
+"""Mean dropper length of the line-55m step-1 state [m], y_MW - y_CW at the droppers at 30
+elements, a fixed point of the stiffness and mass it sets (tests/design/test_presets.py
+recomputes it): the model has one dropper stiffness, EA / length, and one dropper mass,
+0.117 kg/m x length."""
+
+ASSUMED_55M: dict[str, str] = {
+    "catenary.span_length": LINE_55M_SOURCE,
+    "catenary.n_spans": "assumed: enough spans that both pantographs of line-55m-double cross a two-span "
+    "analysis section away from the line ends",
+    "catenary.droppers.positions": LINE_55M_SOURCE,
+    "catenary.presag": LINE_55M_SOURCE,
+    "catenary.encumbrance": LINE_55M_SOURCE,
+    "catenary.contact_wire.tension": LINE_55M_SOURCE,
+    "catenary.contact_wire.linear_density": LINE_55M_SOURCE,
+    "catenary.contact_wire.bending_stiffness": LINE_55M_SOURCE,
+    "catenary.contact_wire.axial_stiffness": "assumed: as en50318-2002 (CuMg, 120 mm^2); not given",
+    "catenary.messenger_wire.tension": LINE_55M_SOURCE,
+    "catenary.messenger_wire.linear_density": LINE_55M_SOURCE,
+    "catenary.messenger_wire.bending_stiffness": LINE_55M_SOURCE,
+    "catenary.messenger_wire.axial_stiffness": "assumed: as en50318-2002 (CuMg, 65 mm^2); not given",
+    "catenary.messenger_support": LINE_55M_SOURCE,
+    "catenary.droppers.stiffness": "assumed: EA 200 kN (" + LINE_55M_SOURCE.split(": ", 1)[1] + ") over the mean "
+    f"dropper length {LINE_55M_MEAN_DROPPER_M} m of the static state (one stiffness for every dropper)",
+    "catenary.droppers.mass": "assumed: 0.117 kg/m times the mean dropper length (one mass for every dropper)",
+    "catenary.droppers.clamp_mass_contact": LINE_55M_SOURCE,
+    "catenary.droppers.clamp_mass_messenger": LINE_55M_SOURCE,
+    "catenary.steady_arm.stiffness": "contact-wire registration spring; " + LINE_55M_SOURCE,
+    "catenary.steady_arm.linear_density": "assumed: as en50318-2002; not given",
+    "catenary.steady_arm.length": "assumed: as en50318-2002; not given",
+    "catenary.damping.alpha": "assumed: undamped; not given",
+    "catenary.damping.beta": "assumed: undamped; not given",
+    "pantograph.contact_stiffness": "assumed: as en50318-2002; not given",
+    "run.analysis_start": "assumed: spans 11 and 12, away from both line ends",
+}
+"""Dotted field paths of the line-55m presets with the source or reason of each value."""
+
+
+def line_55m() -> Design:
+    """A second reference line, 20 spans of 55 m under the three-stage pantograph; every value
+    assumed (ASSUMED_55M)."""
+    ell = LINE_55M_MEAN_DROPPER_M
+    catenary = Catenary(
+        n_spans=20,
+        span_length=55.0,
+        encumbrance=1.2,
+        messenger_support=5.0e5,
+        presag=0.055,
+        contact_wire=Wire(tension=22000.0, linear_density=1.35, bending_stiffness=195.0, axial_stiffness=1.44e7),
+        messenger_wire=Wire(tension=16000.0, linear_density=1.08, bending_stiffness=131.7, axial_stiffness=7.8e6),
+        droppers=Droppers(
+            positions=[4.5 + 5.75 * k for k in range(9)],
+            stiffness=round(DROPPER_EA / ell, 1),
+            mass=round(DROPPER_LINEAR_DENSITY * ell, 5),
+            clamp_mass_contact=0.165,
+            clamp_mass_messenger=0.195,
+        ),
+        steady_arm=SteadyArm(linear_density=1.0, length=1.0, stiffness=2673.58),
+        damping=Damping(alpha=0.0, beta=0.0),
+    )
+    pantograph = pantographs.pantograph("three-stage-benchmark", contact_stiffness=5.0e4)
+    run = Run(speed_kmh=300.0, analysis_start=550.0, analysis_end=660.0)
+    return Design(catenary=catenary, pantograph=pantograph, run=run)
+
+
+LINE_55M_SPACING = 200.0
+"""Distance between the two pantographs of line-55m-double [m]."""
+
+
+def line_55m_double() -> Design:
+    """line-55m under two three-stage pantographs LINE_55M_SPACING apart."""
+    d = line_55m()
+    second = copy.deepcopy(d.pantograph)
+    second.offset = LINE_55M_SPACING
+    d.pantographs, d.pantograph = [d.pantograph, second], None
+    return d
+
+
+PRESETS = {"en50318-2002": en50318_2002, "line-55m": line_55m, "line-55m-double": line_55m_double}
+ASSUMED_BY = {"en50318-2002": ASSUMED, "line-55m": ASSUMED_55M, "line-55m-double": ASSUMED_55M}
+"""Each preset's assumed values (dotted path -> reason)."""
 
 
 def preset(name: str) -> Design:

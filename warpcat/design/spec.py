@@ -147,6 +147,9 @@ class Catenary:
     """Span length L [m]; masts at x = k L (shorthand)."""
     encumbrance: float
     """System height at the masts [m]: the messenger wire's support height above y = 0."""
+    messenger_support: float | None = None
+    """Vertical stiffness of the messenger wire's support at each interior mast [N/m], the
+    spring unstretched at the encumbrance; None: held there rigidly. The line ends stay held."""
     presag: float | None = None
     """Contact-wire pre-sag at mid-span [m] (positive down); 0 = level contact wire (shorthand)."""
     contact_wire: Wire
@@ -169,6 +172,8 @@ class Catenary:
 
     def validate(self, path: str = "catenary") -> None:
         _positive(f"{path}.encumbrance", self.encumbrance, "m")
+        if self.messenger_support is not None:
+            _positive(f"{path}.messenger_support", self.messenger_support, "N/m")
         if self.spans is None:
             for name in self.SHORTHAND:
                 if getattr(self, name) is None:

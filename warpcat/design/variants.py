@@ -192,6 +192,8 @@ class VariantData:
     m_sa: float
     """Steady-arm mass [kg]."""
     k_sa: float
+    k_ms: float | None
+    """Messenger support stiffness at the interior masts [N/m]; None: held rigidly."""
     """Steady-arm vertical stiffness [N/m]."""
     stage_m: np.ndarray
     """Stage masses [kg], head first, pantograph by pantograph, shape (nstage,)."""
@@ -237,6 +239,7 @@ def variant_data(design: Design, var: Variants, v: int) -> VariantData:
         offset=np.atleast_1d(g("dropper_offset", v)),
         m_sa=g("steady_arm_mass", v),
         k_sa=c.steady_arm.stiffness,
+        k_ms=c.messenger_support,
         stage_m=np.atleast_1d(g("stage_mass", v)),
         stage_k=np.atleast_1d(g("stage_stiffness", v)),
         stage_r=np.atleast_1d(g("stage_damping", v)),

@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import queue
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from warpcat.design.variants import stage_first
 from warpcat.dynamics.device_io import put_snapshot_buffers
 from warpcat.errors import DesignError
 from warpcat.kernels.structs import STATUS_DIVERGED
@@ -36,7 +37,16 @@ class VariantStatics:
     u2: np.ndarray
     """Step-2 displacement from step 1 [m, rad], shape (ndof,): the state at time 0."""
     y_panto: np.ndarray
-    """Step-2 pantograph stage positions, head first [m], shape (nstage,)."""
+    """Step-2 pantograph stage positions, head first, pantograph by pantograph [m], shape (nstage,)."""
+    first: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    """Each pantograph's first stage and nstage last, shape (npanto + 1,); empty: one pantograph."""
+    offsets: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    """Each pantograph's distance behind the first [m], shape (npanto,)."""
+
+    def heads(self, nstage: int) -> list[slice]:
+        """Each pantograph's stages in a stage array of nstage entries."""
+        first = self.first if len(self.first) else np.array([0, nstage])
+        return [slice(int(a), int(b)) for a, b in zip(first[:-1], first[1:])]
 
 
 @dataclass
@@ -217,6 +227,8 @@ def snapshot_statics(request: SnapshotRequest | None, prep, run_ok: np.ndarray, 
                 nsteps=int(nsteps[v]),
                 u2=state.u2.copy(),
                 y_panto=np.array(state.y_panto, dtype=np.float64),
+                first=stage_first(prep.design),
+                offsets=np.array([p.offset for p in prep.design.train]),
             )
         )
     return out

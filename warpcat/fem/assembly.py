@@ -91,10 +91,12 @@ def point_masses(mesh: Mesh, design: Design, vd: VariantData) -> np.ndarray:
 
 def stiffness(mesh: Mesh, vd: VariantData) -> sp.csr_matrix:
     """Beam stiffness of both wires plus the steady-arm restraint (the tangent of
-    laws.steady_arm_force), no droppers, (ndof, ndof)."""
+    laws.steady_arm_force) and the messenger's elastic supports, no droppers, (ndof, ndof)."""
     K = sum(_scatter(mesh, w, beam_stiffness(mesh.h, vd.EI[w], vd.T[w])) for w in (CW, MW))
     sa = np.zeros(mesh.ndof)
     sa[dof(interior_masts(mesh), CW)] = -laws.steady_arm_force(vd.k_sa, 1.0)
+    if len(mesh.mw_sprung):
+        sa[dof(mesh.mw_sprung, MW)] += vd.k_ms
     return (K.tocsr() + sp.diags(sa)).tocsr()
 
 
@@ -110,9 +112,12 @@ def mass(mesh: Mesh, design: Design, vd: VariantData, lumped: bool) -> sp.csr_ma
 
 
 def gravity(mesh: Mesh, design: Design, vd: VariantData) -> np.ndarray:
-    """Static load vector of self-weight [N], shape (ndof,): wires, point masses, and the
-    steady arms' share of their weight (laws.steady_arm_weight)."""
+    """Static load vector [N], shape (ndof,): the self-weight of the wires, the point masses and
+    the steady arms' share (laws.steady_arm_weight), and on an elastic messenger support
+    k_ms times the encumbrance (the spring is unstretched there; K holds k_ms)."""
     f = np.zeros(mesh.ndof)
+    if len(mesh.mw_sprung):
+        f[dof(mesh.mw_sprung, MW)] += vd.k_ms * design.catenary.encumbrance
     for w in (CW, MW):
         np.add.at(f, _element_dofs(mesh, w), beam_gravity(mesh.h, vd.rho[w]))
     f[dof(interior_masts(mesh), CW)] -= laws.steady_arm_weight(vd.m_sa)

@@ -38,6 +38,8 @@ class Mesh:
     """Node index of each dropper of the line, span by span, shape (ndropper,)."""
     elements_between_droppers: int
     """Element count of the longest dropper interval [-]."""
+    mw_held: np.ndarray | None = None
+    """Nodes where the MW is held at the encumbrance (its vertical dof fixed); None: every mast."""
 
     @property
     def nnode(self) -> int:
@@ -58,9 +60,17 @@ class Mesh:
 
     @property
     def fixed_dofs(self) -> np.ndarray:
-        """Dofs held at their static value: CW vertical at both line ends, MW vertical at every mast."""
+        """Dofs held at their static value: CW vertical at both line ends, MW vertical at every mast
+        (at the line ends only where the messenger's supports are elastic)."""
         ends = self.mast_nodes[[0, -1]]
-        return np.sort(np.concatenate([dof(ends, CW), dof(self.mast_nodes, MW)]))
+        held = self.mast_nodes if self.mw_held is None else self.mw_held
+        return np.sort(np.concatenate([dof(ends, CW), dof(held, MW)]))
+
+    @property
+    def mw_sprung(self) -> np.ndarray:
+        """Mast nodes whose MW hangs on an elastic support (none where every mast holds it)."""
+        held = self.mast_nodes if self.mw_held is None else self.mw_held
+        return np.setdiff1d(self.mast_nodes, held)
 
     def element_at(self, xp: float) -> int:
         """Index of the element containing x (the last one for x at the line end)."""
@@ -95,4 +105,5 @@ def build_mesh(catenary: Catenary, elements_between_droppers: int) -> Mesh:
         mast_nodes=np.asarray(mast_nodes),
         dropper_nodes=np.asarray(dropper_nodes, dtype=int),
         elements_between_droppers=elements_between_droppers,
+        mw_held=None if catenary.messenger_support is None else np.asarray([mast_nodes[0], mast_nodes[-1]]),
     )

@@ -296,6 +296,12 @@ def formfind(
 ) -> FormFindResult:
     """Minimise eq. (1) with BFGS; returns the lengths, the state and the convergence summary.
     `bending` selects the analytic method's beam corrections (see analytic_lengths)."""
+    if design.catenary.messenger_support is not None:
+        raise DesignError(
+            "catenary.messenger_support",
+            design.catenary.messenger_support,
+            "form-finding holds the messenger at the masts; leave the supports rigid (remove the key) to form-find",
+        )
     prob = Problem(design, elements, targets, bending)
     t0 = time.perf_counter()
     fun = prob.adjoint if gradient == "adjoint" else prob.fd

@@ -94,13 +94,17 @@ class WireFrame:
     window_m: float
     line_m: float
     """Length of the line [m]."""
+    behind: float = 0.0
+    """A train's length from its first pantograph to its last [m]: the window reaches that far
+    further back."""
 
     @property
     def y_range(self) -> tuple[float, float]:
         return (drawn_y(self.vscale, self.heights[1]), drawn_y(self.vscale, self.heights[0]))
 
     def title(self) -> str:
-        where = f"{self.window_m:g} m around the pantograph" if self.window_m > 0 else "whole line"
+        who = "the pantographs" if self.behind > 0 else "the pantograph"
+        where = f"{self.window_m:g} m around {who}" if self.window_m > 0 else "whole line"
         return f"wires, heights ×{self.vscale:g} ({where})"
 
 
@@ -115,12 +119,14 @@ def nice_below(value: float) -> float:
     return max(n * p for n in NICE if n * p <= value * (1 + 1e-12))
 
 
-def wire_frame(settings: GeometrySettings, encumbrance: float, line_m: float) -> WireFrame:
+def wire_frame(settings: GeometrySettings, encumbrance: float, line_m: float, behind: float = 0.0) -> WireFrame:
     """The drawing's frame for a line of `line_m` metres whose messenger is `encumbrance` above
-    the contact wire at the masts."""
+    the contact wire at the masts, under a train whose last pantograph is `behind` metres
+    behind its first (x relative to the first pantograph with a window)."""
     if settings.window_m > 0:
         half = settings.window_m / 2
-        x_range = (-half - 0.06 * settings.window_m, half + 0.01 * settings.window_m)
+        w = settings.window_m + behind
+        x_range = (-half - behind - 0.06 * w, half + 0.01 * w)
     else:
         x_range = (-0.06 * line_m, 1.01 * line_m)
     heights = (-BELOW_M, encumbrance + ABOVE_M)
@@ -129,7 +135,7 @@ def wire_frame(settings: GeometrySettings, encumbrance: float, line_m: float) ->
         vscale = nice_below(width / (WIRE_ASPECT * (heights[1] - heights[0])))
     else:
         vscale = float(settings.vscale)
-    return WireFrame(vscale, x_range, heights, settings.window_m, line_m)
+    return WireFrame(vscale, x_range, heights, settings.window_m, line_m, behind)
 
 
 def dropper_names(mesh) -> list[str]:
@@ -243,29 +249,46 @@ class WireSink(SnapshotSink):
         nodes = self.mesh.dropper_nodes
         nd = len(nodes)
         cw_strips, mw_strips, drops, drop_colors, drop_n = [], [], [], [], []
-        panto, contact, masts, mast_n = [], [], [], []
+        panto, contact, masts, mast_n, panto_n = [], [], [], [], []
         half = self.settings.window_m / 2
         roof = drawn_y(sc, -FRAME_DROP_M[1])
         mast_top = drawn_y(sc, self.frame.heights[1] - 0.1)
         for k in range(len(t)):
             ref = xp[k] if half > 0 else 0.0
-            inside = np.abs(self.x - xp[k]) <= half if half > 0 else np.ones(len(self.x), bool)
+            back = self.frame.behind
+            inside = (
+                (self.x >= xp[k] - half - back) & (self.x <= xp[k] + half) if half > 0 else np.ones(len(self.x), bool)
+            )
             xs = self.x[inside] - ref
             cw_strips.append(np.column_stack([xs, drawn_y(sc, cw[k, inside])]))
             mw_strips.append(np.column_stack([xs, drawn_y(sc, mw[k, inside])]))
             s = f.mw[k, nodes] - f.cw[k, nodes]
-            near = np.abs(self.dropper_x - xp[k]) <= half if half > 0 else np.ones(nd, bool)
+            near = (
+                (self.dropper_x >= xp[k] - half - back) & (self.dropper_x <= xp[k] + half)
+                if half > 0
+                else np.ones(nd, bool)
+            )
             for j in np.flatnonzero(near):
                 xj = self.dropper_x[j] - ref
                 drops.append([[xj, drawn_y(sc, cw[k, nodes[j]])], [xj, drawn_y(sc, mw[k, nodes[j]])]])
                 drop_colors.append(TAUT if st.e0[j] + s[j] > 0 else SLACK)
             drop_n.append(int(near.sum()))
-            hx, hy = xp[k] - ref, drawn_y(sc, f.stages[k, 0])
-            knee = drawn_y(sc, f.stages[k, 1 if f.stages.shape[1] > 1 else 0] - FRAME_DROP_M[0])
-            panto.append([[hx - HEAD_HALF_WIDTH_M, hy], [hx + HEAD_HALF_WIDTH_M, hy]])
-            panto.append([[hx, hy], [hx - 1.5, knee], [hx, roof]])
-            contact.append([hx, hy])
-            mk = np.abs(self.mast_x - xp[k]) <= half if half > 0 else np.ones(len(self.mast_x), bool)
+            shown = 0
+            for off, stages in zip(st.offsets, st.heads(f.stages.shape[1])):
+                xq = xp[k] - off
+                y = f.stages[k, stages]
+                hx, hy = xq - ref, drawn_y(sc, y[0])
+                knee = drawn_y(sc, y[1 if len(y) > 1 else 0] - FRAME_DROP_M[0])
+                panto.append([[hx - HEAD_HALF_WIDTH_M, hy], [hx + HEAD_HALF_WIDTH_M, hy]])
+                panto.append([[hx, hy], [hx - 1.5, knee], [hx, roof]])
+                contact.append([hx, hy])
+                shown += 1
+            panto_n.append(shown)
+            mk = (
+                (self.mast_x >= xp[k] - half - back) & (self.mast_x <= xp[k] + half)
+                if half > 0
+                else np.ones(len(self.mast_x), bool)
+            )
             for xm in self.mast_x[mk]:
                 masts.append([[xm - ref, roof], [xm - ref, mast_top]])
             mast_n.append(int(mk.sum()))
@@ -292,13 +315,17 @@ class WireSink(SnapshotSink):
         send(
             f"{name}/wires/pantograph",
             indexes=idx,
-            columns=rr.LineStrips2D.columns(strips=panto, colors=[PANTO_COLOR] * (2 * n)).partition([2] * n),
+            columns=rr.LineStrips2D.columns(strips=panto, colors=[PANTO_COLOR] * len(panto)).partition(
+                [2 * c for c in panto_n]
+            ),
             recording=self.rec,
         )
         send(
             f"{name}/wires/contact_point",
             indexes=idx,
-            columns=rr.Points2D.columns(positions=contact, radii=[rr.Radius.ui_points(4.0)] * n),
+            columns=rr.Points2D.columns(positions=contact, radii=[rr.Radius.ui_points(4.0)] * len(contact)).partition(
+                panto_n
+            ),
             recording=self.rec,
         )
         send(

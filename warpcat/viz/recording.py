@@ -53,6 +53,8 @@ DROPPER_HALF_WINDOW_M = 8.0
 RAW, FILTERED = (150, 150, 150), (230, 90, 30)
 EN_MAX, EN_MIN, SECTION = (220, 50, 50), (60, 120, 230), (60, 190, 90)
 PANTO_STAGES = ("head", "frame", "third stage")
+TRAIN = ((140, 60, 200), (30, 150, 150), (200, 160, 20))
+"""Colours of the trailing pantographs' forces."""
 
 
 def label_path(label: str) -> str:
@@ -125,7 +127,9 @@ class Recording:
         self.settings.check()
         self.design = design
         c = design.catenary if design is not None else None
-        self.frame = wire_frame(self.settings, c.encumbrance if c else 1.2, c.length if c else 600.0)
+        self.frame = wire_frame(
+            self.settings, c.encumbrance if c else 1.2, c.length if c else 600.0, design.behind if design else 0.0
+        )
         self.labels = {v: label_path(s) for v, s in labels.items()}
         self.path = Path(path) if path is not None else None
         self.application_id = application_id
@@ -262,18 +266,34 @@ def log_traces(
                 columns=rr.Scalars.columns(scalars=np.array([[low, high], [low, high]], dtype=np.float64)),
                 recording=rec,
             )
+    trailing = []
+    for q in range(1, result.npanto):
+        r = result.pantograph(q)
+        fq = en.lowpass(r.fc[v, :n], 1.0 / result.record_dt, run.filter_hz)
+        trailing.append(fq)
+        path = f"{name}/force/train/pantograph_{q + 1}"
+        label = f"pantograph {q + 1} ({design.train[q].offset:g} m behind), filtered"
+        rec.log(path, rr.SeriesLines(names=label, colors=[TRAIN[(q - 1) % len(TRAIN)]], widths=[2.0]), static=True)
+        rr.send_columns(path, indexes=time_columns(t_mid, x_mid), columns=rr.Scalars.columns(scalars=fq), recording=rec)
     path = f"{name}/force/analysis_section"
     rec.log(
         path, rr.SeriesLines(names=f"analysis section {a0:g}–{a1:g} m", colors=[SECTION], widths=[5.0]), static=True
     )
     rr.send_columns(path, indexes=at_section, columns=rr.Scalars.columns(scalars=[0.0, 0.0]), recording=rec)
     panto_mm = 1000.0 * result.panto[v, :n].astype(np.float64)
-    for k in range(panto_mm.shape[1]):
-        path = f"{name}/pantograph/{PANTO_STAGES[k] if k < len(PANTO_STAGES) else f'stage_{k}'}".replace(" ", "_")
-        rec.log(path, rr.SeriesLines(names=PANTO_STAGES[k] if k < len(PANTO_STAGES) else f"stage {k}"), static=True)
-        rr.send_columns(
-            path, indexes=time_columns(t_end, x_end), columns=rr.Scalars.columns(scalars=panto_mm[:, k]), recording=rec
-        )
+    first = np.concatenate([[0], np.cumsum([len(p.stages) for p in design.train])])
+    for q in range(result.npanto):
+        for k in range(first[q + 1] - first[q]):
+            stage = PANTO_STAGES[k] if k < len(PANTO_STAGES) else f"stage {k}"
+            label = stage if result.npanto == 1 else f"pantograph {q + 1} {stage}"
+            path = f"{name}/pantograph/{label}".replace(" ", "_")
+            rec.log(path, rr.SeriesLines(names=label), static=True)
+            rr.send_columns(
+                path,
+                indexes=time_columns(t_end, x_end),
+                columns=rr.Scalars.columns(scalars=panto_mm[:, first[q] + k]),
+                recording=rec,
+            )
     mast_x = result.mesh.x[result.mesh.mast_nodes]
     inside = set(int(m) for m in en.analysis_masts(result.mesh, design))
     uplift_mm = 1000.0 * result.mast[v, :n].astype(np.float64)
@@ -295,10 +315,14 @@ def log_traces(
             )
         else:
             table = en.markdown_table(float(result.speed_kmh[v]), en.run_statistics(result, v))
+            for q in range(1, result.npanto):
+                stats = en.run_statistics(result.pantograph(q), v)
+                table += f"\n\n**Pantograph {q + 1}**, {design.train[q].offset:g} m behind the first:\n\n"
+                table += en.markdown_table(float(result.speed_kmh[v]), stats)
     if x_mid[-1] >= a1:
         log_spectrum(rec, name, run_spectrum(result, v), 2.0 * run.filter_hz)
     rec.log(f"{name}/statistics", rr.TextDocument(table, media_type=rr.MediaType.MARKDOWN), static=True)
-    frame = frame or wire_frame(GeometrySettings(), cat.encumbrance, cat.length)
+    frame = frame or wire_frame(GeometrySettings(), cat.encumbrance, cat.length, design.behind)
     in_masts = [k for k in range(uplift_mm.shape[1]) if int(result.masts[k]) in inside] or list(
         range(uplift_mm.shape[1])
     )
@@ -310,7 +334,10 @@ def log_traces(
         span_mm=int(round(1000 * float(np.max(cat.layout().lengths)))),
         run_mm=(int(round(1000 * x0)), int(round(1000 * x_end[-1]))),
         analysis_mm=(int(round(1000 * a0)), int(round(1000 * a1))),
-        force_y=headroom(float(min(np.min(fc), 0.0)), float(max(np.max(fc), *limits, 0.0))),
+        force_y=headroom(
+            float(min(np.min(fc), *(np.min(f) for f in trailing), 0.0)),
+            float(max(np.max(fc), *(np.max(f) for f in trailing), *limits, 0.0)),
+        ),
         dropper_y=headroom(0.0, dropper_top),
         uplift_y=headroom(float(np.min(uplift_mm[:, in_masts])), float(np.max(uplift_mm[:, in_masts]))),
         panto_y=headroom(float(np.min(panto_mm)), float(np.max(panto_mm))),
@@ -385,7 +412,7 @@ def force_overview(view: VariantView):
         f"filtered force [N], whole run; green bar: analysis section {a0 / 1000:g}–{a1 / 1000:g} m",
         axis,
         (view.force_y[0], view.force_y[0] + (view.force_y[1] - view.force_y[0]) * (1 - LEGEND_ROOM)),
-        ["$origin/filtered", "$origin/analysis_section", "$origin/en50318/**"],
+        ["$origin/filtered", "$origin/train/**", "$origin/analysis_section", "$origin/en50318/**"],
         legend=False,
     )
 
