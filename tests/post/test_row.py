@@ -46,5 +46,5 @@ def test_run_validate_and_a_campaign_row_agree(tmp_path, capsys):
             assert typed(r[name], spec), (where, name, r[name])
         assert run[name] == val[name] == nominal[name], name
     assert run["status"] == "ok" and run["ranges"]["mean_N"][:2] == [110, 120]
-    assert set(run) - set(rw.FIELDS) == {"ranges", "first_unconverged_step", "design", "spectrum"}
+    assert set(run) - set(rw.FIELDS) == {"ranges", "first_unconverged_step", "design", "spectrum", "pantographs"}
     assert set(val) - set(rw.FIELDS) == {"ranges", "first_unconverged_step"}

@@ -105,13 +105,13 @@ def test_step2_contact_force_is_the_series_spring_closed_form(presag, x0, uplift
     c = cw_at_x0(n)
     u_s = cw_at_x0(B.T @ (vd.k_d * np.where(taut2, 0.0, np.maximum(st.e0, 0.0))))
     y_cw0 = n @ st.y1
-    fc = (vd.uplift - k2 * (y_cw0 + u_s)) / (1 + k2 * (c + 1 / vd.k_c + 1 / k1))
+    fc = (vd.uplift[0] - k2 * (y_cw0 + u_s)) / (1 + k2 * (c + 1 / vd.k_c[0] + 1 / k1))
     assert c > 0 and fc > 0
     assert st.contact_force == pytest.approx(fc, rel=5e-14, abs=0)
     # the CW is pushed up by c F_c (+ u_s), the head sits F_c / k_c above it, the frame F_c / k1
     # above the head
     assert n @ st.u2 == pytest.approx(c * fc + u_s, rel=5e-14, abs=0)
-    y_head = y_cw0 + c * fc + u_s + fc / vd.k_c
+    y_head = y_cw0 + c * fc + u_s + fc / vd.k_c[0]
     assert st.y_panto == pytest.approx([y_head, y_head + fc / k1], rel=0, abs=2e-15)
 
 
@@ -135,5 +135,5 @@ def test_step2_variants_with_the_same_matrices_share_their_factors():
         for a, b in zip(alone, again):
             assert np.array_equal(a, b)
         met.add(np.concatenate([e0 > 0, [True]]).tobytes())
-        met.add(np.concatenate([e0 + B @ alone[0] > 0, [alone[2] > 0]]).tobytes())
+        met.add(np.concatenate([e0 + B @ alone[0] > 0, alone[2] > 0]).tobytes())
     assert shared.built == len(met) == 2

@@ -414,6 +414,14 @@ def cmd_formfind(args) -> int:
 
 
 def cmd_bench(args) -> int:
+    if args.train_cost:
+        from warpcat.studies.train_cost import measure
+        from warpcat.studies.train_cost import render as render_train
+
+        data = measure(log=lambda line: print(line, file=sys.stderr))
+        _save(args, "train-cost", data)
+        print(json.dumps(data, indent=1) if args.json else render_train(data))
+        return 0
     if args.rerun_cost:
         from warpcat.studies.rerun_cost import measure
         from warpcat.studies.rerun_cost import render as render_cost
@@ -686,6 +694,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="only the cost of a rerun recording of the reference run: time and size, with and without "
         "geometry (results file rerun-cost)",
+    )
+    p.add_argument(
+        "--train-cost",
+        action="store_true",
+        help="only the cost per variant-step of line-55m (20 spans) with one and two pantographs against the "
+        "reference line (results file train-cost)",
     )
     p.add_argument(
         "--full-run",

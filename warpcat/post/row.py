@@ -54,6 +54,13 @@ EXTRA: dict[str, dict[str, tuple[str, str, str]]] = {
             "PSD of the filtered force over the analysis section: frequency_hz, psd_N2_per_hz, span_passing_hz, "
             "dropper_passing_hz, integral_N2, variance_N2 (warpcat.post.spectrum)",
         ),
+        "pantographs": (
+            "array",
+            "",
+            "one entry per pantograph of the train, first first: pantograph, offset_m, static_contact_force_N, the "
+            "statistics under the names above (uplift_mm: the whole train's), en50318_pass, ranges, spectrum; the "
+            "top level is the first pantograph's",
+        ),
     },
     "campaign": {
         "campaign, variant, grid_point, sample, chunk": ("", "", "where the row is in its campaign"),

@@ -1,0 +1,78 @@
+"""What a longer line and a second pantograph cost (`warpcat bench --train-cost`): Newmark
+variant-steps per second of the reference line (10 spans, one pantograph), line-55m (20 spans,
+one) and line-55m-double (20 spans, two), each a batch of the same speeds spread over
+250-300 km/h, `steps` steps after a warm-up, best of `repeats` taken in turn. Results file
+train-cost.json, docs block train-cost."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from warpcat.design.presets import preset
+from warpcat.dynamics.batch import run_batch
+from warpcat.publish.results import renders
+from warpcat.publish.tables import markdown_table
+
+CASES = ("en50318-2002", "line-55m", "line-55m-double")
+BASE = "en50318-2002"
+TARGET = 2.2
+"""The cost per variant-step of line-55m-double may be at most this times the reference line's."""
+
+
+def measure(batch: int = 64, steps: int = 400, repeats: int = 3, log=print) -> dict:
+    """Best variant-steps per second of each case, with its dofs, droppers and contacts."""
+    speeds = list(np.linspace(250.0, 300.0, batch))
+    designs = {name: preset(name) for name in CASES}
+    for d in designs.values():  # compile and warm every kernel first
+        run_batch(d, {"speed_kmh": speeds[:8]}, max_steps=20, masts="analysis")
+    best: dict[str, dict] = {}
+    for rep in range(repeats):
+        for name, d in designs.items():
+            r = run_batch(d, {"speed_kmh": speeds}, max_steps=steps, masts="analysis")
+            rate = batch * steps / r.wall_s
+            log(f"train cost: {name}: {rate:.0f} variant-steps/s")
+            if name not in best or rate > best[name]["rate"]:
+                best[name] = {
+                    "case": name,
+                    "rate": rate,
+                    "ndof": int(r.mesh.ndof),
+                    "droppers": int(len(r.mesh.dropper_nodes)),
+                    "pantographs": int(r.npanto),
+                    "stages": int(r.panto.shape[2]),
+                    "packing": r.packing,
+                }
+    rows = [best[n] for n in CASES]
+    base = best[BASE]
+    for row in rows:
+        row["cost_ratio"] = base["rate"] / row["rate"]
+        row["dof_ratio"] = row["ndof"] / base["ndof"]
+    return {"batch": batch, "steps": steps, "repeats": repeats, "target": TARGET, "rows": rows}
+
+
+@renders("train-cost", "train-cost")
+def render(data: dict) -> str:
+    lines = [
+        f"Newmark defaults, a batch of {data['batch']} variants at 250–300 km/h, {data['steps']} steps after a "
+        f"warm-up, best of {data['repeats']} taken in turn; cost per variant-step relative to the reference "
+        f"line (target for line-55m-double: at most {data['target']:g}×).",
+        "",
+    ]
+    rows = [
+        [
+            f"`{r['case']}`",
+            f"{r['ndof']}",
+            f"{r['droppers']}",
+            f"{r['pantographs']} ({r['stages']} stages)",
+            f"{r['rate']:,.0f}".replace(",", " "),
+            f"{r['dof_ratio']:.2f}",
+            f"{r['cost_ratio']:.2f}",
+        ]
+        for r in data["rows"]
+    ]
+    lines.append(
+        markdown_table(
+            ["design", "dofs", "droppers", "pantographs", "variant-steps/s", "dofs ×", "cost per variant-step ×"],
+            rows,
+        )
+    )
+    return "\n".join(lines)
