@@ -117,6 +117,16 @@ def contact_force(k_c: f64, penetration: f64) -> f64:
 
 
 @wp.func
+def irregularity(c: wp.array3d(dtype=f64), ic: int, x: f64) -> f64:
+    """The installed contact wire's deviation r(x) [m] at x [m]: sum_k a_k cos(kappa_k x + phi_k)
+    of the cosines c[ic, k] = (a_k, kappa_k, phi_k). Host twin: warpcat.design.irregularity.profile."""
+    out = f64(0.0)
+    for k in range(c.shape[1]):
+        out = out + c[ic, k, 0] * wp.cos(c[ic, k, 1] * x + c[ic, k, 2])
+    return out
+
+
+@wp.func
 def locate(x: wp.array(dtype=f64), e: int, xp: f64) -> int:
     """Element containing xp, searching forward from element e (the pantograph only moves forward)."""
     n = x.shape[0] - 1

@@ -18,7 +18,7 @@ import functools
 
 import warp as wp
 
-from .elements import chain_apply, contact_force, dropper_tension_change, hermite, locate
+from .elements import chain_apply, contact_force, dropper_tension_change, hermite, irregularity, locate
 from .lanes import lane_add, lane_get, wire_row
 from .recorder import record_contact, record_step
 from .structs import CPU_OPTIONS, STATUS_DIVERGED, Model, Params, Record, State
@@ -117,9 +117,8 @@ def explicit_kernel(lanes: int, damped: bool = True):
                     s.elem[v, q] = e
                     h = m.x[e + 1] - m.x[e]
                     n = hermite((xp - m.x[e]) / h, h)
-                    ps.fc[v, q] = contact_force(
-                        p.k_c[v % p.k_c.shape[0], q], s.yp[v, m.panto_first[q]] - cw_height(m, p, ps, pk, l, v, e, n)
-                    )
+                    cw = cw_height(m, p, ps, pk, l, v, e, n) + irregularity(p.irr, v % p.irr.shape[0], xp)
+                    ps.fc[v, q] = contact_force(p.k_c[v % p.k_c.shape[0], q], s.yp[v, m.panto_first[q]] - cw)
             # the droppers' force changes from the old state (their rows are still unvisited): slot
             # d + 1 of fd, added to the CW row of their node and taken from its MW row
             for d in range(m.dropper_node.shape[0]):

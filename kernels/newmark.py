@@ -31,7 +31,16 @@ import functools
 
 import warp as wp
 
-from .elements import chain_apply, chain_diagonal, chain_upper, contact_force, dropper_correction_solve, hermite, locate
+from .elements import (
+    chain_apply,
+    chain_diagonal,
+    chain_upper,
+    contact_force,
+    dropper_correction_solve,
+    hermite,
+    irregularity,
+    locate,
+)
 from .lanes import lane_add, lane_get, wire_row, wire_row_lanes
 from .recorder import record_contact, record_step
 from .structs import CPU_OPTIONS, STATUS_DIVERGED, STATUS_NOT_CONVERGED, Model, Params, Record, State
@@ -332,7 +341,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
                 + n[2] * ps.z[v, zo + nz + i0 + 4 - rb]
                 + n[3] * ps.z[v, zo + nz + i0 + 5 - rb]
             )
-            ps.pc[v, 6 * q + 1] = cw_at(m, p, ps, pk, l, v, e, n, 1)
+            ps.pc[v, 6 * q + 1] = cw_at(m, p, ps, pk, l, v, e, n, 1) + irregularity(p.irr, v % p.irr.shape[0], xq)
             ps.pc[v, 6 * q + 2] = s.pw[v, 4 * k0 + 2 * ns]
             ps.pc[v, 6 * q + 3] = s.pw[v, 4 * k0 + 3 * ns]
             ps.pc[v, 6 * q + 4] = f64(0.0)
@@ -451,7 +460,8 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
             e = s.elem[v, q]
             xq = xp - m.panto_offset[q]
             n = contact_shape(m, e, xq)
-            fc = contact_force(p.k_c[ikc, q], s.yp[v, m.panto_first[q]] - cw_at(m, p, ps, pk, l, v, e, n, 1))
+            cw = cw_at(m, p, ps, pk, l, v, e, n, 1) + irregularity(p.irr, v % p.irr.shape[0], xq)
+            fc = contact_force(p.k_c[ikc, q], s.yp[v, m.panto_first[q]] - cw)
             record_contact(p, s, v, q, xq, fc)
         record_step(m, s, r, ps.u, pk, l, v, step)
 

@@ -91,6 +91,9 @@ class Params:
     """Static uplift on each pantograph's lowest stage [N], shape (1 or nslot, npanto)."""
     k_c: wp.array2d(dtype=f64)
     """Contact stiffness of each pantograph [N/m], shape (1 or nslot, npanto)."""
+    irr: wp.array3d(dtype=f64)
+    """Contact-wire irregularity: (amplitude [m], wavenumber [rad/m], phase [rad]) of each
+    cosine, shape (1 or nslot, K, 3) (elements.irregularity)."""
     alpha: f64
     """Rayleigh mass coefficient [1/s]."""
     beta: f64

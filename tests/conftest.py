@@ -1,8 +1,15 @@
 """Fixtures shared by the test stages (tests/<stage>/ follows warpcat/<stage>/)."""
 
+import sys
+from pathlib import Path
+
 import pytest
 
 from warpcat.design.presets import preset
+
+# the campaign helpers (tests/campaigns/test_sweep.py: write, table, ...) are imported by the
+# rerun tests too, so that folder is importable however the tests are selected
+sys.path.insert(0, str(Path(__file__).parent / "campaigns"))
 
 
 @pytest.fixture(scope="module")

@@ -169,7 +169,7 @@ class Campaign:
             dims = [self.ndropper if v.per == "dropper" else 1 for v in self.vary]
             us = uniforms(self.sampling, self.seed, self.samples, dims)
             for v, u in zip(self.vary, us):
-                x = np.asarray(v.resolve(v.dist.ppf(u)), dtype=float)
+                x = np.asarray(v.resolve(v.dist.ppf(u)), dtype=np.int64 if v.path == fl.IRREGULARITY_SEED else float)
                 if self.nominal:  # sample 0: the base value
                     x = np.concatenate(
                         [
@@ -535,8 +535,21 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
                     inp.values = [float(x) for x in inp.values]
                 grid.append(inp)
             else:
-                if tp is not float:
+                seed = entry.get("distribution") == "seed"
+                if seed != (path == fl.IRREGULARITY_SEED):
+                    raise DesignError(
+                        f"{where}.distribution",
+                        entry.get("distribution"),
+                        f'distribution = "seed" is for {fl.IRREGULARITY_SEED} alone, which takes no other'
+                        if seed
+                        else f'{fl.IRREGULARITY_SEED} takes distribution = "seed" (a profile per sample)',
+                    )
+                if tp is not float and not seed:
                     raise DesignError(f"{where}.path", path, "a distribution needs a number (float) field")
+                if seed and design.catenary.irregularity is None:
+                    raise DesignError(
+                        f"{where}.path", path, "the base design has no [catenary.irregularity] (set its rms and band)"
+                    )
                 inp.dist = make_distribution(entry, where)
                 per = entry.get("per")
                 if per is not None:

@@ -28,6 +28,7 @@ DISTRIBUTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...], str]] = {
         "mean (default 0), std > 0 and the bounds low < high (in the field's units)",
     ),
     "lognormal": (("median", "sigma"), (), "median > 0 and the shape sigma > 0 (standard deviation of ln x)"),
+    "seed": ((), (), "no parameters: an integer seed 0 .. 2^31 - 2 per sample (catenary.irregularity.seed)"),
 }
 """Distribution name -> (required parameters, optional parameters, what is allowed)."""
 SAMPLINGS = ("random", "lhs", "sobol")
@@ -71,6 +72,8 @@ def make_distribution(spec: dict, where: str):
         for key in ("median", "sigma"):
             if p[key] <= 0:
                 raise DesignError(f"{where}.{key}", p[key], f"must be > 0 ({allowed})")
+    if name == "seed":
+        return stats.randint(0, 2**31 - 1)
     if name == "normal":
         return stats.norm(loc=mean, scale=p["std"])
     if name == "uniform":

@@ -24,6 +24,9 @@ from warpcat.design.io import _strip_optional
 from warpcat.design.spec import Design
 from warpcat.errors import DesignError
 
+IRREGULARITY_SEED = "catenary.irregularity.seed"
+"""The seed of the contact-wire irregularity profile: a campaign draws one per sample
+(distribution = "seed"), keyed like every other draw."""
 LENGTH_ERROR = "catenary.droppers.length_error"
 """The per-dropper length error input [m] (kernel parameter dropper_offset)."""
 
@@ -43,6 +46,7 @@ _SCALAR_KERNEL = {
 }
 _STAGE = re.compile(r"pantographs?(?:\[\d+\])?\.stages\[\d+\]\.(mass|stiffness|damping)$")
 _TRAIN = re.compile(r"pantographs\[\d+\]\.(uplift_force|contact_stiffness)$")
+_IRREGULARITY = re.compile(r"catenary\.irregularity\.(rms|wavelength_min|wavelength_max|exponent|seed)$")
 _TOKEN = re.compile(r"([A-Za-z_]\w*)(?:\[(\d+)\])?")
 
 
@@ -55,7 +59,9 @@ def kernel_parameter(path: str) -> str | None:
     if m:
         return f"stage_{m.group(1)}"
     m = _TRAIN.match(path)
-    return m.group(1) if m else None
+    if m:
+        return m.group(1)
+    return "irregularity" if _IRREGULARITY.match(path) else None
 
 
 def field_types(design: Design) -> dict[str, type]:

@@ -15,6 +15,7 @@ import numpy as np
 from warpcat.checks import check_count, check_int_range
 from warpcat.checks import check_nonnegative as _nonnegative
 from warpcat.checks import check_positive as _positive
+from warpcat.design.irregularity import Irregularity
 from warpcat.design.spans import Layout, SpanType, check_positions, check_presag, check_spans
 from warpcat.design.spans import layout as spans_layout
 from warpcat.errors import DesignError
@@ -162,6 +163,9 @@ class Catenary:
     """Steady arm at each interior mast."""
     damping: Damping = field(default_factory=Damping)
     """Catenary Rayleigh damping."""
+    irregularity: Irregularity | None = None
+    """Vertical deviation of the installed contact wire, a random profile (warpcat.design.irregularity);
+    None: the wire as designed."""
     spans: list[str] | None = None
     """The line span by span: the name of each span's type, first mast first; None: the
     shorthand (n_spans, span_length, presag, droppers.positions)."""
@@ -201,6 +205,8 @@ class Catenary:
         self.droppers.validate(f"{path}.droppers", self.layout().n_droppers)
         self.steady_arm.validate(f"{path}.steady_arm")
         self.damping.validate(f"{path}.damping")
+        if self.irregularity is not None:
+            self.irregularity.validate(f"{path}.irregularity")
 
     def layout(self) -> Layout:
         """The line span by span: lengths, masts, dropper positions and pre-sags."""

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from warpcat.design.irregularity import components
 from warpcat.design.spec import Design
 from warpcat.errors import DesignError
 
@@ -29,6 +30,7 @@ PARAMETERS: dict[str, tuple[str, str, str]] = {
     "stage_damping": ("stage", "N s/m", "pantograph stage dampers, head first, pantograph by pantograph"),
     "uplift_force": ("pantograph", "N", "static uplift force of each pantograph"),
     "contact_stiffness": ("pantograph", "N/m", "penalty contact stiffness of each pantograph"),
+    "irregularity": ("irregularity", "m, rad/m, rad", "contact-wire irregularity: amplitude, wavenumber, phase"),
 }
 
 MATRIX_KEYS = ("cw_tension", "mw_tension", "cw_density", "mw_density", "dropper_stiffness", "steady_arm_mass")
@@ -57,6 +59,7 @@ def nominal(design: Design, ndropper: int) -> dict[str, np.ndarray]:
         "stage_damping": [s.damping for s in st],
         "uplift_force": [p.uplift_force for p in train],
         "contact_stiffness": [p.contact_stiffness for p in train],
+        "irregularity": components(c.irregularity),
     }
     return {k: np.asarray(v, dtype=np.float64)[None, ...] for k, v in vals.items()}
 
@@ -155,6 +158,8 @@ def _check(design: Design, var: Variants, v: int) -> str | None:
                     f"variants.{name}[{v}]", float(x[bad][0]), f"must be a finite number >= 0 {PARAMETERS[name][1]}"
                 )
             )
+    if not np.all(np.isfinite(var.get("irregularity", v))):
+        return str(DesignError(f"variants.irregularity[{v}]", "<not finite>", "must be finite numbers"))
     off = var.get("dropper_offset", v)
     if not np.all(np.isfinite(off)) or np.any(np.abs(off) >= design.catenary.encumbrance):
         return str(
@@ -207,6 +212,8 @@ class VariantData:
     """Index of each pantograph's first stage, and nstage last, shape (npanto + 1,)."""
     offsets: np.ndarray
     """Each pantograph's distance behind the first [m], shape (npanto,)."""
+    irregularity: np.ndarray
+    """Contact-wire irregularity components (amplitude [m], wavenumber [rad/m], phase [rad]), shape (K, 3)."""
     speed: float
     """Pantograph speed [m/s]."""
     alpha: float
@@ -247,6 +254,7 @@ def variant_data(design: Design, var: Variants, v: int) -> VariantData:
         k_c=np.atleast_1d(g("contact_stiffness", v)),
         first=stage_first(design),
         offsets=np.array([p.offset for p in design.train]),
+        irregularity=np.atleast_2d(g("irregularity", v)),
         speed=g("speed_kmh", v) / 3.6,
         alpha=c.damping.alpha,
         beta=c.damping.beta,

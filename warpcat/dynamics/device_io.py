@@ -88,6 +88,7 @@ def put_params(prep: Prepared, order: np.ndarray, device, tables: dict[str, np.n
     p.stage_r = arr(per_variant("stage_damping"))
     p.uplift = arr(per_variant("uplift_force"))
     p.k_c = arr(per_variant("contact_stiffness"))
+    p.irr = arr(per_variant("irregularity"))
     p.alpha = wp.float64(design.catenary.damping.alpha)
     p.beta = wp.float64(design.catenary.damping.beta)
     x0, _ = design.span_range()

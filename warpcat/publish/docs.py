@@ -23,8 +23,8 @@ from warpcat.studies import bench as _bench  # noqa: F401
 from warpcat.studies import convergence as _convergence  # noqa: F401
 from warpcat.studies import formfind as _formfind  # noqa: F401
 from warpcat.studies import rerun_cost as _rerun_cost  # noqa: F401
-from warpcat.studies import train_cost as _train_cost  # noqa: F401
 from warpcat.studies import sensitivity as _sensitivity  # noqa: F401
+from warpcat.studies import train_cost as _train_cost  # noqa: F401
 from warpcat.studies import validation as _validation  # noqa: F401
 
 BLOCK = re.compile(r"(<!-- results:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(<!-- /results:(?P=name) -->)", re.S)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from warpcat.design.irregularity import profile
 from warpcat.design.spec import Design
 from warpcat.design.variants import VariantData, make_variants, variant_data
 from warpcat.dynamics import prepare as mdl
@@ -169,7 +170,7 @@ def reference_explicit_run(
     for step in range(nsteps):
         xp = x0 + vd.speed * step * dt
         n = np.array([asm.contact_vector(mesh, xp - o) for o in offsets])
-        fc = vd.k_c * np.maximum(0.0, y[heads] - n @ (st.y1 + u))
+        fc = vd.k_c * np.maximum(0.0, y[heads] - (n @ (st.y1 + u) + profile(vd.irregularity, xp - offsets)))
         a = _catenary_acceleration(s, u, v, fc, n)
         yv = yv + dt * _pantograph_acceleration(s, y, yv, fc)
         y = y + dt * yv

@@ -17,6 +17,7 @@ import time
 import numpy as np
 import scipy.linalg as sla
 
+from warpcat.design.irregularity import profile
 from warpcat.design.spec import DEFAULT_ELEMENTS, DEFAULT_NEWMARK_DT, Design
 from warpcat.design.variants import make_variants, variant_data
 from warpcat.dynamics.result import BatchResult
@@ -95,9 +96,10 @@ def reference_run(
     kd, e0 = vd.k_d, st.e0
 
     def contact_rows(xp: float) -> tuple[np.ndarray, np.ndarray]:
-        """Each pantograph's contact row (free dofs) and step-1 CW height, the first at xp."""
+        """Each pantograph's contact row (free dofs) and the height it meets, the first at xp: the
+        step-1 CW height plus the installed wire's irregularity."""
         nv = np.array([asm.contact_vector(mesh, xp - o) for o in offsets])
-        return nv[:, free], nv @ y1_cw
+        return nv[:, free], nv @ y1_cw + profile(vd.irregularity, xp - offsets)
 
     def contact(q: int, y: np.ndarray, u: np.ndarray, nrow: np.ndarray, ycw0: np.ndarray) -> float:
         return vd.k_c[q] * max(0.0, y[heads[q]] - (ycw0[q] + nrow[q] @ u))

@@ -23,6 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from warpcat.design.irregularity import profile
 from warpcat.design.spec import Design
 from warpcat.design.variants import VariantData
 from warpcat.errors import DesignError, SolveError
@@ -213,7 +214,9 @@ def step2(
     B = asm.dropper_incidence(mesh) if B is None else B
     n = contact_vectors(mesh, vd, x0) if n is None else n
     npanto = vd.npanto
-    y_cw0 = np.array([float(nq @ y1) for nq in n])
+    # the installed wire's irregularity at each contact point moves where the head meets it
+    x_start = x0 - vd.offsets
+    y_cw0 = np.array([float(nq @ y1) for nq in n]) + profile(vd.irregularity, x_start)
     ns = len(vd.stage_m)
     Kp = laws.train_chain(vd.stage_k, vd.first)
     fp = np.zeros(ns)

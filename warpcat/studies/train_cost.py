@@ -26,7 +26,7 @@ def measure(batch: int = 64, steps: int = 400, repeats: int = 3, log=print) -> d
     for d in designs.values():  # compile and warm every kernel first
         run_batch(d, {"speed_kmh": speeds[:8]}, max_steps=20, masts="analysis")
     best: dict[str, dict] = {}
-    for rep in range(repeats):
+    for _ in range(repeats):
         for name, d in designs.items():
             r = run_batch(d, {"speed_kmh": speeds}, max_steps=steps, masts="analysis")
             rate = batch * steps / r.wall_s
