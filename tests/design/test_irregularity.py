@@ -90,7 +90,7 @@ def test_a_campaign_draws_a_profile_per_sample(tmp_path):
     camp = tmp_path / "c.toml"
     body = (
         f'[campaign]\nname = "irr"\ndesign = "{design}"\nsamples = 6\nseed = 7\nchunk = {{chunk}}\n'
-        '[run]\nelements_between_droppers = 4\ndt = 1e-3\n'
+        "[run]\nelements_between_droppers = 4\ndt = 1e-3\n"
         '[[grid]]\npath = "catenary.irregularity.rms"\nvalues = [0.002, 0.006]\n'
         '[[vary]]\npath = "catenary.irregularity.seed"\ndistribution = "seed"\n'
     )

@@ -162,7 +162,7 @@ def _chain_rows(
 ):
     """Row k of the chains of a train whose pantograph q has stages first[q] .. first[q + 1] - 1."""
     v, k = wp.tid()
-    q = 0
+    q = int(0)  # noqa: UP018  (a typed, mutable Warp local)
     while first[q + 1] <= k:
         q += 1
     k0 = first[q]

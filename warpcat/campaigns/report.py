@@ -213,7 +213,35 @@ def summarize(out: str | Path) -> tuple[dict, dict | None, dict]:
     data["flagged"] = [
         [int(v), s, str(msg or "")] for v, s, msg in zip(cols["variant"], status, cols["message"]) if s != "ok"
     ]
+    data["train"] = _train(cols, manifest)
     return data, cols, manifest
+
+
+TRAIN_KEYS = ("mean_N", "std_N", "min_N", "max_N", "contact_loss_pct")
+"""Each pantograph's statistics in a train campaign's table (report)."""
+TRAIN_ROWS = 200
+"""Most variants the per-pantograph table lists."""
+
+
+def _train(cols: dict, manifest: dict) -> dict | None:
+    """A train campaign's statistics, pantograph by pantograph, variant by variant (the first
+    TRAIN_ROWS); None when the rows hold one pantograph."""
+    npanto = 1
+    while f"pantograph_{npanto + 1}_std_N" in cols:
+        npanto += 1
+    if npanto == 1:
+        return None
+    paths = [g["path"] for g in manifest.get("grid", [])] + [v["path"] for v in manifest.get("vary", [])]
+    paths = [p for p in paths if p in cols and cols[p].dtype != object]
+    rows = []
+    for k in np.argsort(cols["variant"], kind="stable")[:TRAIN_ROWS]:
+        row = [float(cols[p][k]) for p in paths]
+        for q in range(npanto):
+            pre = "" if q == 0 else f"pantograph_{q + 1}_"
+            row += [float(cols[pre + key][k]) for key in TRAIN_KEYS]
+        row.append(float(cols["uplift_mm"][k]))
+        rows.append(row)
+    return {"npanto": npanto, "inputs": paths, "keys": list(TRAIN_KEYS), "rows": rows}
 
 
 def render(data: dict, top: int = 12) -> str:
@@ -285,6 +313,23 @@ def render(data: dict, top: int = 12) -> str:
                 markdown_table(["input", "rho", "p"], [[a, f"{r:+.3f}", f"{p:.2g}"] for a, r, p in ranked[:top]]),
                 "",
             ]
+    t = data.get("train")
+    if t:
+        head = [f"`{p}`" for p in t["inputs"]]
+        for q in range(t["npanto"]):
+            head += [f"P{q + 1} {TRAIN_LABELS[k]}" for k in t["keys"]]
+        head.append("uplift [mm]")
+        md += [
+            "**Each pantograph** (P1 the first; statistics over the analysis section while each is in it; uplift "
+            "at the section's masts from the whole train)"
+            + ("" if len(t["rows"]) < TRAIN_ROWS else ", the first variants")
+            + "\n",
+            markdown_table(
+                head,
+                [[f"{x:g}" for x in r[: len(t["inputs"])]] + [_f(x) for x in r[len(t["inputs"]) :]] for r in t["rows"]],
+            ),
+            "",
+        ]
     for m in data["maps"]:
         digits = 3 if m["key"] == "sigma_over_fm" else 1
         rows = [[f"{a:g}"] + [_f(z, digits) for z in zrow] for a, zrow in zip(m["row_values"], m["median"])]
@@ -467,7 +512,9 @@ def _render_block(data: dict) -> str:
     )
 
 
-SHIPPED = ("speed_tension", "dropper_tolerance_mc")
+TRAIN_LABELS = {"mean_N": "Fm", "std_N": "σ", "min_N": "min", "max_N": "max", "contact_loss_pct": "loss %"}
+
+SHIPPED = ("speed_tension", "dropper_tolerance_mc", "line_55m_train")
 """The campaigns of sweeps/ whose figures docs/campaigns.md shows (results/campaign-NAME.json, block
 campaign-NAME)."""
 for _name in SHIPPED:

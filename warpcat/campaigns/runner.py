@@ -42,7 +42,7 @@ from warpcat.device import get_device
 from warpcat.dynamics.batch import run_batch
 from warpcat.errors import DesignError, OutputError, describe_os_error, remedy
 from warpcat.post.row import FIELDS as ROW_FIELDS
-from warpcat.post.row import STATISTICS, row
+from warpcat.post.row import STATISTICS, row, train_columns, train_row
 from warpcat.post.row import STATUSES as ROW_STATUSES
 
 FORMAT = 1
@@ -101,13 +101,17 @@ def _run(job: cp.Job, progress=None) -> dict:
     r = run_batch(
         job.design, job.overrides, device=job.device, threads=job.threads, progress=progress or False, masts="analysis"
     )  # the statistics need no other masts
-    return _rows(job, [row(r, k) for k in range(len(job.variants))])
+    return _rows(job, [row(r, k) | train_row(r, k) for k in range(len(job.variants))])
 
 
 def _failed_row(message: str) -> dict:
     """The row of a variant whose chunk raised twice: no settings, no statistics."""
     out = {k: None for k in ROW_FIELDS}
     return out | {"status": "failed", "message": message}
+
+
+def _train_keys(job: cp.Job) -> list[str]:
+    return train_columns(job.design)
 
 
 def _rows(job: cp.Job, rows: list[dict]) -> dict:
@@ -126,6 +130,8 @@ def _rows(job: cp.Job, rows: list[dict]) -> dict:
         cols[key] = [r[key] for r in rows]
     for key in STATISTICS:  # NaN, not null, where there are no statistics (as the tables always had)
         cols[key] = [float("nan") if x is None else x for x in cols[key]]
+    for key in _train_keys(job):  # each trailing pantograph's statistics
+        cols[key] = [r.get(key, float("nan")) for r in rows]
     return cols
 
 
@@ -150,6 +156,7 @@ def schema(camp: cp.Campaign):
         fields.append((inp.path, pa.list_(pa.float64()) if inp.per == "dropper" else types[ft[inp.path]]))
     for key, (t, _, _) in ROW_FIELDS.items():
         fields.append((key, getattr(pa, ARROW[t.split("|")[0]])()))
+    fields += [(key, pa.float64()) for key in train_columns(camp.design)]
     return pa.schema(fields, metadata={"campaign": camp.name, "digest": camp.digest()})
 
 

@@ -461,6 +461,17 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_refcheck(args) -> int:
+    from warpcat.checks import check_count
+    from warpcat.studies.reference_check import check, render
+
+    check_count("--steps", args.steps)
+    data = check(args.preset, steps=args.steps, log=lambda line: print(line, file=sys.stderr))
+    _save(args, f"refcheck-{args.preset}", data)
+    print(render(data))
+    return 0
+
+
 def cmd_convergence(args) -> int:
     from warpcat.studies.convergence import (
         convergence_study,
@@ -484,7 +495,8 @@ def cmd_convergence(args) -> int:
         data = convergence_study(
             design, speeds=args.speeds, integrators=args.integrators, meshes=args.meshes, newmark_dts=args.dts
         )
-    _save(args, "convergence", data)  # the figures first: a long study is never lost to a table
+    name = "convergence" if getattr(args, "preset", None) in (None, "en50318-2002") else f"convergence-{args.preset}"
+    _save(args, name, data)  # the figures first: a long study is never lost to a table
     for render in (render_mesh, render_dt, render_uncertainty, render_gap):
         print(render(data))
         print()
@@ -720,6 +732,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("convergence", help="mesh and time-step convergence, uncertainty of the defaults")
     p.add_argument("--design", metavar="FILE.toml")
+    p.add_argument("--preset", choices=sorted(PRESETS), default=None)
     p.add_argument("--speeds", type=float, nargs="+", default=list(en.SPEEDS))
     p.add_argument("--integrators", nargs="+", choices=list(INTEGRATORS), default=list(INTEGRATORS))
     p.add_argument(
@@ -743,6 +756,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _results(p)
     p.set_defaults(func=cmd_convergence)
+
+    p = sub.add_parser("refcheck", help="the kernels against the float64 references on a preset (every pantograph)")
+    p.add_argument("--preset", choices=sorted(PRESETS), default="line-55m-double")
+    p.add_argument("--steps", type=int, default=4000, help="Newmark steps of 0.25 ms (explicit: 4 times as many)")
+    _results(p)
+    p.set_defaults(func=cmd_refcheck)
 
     p = sub.add_parser("sensitivity", help="effect of the assumed inputs and modelling assumptions")
     p.add_argument("--design", metavar="FILE.toml")

@@ -81,7 +81,8 @@ def statistics(stats: dict | None) -> dict:
     """The statistics fields of a row from run_statistics (None: all null)."""
     if stats is None:
         return dict.fromkeys(STATISTICS)
-    return {k: stats[k] for k in STATISTICS[:-1]} | {"sigma_over_fm": stats["std_N"] / stats["mean_N"]}
+    fm = stats["mean_N"]
+    return {k: stats[k] for k in STATISTICS[:-1]} | {"sigma_over_fm": stats["std_N"] / fm if fm else float("nan")}
 
 
 def row(result, v: int, stats: dict | None = None) -> dict:
@@ -105,6 +106,27 @@ def row(result, v: int, stats: dict | None = None) -> dict:
     }
     out |= statistics(stats)
     out["en50318_pass"] = None if checks is None else all(c.passed for c in checks)
+    return out
+
+
+TRAIN_STATISTICS = ("static_contact_force_N",) + STATISTICS
+"""What a campaign row holds of each trailing pantograph (train_columns)."""
+
+
+def train_columns(design) -> list[str]:
+    """Campaign columns of the trailing pantographs: pantograph_Q_<statistic> for Q = 2 .. npanto."""
+    return [f"pantograph_{q + 1}_{k}" for q in range(1, len(design.train)) for k in TRAIN_STATISTICS]
+
+
+def train_row(result, v: int) -> dict:
+    """Variant v's train_columns (NaN where it did not run)."""
+    out = {}
+    for q in range(1, result.npanto):
+        r = result.pantograph(q)
+        stats = statistics(en.run_statistics(r, v)) if result.ran(v) else dict.fromkeys(STATISTICS)
+        stats["static_contact_force_N"] = float(r.static_contact_force[v])
+        for k in TRAIN_STATISTICS:
+            out[f"pantograph_{q + 1}_{k}"] = float("nan") if stats[k] is None else stats[k]
     return out
 
 

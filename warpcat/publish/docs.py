@@ -22,6 +22,7 @@ from warpcat.studies import assumptions as _assumptions  # noqa: F401
 from warpcat.studies import bench as _bench  # noqa: F401
 from warpcat.studies import convergence as _convergence  # noqa: F401
 from warpcat.studies import formfind as _formfind  # noqa: F401
+from warpcat.studies import reference_check as _reference_check  # noqa: F401
 from warpcat.studies import rerun_cost as _rerun_cost  # noqa: F401
 from warpcat.studies import sensitivity as _sensitivity  # noqa: F401
 from warpcat.studies import train_cost as _train_cost  # noqa: F401

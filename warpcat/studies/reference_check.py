@@ -1,0 +1,80 @@
+"""The Warp kernels against the float64 references on a preset (`warpcat refcheck`): the same
+model, mesh, step and start, each pantograph's contact-force record compared over the first
+`steps` steps, Newmark and explicit. Results file refcheck-PRESET.json, docs block of the same
+name."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from warpcat.design.presets import preset
+from warpcat.dynamics.batch import run_batch
+from warpcat.publish.results import renders
+from warpcat.publish.tables import markdown_table
+from warpcat.reference.explicit import reference_explicit_run
+from warpcat.reference.newmark import reference_run
+
+PRESETS = ("line-55m-double",)
+"""Presets whose check the docs show."""
+
+
+def check(name: str, steps: int = 4000, elements: int = 15, speed_kmh: float = 300.0, log=print) -> dict:
+    """Largest difference of each pantograph's contact-force record, relative to its largest
+    value, kernel against reference, for both integrators."""
+    design = preset(name).validate()
+    rows = []
+    for integrator in ("newmark", "explicit"):
+        dt = 2.5e-4 if integrator == "newmark" else None
+        n_steps = steps if integrator == "newmark" else 4 * steps
+        t0 = time.perf_counter()
+        w = run_batch(
+            design, {"speed_kmh": [speed_kmh]}, integrator=integrator, elements=elements, dt=dt, max_steps=n_steps
+        )
+        if integrator == "newmark":
+            r = reference_run(design, speed_kmh=speed_kmh, elements=elements, dt=dt, max_steps=n_steps)
+        else:
+            r = reference_explicit_run(design, speed_kmh=speed_kmh, elements=elements, max_steps=n_steps)
+        n = r.nrec(0)
+        for q in range(w.npanto):
+            a, b = w.pantograph(q).fc[0, :n], r.pantograph(q).fc[0, :n]
+            rows.append(
+                {
+                    "integrator": integrator,
+                    "pantograph": q + 1,
+                    "steps": int(n_steps),
+                    "dt_s": float(w.dt),
+                    "seconds_simulated": float(n_steps * w.dt),
+                    "max_force_N": float(np.max(np.abs(b))),
+                    "relative_difference": float(np.max(np.abs(a - b)) / np.max(np.abs(b))),
+                    "ok": bool(w.ok(0) and r.ok(0)),
+                }
+            )
+        log(f"refcheck {name} {integrator}: {time.perf_counter() - t0:.0f} s")
+    return {"preset": name, "elements": elements, "speed_kmh": speed_kmh, "rows": rows}
+
+
+def render(data: dict) -> str:
+    lines = [
+        f"`{data['preset']}` at {data['speed_kmh']:g} km/h, {data['elements']} elements between droppers, the "
+        "kernels against the float64 references (`warpcat/reference/`) from the same static state: the largest "
+        "difference of each pantograph's contact-force record relative to its largest value.",
+        "",
+    ]
+    rows = [
+        [
+            r["integrator"],
+            str(r["pantograph"]),
+            f"{r['steps']} × {r['dt_s'] * 1e3:.4g} ms ({r['seconds_simulated']:.2f} s)",
+            f"{r['max_force_N']:.1f}",
+            f"{r['relative_difference']:.1e}",
+        ]
+        for r in data["rows"]
+    ]
+    lines.append(markdown_table(["integrator", "pantograph", "steps", "largest force [N]", "difference"], rows))
+    return "\n".join(lines)
+
+
+for _name in PRESETS:
+    renders(f"refcheck-{_name}", f"refcheck-{_name}")(render)
