@@ -108,3 +108,24 @@ def test_a_campaign_draws_a_profile_per_sample(tmp_path):
     assert not np.array_equal(irr[0, :, 2], irr[1, :, 2])  # each sample its own phases
     camp.write_text(body.format(chunk=4))
     assert np.array_equal(load(camp).table()["catenary.irregularity.seed"], seeds)  # keyed, not by chunk
+
+
+def test_each_profile_presses_the_pantograph_on_where_its_wire_is():
+    """Variants that differ only in their profile have their own step-2 state: the head sits
+    on the installed wire, its height plus the profile at the start, F_c / k_c above it."""
+    from warpcat.design.variants import make_variants
+    from warpcat.dynamics.prepare import prepare
+    from warpcat.fem import assembly as asm
+
+    d = copy.deepcopy(preset("en50318-2002"))
+    d.catenary.irregularity = Irregularity(rms=0.01)
+    d.validate()
+    comps = [components(Irregularity(rms=0.01, seed=s)) for s in (1, 2)]
+    prep = prepare(d, make_variants(d, 90, {"irregularity": comps}), "newmark", 6)
+    assert prep.step2[0] != prep.step2[1]
+    x0 = d.span_range()[0]
+    n = asm.contact_vector(prep.mesh, x0)
+    for v in (0, 1):
+        st = prep.state(v)
+        wire = n @ (st.y1 + st.u2) + profile(comps[v], np.array([x0]))[0]
+        assert st.y_panto[0] - wire == pytest.approx(st.contact_force[0] / 5.0e4, rel=1e-9)

@@ -506,6 +506,10 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
             path = entry.get("path")
             if path is None:
                 raise DesignError(f"{where}.path", None, "is required: the dotted field path to vary")
+            if path == fl.IRREGULARITY_SEED and design.catenary.irregularity is None:
+                raise DesignError(
+                    f"{where}.path", path, "the base design has no [catenary.irregularity] (set its rms and band)"
+                )
             tp = fl.check_path(design, path, f"{where}.path")
             if path in seen:
                 raise DesignError(f"{where}.path", path, f"is varied already by {seen[path]}")
@@ -546,10 +550,6 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
                     )
                 if tp is not float and not seed:
                     raise DesignError(f"{where}.path", path, "a distribution needs a number (float) field")
-                if seed and design.catenary.irregularity is None:
-                    raise DesignError(
-                        f"{where}.path", path, "the base design has no [catenary.irregularity] (set its rms and band)"
-                    )
                 inp.dist = make_distribution(entry, where)
                 per = entry.get("per")
                 if per is not None:

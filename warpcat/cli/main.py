@@ -113,6 +113,8 @@ def _apply(design, args):
             models = [pantograph(args.pantograph, p.contact_stiffness) for p in design.train]
             for m, p in zip(models, design.train):
                 m.offset = p.offset
+                if p.uplift_force == 0.0:  # a lowered pantograph stays lowered
+                    m.uplift_force = 0.0
             if design.pantographs is None:
                 design.pantograph = models[0]
             else:
@@ -223,7 +225,7 @@ def pantograph_entry(result, q: int) -> dict:
     stats = en.run_statistics(r, 0)
     checks = en.check_ranges(stats, float(r.speed_kmh[0]))
     return (
-        {"pantograph": q, "offset_m": float(result.design.train[q].offset)}
+        {"pantograph": q + 1, "offset_m": float(result.design.train[q].offset)}
         | {"static_contact_force_N": float(r.static_contact_force[0])}
         | statistics(stats)
         | {
@@ -280,18 +282,27 @@ def cmd_run(args) -> int:
 
 
 def write_trace(result, v: int, path: str) -> None:
-    """CSV of one variant's record: time, position, contact force raw/filtered, stages."""
+    """CSV of one variant's record: time, the first pantograph's position, its contact force
+    raw/filtered, every stage of the train, and each trailing pantograph's force raw/filtered."""
     n = result.nrec(v)
-    filt = en.lowpass(result.fc[v, :n], 1.0 / result.record_dt, result.design.run.filter_hz)
+    fs, cut = 1.0 / result.record_dt, result.design.run.filter_hz
+    filt = en.lowpass(result.fc[v, :n], fs, cut)
     x = result.sample_x(v)
     ns = result.panto.shape[2]
+    more = [result.pantograph(q).fc[v, :n] for q in range(1, result.npanto)]
+    more_filt = [en.lowpass(f, fs, cut) for f in more]
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["t_s", "x_m", "contact_force_N", "contact_force_filtered_N"] + [f"stage{k}_y_m" for k in range(ns)])
+        w.writerow(
+            ["t_s", "x_m", "contact_force_N", "contact_force_filtered_N"]
+            + [f"stage{k}_y_m" for k in range(ns)]
+            + [f"pantograph{q + 2}_{c}" for q in range(len(more)) for c in ("contact_force_N", "filtered_N")]
+        )
         for j in range(n):
             w.writerow(
                 [f"{(j + 0.5) * result.record_dt:.6f}", f"{x[j]:.4f}", f"{result.fc[v, j]:.4f}", f"{filt[j]:.4f}"]
                 + [f"{result.panto[v, j, k]:.6f}" for k in range(ns)]
+                + [f"{series[j]:.4f}" for pair in zip(more, more_filt) for series in pair]
             )
 
 
@@ -302,12 +313,16 @@ def cmd_design(args) -> int:
     design = load_design(args.design) if args.design else preset(args.name or "en50318-2002")
     comments = {}
     if not args.design:
+        from warpcat.design.presets import ASSUMED_BY
         from warpcat.studies.assumptions import design_comments
 
         name = args.name or "en50318-2002"
-        print(f"# warpcat design: preset {name}; values marked 'assumed' are documented in docs/model.md §3")
-        print("\n".join(design_comments()))
-        comments = dict(ASSUMED) if name == "en50318-2002" else {}
+        if name == "en50318-2002":
+            print(f"# warpcat design: preset {name}; values marked 'assumed' are documented in docs/model.md §3")
+            print("\n".join(design_comments()))
+        else:
+            print(f"# warpcat design: preset {name}; every value assumed, its source beside it (docs/line-55m.md)")
+        comments = dict(ASSUMED_BY.get(name, {}))
     if args.spans:
         shorthand = design.catenary.spans is None
         as_list(design.catenary)
@@ -759,7 +774,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("refcheck", help="the kernels against the float64 references on a preset (every pantograph)")
     p.add_argument("--preset", choices=sorted(PRESETS), default="line-55m-double")
-    p.add_argument("--steps", type=int, default=4000, help="Newmark steps of 0.25 ms (explicit: 4 times as many)")
+    p.add_argument(
+        "--steps", type=int, default=16000, help="steps of each integrator (Newmark 0.25 ms, explicit its stable step)"
+    )
     _results(p)
     p.set_defaults(func=cmd_refcheck)
 

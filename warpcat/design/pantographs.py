@@ -39,9 +39,9 @@ MODELS: dict[str, Model] = {
 """Head, then the frames; the uplift acts on the last stage."""
 
 
-def model(name: str) -> Model:
+def model(name: str, where: str = "pantograph") -> Model:
     if name not in MODELS:
-        raise DesignError("pantograph.model", name, f"unknown pantograph model; the library has {sorted(MODELS)}")
+        raise DesignError(f"{where}.model", name, f"unknown pantograph model; the library has {sorted(MODELS)}")
     return MODELS[name]
 
 
@@ -63,7 +63,7 @@ def expand(table: dict, where: str = "pantograph") -> dict:
     if "stages" in table:
         raise DesignError(f"{where}.stages", "...", "give either model or stages, not both")
     name = table["model"]
-    m = model(name)
+    m = model(name, where)
     out = {k: v for k, v in table.items() if k != "model"}
     out["stages"] = [{"mass": a, "stiffness": k, "damping": c} for a, k, c in m.stages]
     out.setdefault("uplift_force", m.uplift_force)

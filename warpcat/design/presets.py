@@ -141,7 +141,17 @@ def line_55m_double() -> Design:
 
 
 PRESETS = {"en50318-2002": en50318_2002, "line-55m": line_55m, "line-55m-double": line_55m_double}
-ASSUMED_BY = {"en50318-2002": ASSUMED, "line-55m": ASSUMED_55M, "line-55m-double": ASSUMED_55M}
+ASSUMED_DOUBLE = (
+    {k: v for k, v in ASSUMED_55M.items() if not k.startswith("pantograph.")}
+    | {
+        f"pantographs[{q}].{k.split('.', 1)[1]}": v
+        for q in range(2)
+        for k, v in ASSUMED_55M.items()
+        if k.startswith("pantograph.")
+    }
+    | {"pantographs[1].offset": "assumed: a double-traction spacing"}
+)
+ASSUMED_BY = {"en50318-2002": ASSUMED, "line-55m": ASSUMED_55M, "line-55m-double": ASSUMED_DOUBLE}
 """Each preset's assumed values (dotted path -> reason)."""
 
 

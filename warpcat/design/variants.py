@@ -37,7 +37,7 @@ MATRIX_KEYS = ("cw_tension", "mw_tension", "cw_density", "mw_density", "dropper_
 """Parameters that change the matrices (with the design's damping and the batch's dt)."""
 STEP1_KEYS = MATRIX_KEYS + ("dropper_offset",)
 """Parameters that change step 1 (gravity and tension)."""
-STEP2_KEYS = STEP1_KEYS + ("stage_stiffness", "uplift_force", "contact_stiffness")
+STEP2_KEYS = STEP1_KEYS + ("stage_stiffness", "uplift_force", "contact_stiffness", "irregularity")
 """Parameters that change step 2 (the pantograph pressed on)."""
 
 

@@ -65,6 +65,11 @@ EXTRA: dict[str, dict[str, tuple[str, str, str]]] = {
     "campaign": {
         "campaign, variant, grid_point, sample, chunk": ("", "", "where the row is in its campaign"),
         "<input path>": ("", "", "each varied input's value, by its dotted path"),
+        "pantograph_Q_<statistic>": (
+            "number",
+            "",
+            "a train's trailing pantograph Q (2, 3, ...): its static_contact_force_N and statistics (NaN where none)",
+        ),
     },
 }
 """Fields that only some outputs have."""
@@ -82,7 +87,7 @@ def statistics(stats: dict | None) -> dict:
     if stats is None:
         return dict.fromkeys(STATISTICS)
     fm = stats["mean_N"]
-    return {k: stats[k] for k in STATISTICS[:-1]} | {"sigma_over_fm": stats["std_N"] / fm if fm else float("nan")}
+    return {k: stats[k] for k in STATISTICS[:-1]} | {"sigma_over_fm": stats["std_N"] / fm if fm else None}
 
 
 def row(result, v: int, stats: dict | None = None) -> dict:

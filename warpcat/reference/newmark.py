@@ -152,7 +152,7 @@ def reference_run(
     fsum, n_an, n_loss = np.zeros(npanto), np.zeros(npanto, int), np.zeros(npanto, int)
     worst_iter, status, bad_step = 0, 0, -1
     slack = ~laws.dropper_is_taut(e0 + B @ u)
-    touching = np.ones(npanto, bool)
+    touching = vd.k_c > 0.0
     t_loop = time.perf_counter()
     for step in range(nsteps):
         xp = x0 + speed * (step + 1) * dt
@@ -164,7 +164,7 @@ def reference_run(
         for it in range(1, run.max_iterations + 1):  # noqa: B007  (read after the loop)
             w, z = step_solution(b, bp, nrow, ycw0, slack, touching)
             new_slack = ~laws.dropper_is_taut(e0 + B @ w)
-            new_touching = z[heads] - (ycw0 + nrow @ w) > 0.0
+            new_touching = (z[heads] - (ycw0 + nrow @ w) > 0.0) & (vd.k_c > 0.0)  # a lowered one never touches
             if np.array_equal(new_slack, slack) and np.array_equal(new_touching, touching):
                 break
             slack, touching = new_slack, new_touching

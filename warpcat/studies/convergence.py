@@ -411,3 +411,10 @@ def render_gap(data: dict) -> str:
         + " On the common meshes both integrators use their default steps.",
     ]
     return "\n".join(lines)
+
+
+SECOND_LINE = "line-55m"
+"""The second reference line's study (`warpcat convergence --preset line-55m`, results file
+convergence-line-55m, docs/line-55m.md)."""
+for _block, _render in (("mesh", render_mesh), ("dt", render_dt), ("uncertainty", render_uncertainty)):
+    renders(f"{SECOND_LINE}-convergence-{_block}", f"convergence-{SECOND_LINE}")(_render)

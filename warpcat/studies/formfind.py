@@ -63,7 +63,7 @@ def formfind_study(
 
     def at(presag):
         d = copy.deepcopy(design)
-        d.catenary.presag = presag
+        d.catenary.set_presag(presag)
         d.catenary.droppers.unstressed_lengths = None
         return d
 

@@ -1,6 +1,7 @@
 """The Warp kernels against the float64 references on a preset (`warpcat refcheck`): the same
 model, mesh, step and start, each pantograph's contact-force record compared over the first
-`steps` steps, Newmark and explicit. Results file refcheck-PRESET.json, docs block of the same
+`steps` steps of each integrator (Newmark at 0.25 ms, explicit at its stable step). Results
+file refcheck-PRESET.json, docs block of the same
 name."""
 
 from __future__ import annotations
@@ -20,14 +21,14 @@ PRESETS = ("line-55m-double",)
 """Presets whose check the docs show."""
 
 
-def check(name: str, steps: int = 4000, elements: int = 15, speed_kmh: float = 300.0, log=print) -> dict:
+def check(name: str, steps: int = 16000, elements: int = 15, speed_kmh: float = 300.0, log=print) -> dict:
     """Largest difference of each pantograph's contact-force record, relative to its largest
     value, kernel against reference, for both integrators."""
     design = preset(name).validate()
     rows = []
     for integrator in ("newmark", "explicit"):
         dt = 2.5e-4 if integrator == "newmark" else None
-        n_steps = steps if integrator == "newmark" else 4 * steps
+        n_steps = steps
         t0 = time.perf_counter()
         w = run_batch(
             design, {"speed_kmh": [speed_kmh]}, integrator=integrator, elements=elements, dt=dt, max_steps=n_steps
@@ -39,6 +40,9 @@ def check(name: str, steps: int = 4000, elements: int = 15, speed_kmh: float = 3
         n = r.nrec(0)
         for q in range(w.npanto):
             a, b = w.pantograph(q).fc[0, :n], r.pantograph(q).fc[0, :n]
+            diff = np.abs(a - b) / np.max(np.abs(b))
+            first = max(1, int(round(1.0 / w.record_dt)))
+            loss = np.flatnonzero(b <= 0.0)
             rows.append(
                 {
                     "integrator": integrator,
@@ -47,7 +51,9 @@ def check(name: str, steps: int = 4000, elements: int = 15, speed_kmh: float = 3
                     "dt_s": float(w.dt),
                     "seconds_simulated": float(n_steps * w.dt),
                     "max_force_N": float(np.max(np.abs(b))),
-                    "relative_difference": float(np.max(np.abs(a - b)) / np.max(np.abs(b))),
+                    "relative_difference": float(np.max(diff)),
+                    "relative_difference_1s": float(np.max(diff[:first])),
+                    "first_contact_loss_s": None if len(loss) == 0 else float((loss[0] + 0.5) * w.record_dt),
                     "ok": bool(w.ok(0) and r.ok(0)),
                 }
             )
@@ -59,7 +65,9 @@ def render(data: dict) -> str:
     lines = [
         f"`{data['preset']}` at {data['speed_kmh']:g} km/h, {data['elements']} elements between droppers, the "
         "kernels against the float64 references (`warpcat/reference/`) from the same static state: the largest "
-        "difference of each pantograph's contact-force record relative to its largest value.",
+        "difference of each pantograph's contact-force record relative to its largest value, over its first "
+        "second and over the whole record. Once a pantograph loses contact, each loss and return amplifies the "
+        "round-off by which the two differ, so the difference grows with the number of contact losses.",
         "",
     ]
     rows = [
@@ -68,11 +76,14 @@ def render(data: dict) -> str:
             str(r["pantograph"]),
             f"{r['steps']} × {r['dt_s'] * 1e3:.4g} ms ({r['seconds_simulated']:.2f} s)",
             f"{r['max_force_N']:.1f}",
+            "–" if r.get("first_contact_loss_s") is None else f"{r['first_contact_loss_s']:.2f} s",
+            f"{r['relative_difference_1s']:.1e}",
             f"{r['relative_difference']:.1e}",
         ]
         for r in data["rows"]
     ]
-    lines.append(markdown_table(["integrator", "pantograph", "steps", "largest force [N]", "difference"], rows))
+    head = ["integrator", "pantograph", "steps", "largest force [N]", "first contact loss", "difference, 1 s", "whole"]
+    lines.append(markdown_table(head, rows))
     return "\n".join(lines)
 
 

@@ -179,6 +179,10 @@ def cases(elements: int) -> list[Case]:
 
 def sensitivity_study(design: Design, elements: int | None = None, progress: bool = True) -> dict:
     """Run every case at both speeds; returns the results-file content."""
+    if design.pantographs is not None:
+        raise DesignError(
+            "pantographs", "<a train>", "the sensitivity study is of one pantograph: give a design with [pantograph]"
+        )
     n = elements if elements is not None else DEFAULT_ELEMENTS["newmark"]
     design = copy.deepcopy(design)
     design.run.integrator = "newmark"
