@@ -276,6 +276,12 @@ def cmd_run(args) -> int:
 
         plot(result, 0, args.plot, f"{source}, {speed:g} km/h, {result.integrator}")
         print(f"wrote {args.plot}", file=sys.stderr)
+        for q in range(1, result.npanto):  # a train: each trailing pantograph's beside it
+            stem = Path(args.plot)
+            path = stem.with_name(f"{stem.stem}-pantograph{q + 1}{stem.suffix}")
+            title = f"{source}, {speed:g} km/h, {result.integrator}, pantograph {q + 1}"
+            plot(result.pantograph(q), 0, path, title)
+            print(f"wrote {path}", file=sys.stderr)
     _close_recording(rec, result)
     outside = checks is not None and not all(c.passed for c in checks)
     return 1 if (args.strict and (flagged or outside)) else 0
