@@ -274,3 +274,27 @@ def test_ctrl_c_stops_the_campaign_keeping_the_finished_chunks(tmp_path, referen
     s = sw.sweep(path, out, progress=False)
     assert s.complete and s.skipped >= 1
     assert table(out).equals(table(reference))
+
+
+def test_each_row_keeps_its_spectrum_and_the_report_plots_it(reference, capsys):
+    """The first pantograph's force PSD and its frequencies, lists in every row, are the run's
+    spectrum of that variant (the same batch run again); the report draws the median spectrum of
+    each speed."""
+    from warpcat.dynamics.batch import run_batch
+    from warpcat.post.spectrum import run_spectrum
+
+    t = pq.read_table(reference / sw.TABLE).to_pylist()
+    camp = cp.load(reference.parent / "c.toml")
+    table = camp.table()
+    chunk = camp.chunks(table)[0]
+    job = camp.job(chunk, table)
+    r = run_batch(job.design, job.overrides, masts="analysis")
+    for k, v in enumerate(chunk.variants):
+        row = t[int(v)]
+        s = run_spectrum(r, k)
+        assert row["spectrum_hz"] == s["frequency_hz"] and row["spectrum_psd_N2_per_hz"] == s["psd_N2_per_hz"]
+        assert row["std_N"] ** 2 == pytest.approx(s["variance_N2"], rel=1e-12)
+    assert main(["report", str(reference)]) == 0
+    capsys.readouterr()
+    assert (reference / "plots" / "spectrum.png").stat().st_size > 1000
+    assert "![spectrum](plots/spectrum.png)" in (reference / "report.md").read_text()

@@ -46,7 +46,11 @@ def _columns(table) -> dict[str, np.ndarray]:
     for name in table.column_names:
         col = table.column(name).to_pylist()
         if col and isinstance(next((c for c in col if c is not None), None), list):
-            out[name] = np.array([c if c is not None else [] for c in col], dtype=float)
+            width = max(len(c) for c in col if c is not None)
+            out[name] = np.full((len(col), width), math.nan)  # a null list: a row of NaN
+            for i, c in enumerate(col):
+                if c is not None:
+                    out[name][i, : len(c)] = c
         elif name in FIXED and name not in ("campaign", "status", "message", "integrator", "en50318_pass"):
             out[name] = np.array([math.nan if c is None else c for c in col], dtype=float)
         else:
@@ -486,6 +490,24 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
         fig.colorbar(im, ax=ax, label=LABELS[key])
         ax.set_title(f"{name}: {LABELS[key]}\n* criterion failed; blank: not run yet", fontsize=9)
         save(fig, f"map_{key}.png")
+    spectra = _spectra(cols, manifest)
+    if spectra is not None:
+        axis, curves = spectra
+        from warpcat.post.spectrum import GRID_HZ
+
+        fig, ax = plt.subplots(figsize=(9, 4))
+        for value, psd in curves:
+            ax.semilogy(GRID_HZ, np.maximum(psd, 1e-6), label=f"{value:g}" if axis else None)
+        ax.set_xlabel("frequency [Hz]")
+        ax.set_ylabel("PSD [N²/Hz]")
+        ax.set_title(
+            f"{name}: contact-force spectrum over the analysis section, median over the variants"
+            + (f" of each {axis}" if axis else ""),
+            fontsize=9,
+        )
+        if axis:
+            ax.legend(title=axis, fontsize=7, ncol=2)
+        save(fig, "spectrum.png")
     grid = manifest.get("grid", [])
     if len(grid) == 1 and ns and cols[grid[0]["path"]].dtype != object:
         g, xv = grid[0], cols[grid[0]["path"]]
@@ -503,6 +525,39 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
         axs[0].legend()
         save(fig, "axis.png")
     return written
+
+
+from warpcat.post.spectrum import GRID_HZ  # noqa: E402  (beside its one user)
+
+
+def _spectra(cols: dict, manifest: dict, most: int = 6):
+    """(axis, [(value, median PSD at GRID_HZ)]) for the report's spectrum plot: the median over
+    the variants at each of up to `most` values of the numeric grid axis with the most values
+    (None as axis: one median over all); None without spectra in the table."""
+    from warpcat.post.spectrum import on_grid
+
+    hz, raw = cols.get("spectrum_hz"), cols.get("spectrum_psd_N2_per_hz")
+    if hz is None or raw is None or raw.ndim != 2:
+        return None
+    ok = np.isfinite(raw[:, 0])
+    if not ok.any():
+        return None
+    psd = np.full((len(raw), len(GRID_HZ)), math.nan)
+    for k in np.flatnonzero(ok):
+        keep = np.isfinite(raw[k])  # shorter records padded with NaN
+        psd[k] = on_grid(hz[k][keep], raw[k][keep])
+    grid = [g for g in manifest.get("grid", []) if cols[g["path"]].dtype != object]
+    if not grid:
+        return None, [(None, np.median(np.stack([psd[k] for k in np.flatnonzero(ok)]), axis=0))]
+    g = max(grid, key=lambda g: len(g["values"]))
+    values = g["values"]
+    pick = [values[i] for i in np.unique(np.linspace(0, len(values) - 1, min(most, len(values))).round().astype(int))]
+    curves = []
+    for value in pick:
+        m = ok & (cols[g["path"]] == value)
+        if m.any():
+            curves.append((value, np.median(np.stack([psd[k] for k in np.flatnonzero(m)]), axis=0)))
+    return g["path"], curves
 
 
 def _render_block(data: dict) -> str:

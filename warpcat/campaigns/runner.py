@@ -101,7 +101,22 @@ def _run(job: cp.Job, progress=None) -> dict:
     r = run_batch(
         job.design, job.overrides, device=job.device, threads=job.threads, progress=progress or False, masts="analysis"
     )  # the statistics need no other masts
-    return _rows(job, [row(r, k) | train_row(r, k) for k in range(len(job.variants))])
+    return _rows(job, [row(r, k) | train_row(r, k) | _spectrum(r, k) for k in range(len(job.variants))])
+
+
+SPECTRUM = ("spectrum_hz", "spectrum_psd_N2_per_hz")
+"""Campaign columns: the (first) pantograph's force PSD over the analysis section and its
+frequencies (warpcat.post.spectrum.run_spectrum; the frequencies depend on the record's length)."""
+
+
+def _spectrum(r, k: int) -> dict:
+    from warpcat.post.spectrum import run_spectrum
+
+    a1 = r.design.run.analysis_range(r.design.catenary)[1]
+    if not r.ran(k) or r.nrec(k) == 0 or r.sample_x(k)[-1] < a1:
+        return dict.fromkeys(SPECTRUM)
+    s = run_spectrum(r, k)
+    return {SPECTRUM[0]: s["frequency_hz"], SPECTRUM[1]: s["psd_N2_per_hz"]}
 
 
 def _failed_row(message: str) -> dict:
@@ -132,6 +147,8 @@ def _rows(job: cp.Job, rows: list[dict]) -> dict:
         cols[key] = [float("nan") if x is None else x for x in cols[key]]
     for key in _train_keys(job):  # each trailing pantograph's statistics
         cols[key] = [r.get(key, float("nan")) for r in rows]
+    for key in SPECTRUM:
+        cols[key] = [r.get(key) for r in rows]
     return cols
 
 
@@ -157,6 +174,7 @@ def schema(camp: cp.Campaign):
     for key, (t, _, _) in ROW_FIELDS.items():
         fields.append((key, getattr(pa, ARROW[t.split("|")[0]])()))
     fields += [(key, pa.float64()) for key in train_columns(camp.design)]
+    fields += [(key, pa.list_(pa.float64())) for key in SPECTRUM]
     return pa.schema(fields, metadata={"campaign": camp.name, "digest": camp.digest()})
 
 
@@ -173,6 +191,9 @@ def _current(t):
     for key, (tp, _, _) in ROW_FIELDS.items():
         if key not in t.column_names:
             t = t.append_column(key, pa.nulls(t.num_rows, getattr(pa, ARROW[tp.split("|")[0]])()))
+    for key in SPECTRUM:
+        if key not in t.column_names:
+            t = t.append_column(key, pa.nulls(t.num_rows, pa.list_(pa.float64())))
     return t
 
 

@@ -39,6 +39,15 @@ def passing_frequencies(speed_kmh: float, catenary, section: tuple[float, float]
     return v / span, v * droppers / span
 
 
+GRID_HZ = np.arange(0.0, 25.0 + 1e-9, 0.25)
+"""The frequencies [Hz] a campaign report draws its spectra at (on_grid): to the filter's 20 Hz and past it."""
+
+
+def on_grid(frequency_hz, psd) -> np.ndarray:
+    """A PSD [N^2/Hz] at its frequencies interpolated (linearly) at GRID_HZ, for a plot."""
+    return np.interp(GRID_HZ, frequency_hz, psd)
+
+
 def run_spectrum(result, v: int) -> dict:
     """The spectrum of variant v of a BatchResult: the filtered force over the analysis
     section (as the EN 50318 statistics take it), its PSD, the passing frequencies, and the
