@@ -45,7 +45,7 @@ from warpcat.errors import DesignError
 TOP_KEYS = ("campaign", "run", "set", "grid", "vary")
 CAMPAIGN_KEYS = ("name", "description", "design", "samples", "sampling", "seed", "chunk", "nominal")
 GRID_KEYS = ("path", "values", "start", "stop", "step", "num", "apply")
-VARY_KEYS = ("path", "distribution", "per", "apply")
+VARY_KEYS = ("path", "distribution", "per", "apply", "group")
 APPLY = ("value", "add", "relative")
 MAX_VARIANTS = 10_000_000
 MAX_CHUNK = 100_000
@@ -84,6 +84,9 @@ class Input:
     """Monte Carlo: the frozen scipy.stats distribution."""
     per: str | None = None
     """Monte Carlo: 'dropper' for one draw per dropper of the line."""
+    group: str | None = None
+    """Saltelli sampling, a per-dropper input: its droppers as one group ('all'), a group a span
+    ('span') or a group a dropper position ('position') (warpcat.campaigns.sobol)."""
 
     @property
     def kernel(self) -> str | None:
@@ -133,7 +136,16 @@ class Campaign:
 
     @property
     def samples_per_point(self) -> int:
+        if self.sampling == "saltelli":  # A, B and one AB matrix a group
+            return self.samples * (len(self.sobol_groups) + 2)
         return self.samples + (1 if self.nominal else 0)
+
+    @property
+    def sobol_groups(self) -> list:
+        """The groups of the Saltelli plan (warpcat.campaigns.sobol.groups)."""
+        from warpcat.campaigns.sobol import groups
+
+        return groups(self.vary, self.design.catenary.layout().dropper_span)
 
     @property
     def grid_points(self) -> int:
@@ -167,7 +179,12 @@ class Campaign:
             out[g.path] = col[(out["grid_point"] // stride) % len(g.values)]
         if self.vary:
             dims = [self.ndropper if v.per == "dropper" else 1 for v in self.vary]
-            us = uniforms(self.sampling, self.seed, self.samples, dims)
+            if self.sampling == "saltelli":
+                from warpcat.campaigns.sobol import plan
+
+                us = plan(self.seed, self.samples, dims, self.sobol_groups)
+            else:
+                us = uniforms(self.sampling, self.seed, self.samples, dims)
             for v, u in zip(self.vary, us):
                 x = np.asarray(v.resolve(v.dist.ppf(u)), dtype=np.int64 if v.path == fl.IRREGULARITY_SEED else float)
                 if self.nominal:  # sample 0: the base value
@@ -556,6 +573,17 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
                     if per != "dropper" or path != fl.LENGTH_ERROR:
                         raise DesignError(f"{where}.per", per, f'only per = "dropper" is allowed, on {fl.LENGTH_ERROR}')
                 inp.per = per
+                grouping = entry.get("group")
+                if grouping is not None:
+                    from warpcat.campaigns.sobol import GROUPINGS
+
+                    if per != "dropper" or grouping not in GROUPINGS:
+                        raise DesignError(
+                            f"{where}.group", grouping, f'must be one of {GROUPINGS}, on a per = "dropper" input'
+                        )
+                    if head.get("sampling") != "saltelli":
+                        raise DesignError(f"{where}.group", grouping, 'groups are for sampling = "saltelli"')
+                inp.group = grouping
                 vary.append(inp)
     if any(v.per == "dropper" for v in vary):
         _check_dropper_count(design, grid)
@@ -570,7 +598,7 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
         if "seed" not in head:
             raise DesignError("campaign.seed", None, "is required with [[vary]] inputs (the draws are keyed by it)")
         seed = _int("campaign.seed", head["seed"], 0, 2**63 - 1)
-        if sampling == "sobol" and samples & (samples - 1):
+        if sampling in ("sobol", "saltelli") and samples & (samples - 1):
             raise DesignError(
                 "campaign.samples",
                 samples,
@@ -586,6 +614,10 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
         raise DesignError("campaign.nominal", nominal_flag, "must be true or false")
     if nominal_flag and not vary:
         raise DesignError("campaign.nominal", nominal_flag, "needs [[vary]] inputs: it adds their unperturbed sample")
+    if nominal_flag and sampling == "saltelli":
+        raise DesignError("campaign.nominal", nominal_flag, "a Saltelli plan has no nominal sample: leave it out")
+    if sampling == "saltelli" and not vary:
+        raise DesignError("campaign.sampling", sampling, "needs [[vary]] inputs: their Sobol indices are what it gives")
     chunk = _int("campaign.chunk", head.get("chunk", 64), 1, MAX_CHUNK)
 
     spec = copy.deepcopy(data)

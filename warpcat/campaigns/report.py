@@ -218,7 +218,41 @@ def summarize(out: str | Path) -> tuple[dict, dict | None, dict]:
         [int(v), s, str(msg or "")] for v, s, msg in zip(cols["variant"], status, cols["message"]) if s != "ok"
     ]
     data["train"] = _train(cols, manifest)
+    data["sobol"] = _sobol(cols, manifest)
     return data, cols, manifest
+
+
+SOBOL_OUTPUTS = ("std_N", "sigma_over_fm", "stat_min_N", "min_N", "uplift_mm")
+"""The statistics whose Sobol indices a Saltelli campaign's report gives."""
+SOBOL_POINTS = 4
+"""Grid points whose indices the report gives (the first ones)."""
+
+
+def _sobol(cols: dict, manifest: dict) -> dict | None:
+    """First-order and total indices of each group at each of the first SOBOL_POINTS grid
+    points (warpcat.campaigns.sobol); None unless the campaign is a finished Saltelli plan."""
+    from warpcat.campaigns.sobol import indices
+
+    spec = manifest.get("sobol")
+    if not spec:
+        return None
+    n, names = spec["samples"], spec["groups"]
+    per_point = n * (len(names) + 2)
+    points = []
+    for gp in sorted(set(cols["grid_point"].astype(int).tolist()))[:SOBOL_POINTS]:
+        m = cols["grid_point"] == gp
+        if int(m.sum()) != per_point:
+            continue  # not finished
+        order = np.argsort(cols["sample"][m])
+        values = {g["path"]: cols[g["path"]][m][0] for g in manifest.get("grid", [])}
+        points.append(
+            {
+                "grid_point": gp,
+                "values": {k: (v.item() if hasattr(v, "item") else v) for k, v in values.items()},
+                "indices": {key: indices(cols[key][m][order], n, len(names), seed=gp) for key in SOBOL_OUTPUTS},
+            }
+        )
+    return {"samples": n, "groups": names, "runs_per_point": per_point, "points": points}
 
 
 TRAIN_KEYS = ("mean_N", "std_N", "min_N", "max_N", "contact_loss_pct")
@@ -317,6 +351,30 @@ def render(data: dict, top: int = 12) -> str:
                 markdown_table(["input", "rho", "p"], [[a, f"{r:+.3f}", f"{p:.2g}"] for a, r, p in ranked[:top]]),
                 "",
             ]
+    sob = data.get("sobol")
+    if sob:
+        md.append(
+            f"**Sobol indices** ({sob['samples']} base samples, {sob['runs_per_point']} runs a grid point; first "
+            "order S and total ST with 95 % bootstrap intervals; S is the share of the variance an input explains "
+            "alone, ST with all its interactions)\n"
+        )
+        for p in sob["points"]:
+            where = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in p["values"].items())
+            for key, ix in p["indices"].items():
+                if ix is None:
+                    md.append(f"{LABELS[key]}{' at ' + where if where else ''}: a variant has no statistics\n")
+                    continue
+                rows = [
+                    [name, f"{s:.3f}", f"[{a:.3f}, {b:.3f}]", f"{t:.3f}", f"[{c:.3f}, {d:.3f}]"]
+                    for name, s, (a, b), t, (c, d) in zip(
+                        sob["groups"], ix["first"], ix["first_ci"], ix["total"], ix["total_ci"]
+                    )
+                ]
+                md += [
+                    f"{LABELS[key]}{' at ' + where if where else ''}:\n",
+                    markdown_table(["input", "S", "95 %", "ST", "95 %"], rows),
+                    "",
+                ]
     t = data.get("train")
     if t:
         head = [f"`{p}`" for p in t["inputs"]]
@@ -490,6 +548,22 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
         fig.colorbar(im, ax=ax, label=LABELS[key])
         ax.set_title(f"{name}: {LABELS[key]}\n* criterion failed; blank: not run yet", fontsize=9)
         save(fig, f"map_{key}.png")
+    sob = data.get("sobol")
+    if sob and sob["points"] and sob["points"][0]["indices"].get("sigma_over_fm"):
+        ix = sob["points"][0]["indices"]["sigma_over_fm"]
+        k = np.arange(len(sob["groups"]))
+        fig, ax = plt.subplots(figsize=(9, 0.45 * len(k) + 1.6))
+        for shift, what, color in ((-0.2, "first", "#2471a3"), (0.2, "total", "#c0392b")):
+            v = np.array(ix[what])
+            ci = np.array(ix[f"{what}_ci"])
+            ax.barh(k + shift, v, height=0.38, color=color, label="first order S" if what == "first" else "total ST")
+            ax.errorbar(v, k + shift, xerr=[v - ci[:, 0], ci[:, 1] - v], fmt="none", ecolor="k", lw=0.8)
+        ax.set_yticks(k, sob["groups"], fontsize=7)
+        ax.axvline(0, color="k", lw=0.8)
+        ax.set_xlabel(f"Sobol index of {LABELS['sigma_over_fm']} (95 % bootstrap intervals)")
+        ax.legend(fontsize=8)
+        ax.set_title(f"{name}: variance of sigma / Fm by input", fontsize=10)
+        save(fig, "sobol_sigma_over_fm.png")
     spectra = _spectra(cols, manifest)
     if spectra is not None:
         axis, curves = spectra

@@ -234,7 +234,11 @@ def manifest_for(camp: cp.Campaign, chunks: list[cp.Chunk], source: str) -> dict
         "spec": camp.spec,
         "design_toml": design_to_toml(camp.design),
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
-    }
+    } | (
+        {"sobol": {"samples": camp.samples, "groups": [g.name for g in camp.sobol_groups]}}
+        if camp.sampling == "saltelli"
+        else {}
+    )
 
 
 def _holds(out: Path, camp: cp.Campaign) -> bool:

@@ -31,7 +31,8 @@ DISTRIBUTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...], str]] = {
     "seed": ((), (), "no parameters: an integer seed 0 .. 2^31 - 2 per sample (catenary.irregularity.seed)"),
 }
 """Distribution name -> (required parameters, optional parameters, what is allowed)."""
-SAMPLINGS = ("random", "lhs", "sobol")
+SAMPLINGS = ("random", "lhs", "sobol", "saltelli")
+"""saltelli: the plan of Sobol indices (warpcat.campaigns.sobol), its own path in files.table."""
 
 
 def _number(where: str, value) -> float:
