@@ -130,3 +130,78 @@ def test_a_saltelli_campaign_reports_the_indices_of_its_groups(tmp_path, capsys)
     bad.write_text(SALTELLI.replace('group = "span"', 'group = "mast"'))
     assert main(["sweep", str(bad), "--plan"]) == 2
     assert "group = 'mast'" in capsys.readouterr().err
+
+
+TWO = """
+[campaign]
+name = "two"
+design = "en50318-2002"
+samples = 128
+sampling = "saltelli"
+seed = 9
+chunk = 1024
+
+[run]
+elements_between_droppers = 2
+dt = 5e-4
+start_position = 30.0
+end_position = 150.0
+analysis_start = 60.0
+analysis_end = 120.0
+
+[set]
+"catenary.n_spans" = 3
+
+[[vary]]
+path = "catenary.contact_wire.tension"
+distribution = "uniform"
+low = 18000.0
+high = 22000.0
+
+[[vary]]
+path = "run.speed_kmh"
+distribution = "uniform"
+low = 200.0
+high = 240.0
+"""
+
+
+def test_saltelli_on_a_catenary_agrees_with_a_brute_force_estimate(tmp_path):
+    """Two inputs, tension and speed, on a small line: the campaign's indices of sigma against
+    Gauss-Legendre quadrature of the same model on a 12 x 12 grid (V = Var y, V_i = Var E[y|x_i];
+    S_i = V_i / V, ST_1 = 1 - V_2 / V), within the bootstrap interval widened by 0.05."""
+    from warpcat.campaigns import runner as sw
+    from warpcat.campaigns.report import summarize
+    from warpcat.design.presets import preset
+    from warpcat.dynamics.batch import run_batch
+    from warpcat.post import en50318 as en
+
+    f = tmp_path / "two.toml"
+    f.write_text(TWO)
+    sw.sweep(f, tmp_path / "out", progress=False)
+    data, _, _ = summarize(tmp_path / "out")
+    ix = data["sobol"]["points"][0]["indices"]["std_N"]
+
+    d = preset("en50318-2002")
+    d.catenary.n_spans = 3
+    r = d.run
+    r.start_position, r.end_position, r.analysis_start, r.analysis_end = 30.0, 150.0, 60.0, 120.0
+    nodes, w = np.polynomial.legendre.leggauss(12)
+    w = w / 2  # weights of the uniform distribution on [-1, 1]
+    tension = 20000.0 + 2000.0 * nodes
+    speed = 220.0 + 20.0 * nodes
+    T, V = np.meshgrid(tension, speed, indexing="ij")
+    res = run_batch(d, {"cw_tension": T.ravel(), "speed_kmh": V.ravel()}, elements=2, dt=5e-4)
+    y = np.array([en.run_statistics(res, k)["std_N"] for k in range(res.nvariant)]).reshape(12, 12)
+    mean = w @ y @ w
+    var = w @ (y**2) @ w - mean**2
+    v_tension = w @ (y @ w) ** 2 - mean**2
+    v_speed = w @ (w @ y) ** 2 - mean**2
+    brute_first = (v_tension / var, v_speed / var)
+    brute_total = (1 - v_speed / var, 1 - v_tension / var)
+    for k in range(2):
+        lo, hi = ix["first_ci"][k]
+        assert lo - 0.05 <= brute_first[k] <= hi + 0.05, (k, brute_first[k], ix["first_ci"][k])
+        lo, hi = ix["total_ci"][k]
+        assert lo - 0.05 <= brute_total[k] <= hi + 0.05, (k, brute_total[k], ix["total_ci"][k])
+    assert max(brute_total) > 0.3  # not a trivial case: an input that matters
