@@ -643,7 +643,7 @@ def _render_block(data: dict) -> str:
 
 TRAIN_LABELS = {"mean_N": "Fm", "std_N": "σ", "min_N": "min", "max_N": "max", "contact_loss_pct": "loss %"}
 
-SHIPPED = ("speed_tension", "dropper_tolerance_mc", "line_55m_train")
+SHIPPED = ("speed_tension", "dropper_tolerance_mc", "line_55m_train", "sobol_tolerances")
 """The campaigns of sweeps/ whose figures docs/campaigns.md shows (results/campaign-NAME.json, block
 campaign-NAME)."""
 for _name in SHIPPED:
