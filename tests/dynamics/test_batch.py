@@ -113,3 +113,41 @@ def test_recording_the_analysis_masts_only_keeps_their_traces_and_the_uplift():
     assert some.device_bytes < every.device_bytes
     with pytest.raises(DesignError, match="masts"):
         run_batch(design, ov, max_steps=2, masts="some")
+
+
+@pytest.mark.parametrize("integrator", ["newmark", "explicit"])
+def test_a_train_variant_alone_in_group_packs_and_in_mixed_packs_gives_the_same_result(integrator):
+    """The new per-variant fields, each pantograph's uplift and contact stiffness and the
+    contact-wire irregularity, hold batch invariance: a variant alone equals the same variant
+    in a batch, in packs of one group and (Newmark, tensions drawn) in mixed packs."""
+    import copy
+
+    from warpcat.design.irregularity import Irregularity, components
+
+    d = copy.deepcopy(preset("en50318-2002"))
+    second = copy.deepcopy(d.pantograph)
+    second.offset = 40.0
+    d.pantographs, d.pantograph = [d.pantograph, second], None
+    d.catenary.irregularity = Irregularity(rms=0.003)
+    d.validate()
+    rng = np.random.default_rng(8)
+    nv = 16
+    ov = {
+        "speed_kmh": rng.uniform(220.0, 280.0, nv),
+        "uplift_force": rng.uniform(100.0, 140.0, (nv, 2)),
+        "contact_stiffness": rng.uniform(4e4, 6e4, (nv, 2)),
+        "irregularity": np.stack([components(Irregularity(rms=0.003, seed=int(s))) for s in range(nv)]),
+    }
+    if integrator == "newmark":
+        ov["cw_tension"] = 20000.0 * (1 + rng.uniform(-0.02, 0.02, nv))  # every variant its own group
+    steps, kw = 1500, {"integrator": integrator, "elements": 6}
+    batch = run_batch(d, ov, max_steps=steps, **kw)
+    assert all(batch.ran(v) for v in range(nv))
+    assert batch.packing == ("mixed" if integrator == "newmark" else "group")
+    for v in (0, 7, 15):
+        alone = run_batch(d, {k: a[v : v + 1] for k, a in ov.items()}, max_steps=steps, **kw)
+        n = alone.nrec(0)
+        for q in range(2):
+            assert np.array_equal(alone.pantograph(q).fc[0, :n], batch.pantograph(q).fc[v, :n])
+        assert np.array_equal(alone.panto[0, :n], batch.panto[v, :n])
+        assert np.array_equal(alone.mast[0, :n], batch.mast[v, :n])
