@@ -86,13 +86,15 @@ MIXED_ALL = 2
 
 
 @functools.cache
-def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
+def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs: int = 1):
     """The Newmark kernel and its pack-state struct for packs of `lanes` variants; `damped`:
     with the stiffness-proportional damping term (beta > 0) in the right-hand side; `mixed`
     (MIXED_FACTOR, MIXED_ALL): the lanes of a pack may belong to different matrix groups, so
     the passes read each lane's own factor (and mass rows) from the pack's interleaved copies
     (Pack.band, Pack.mass) instead of the group's shared ones (the same arithmetic per lane;
-    undamped only)."""
+    undamped only). `pantographs`: the train's size, a constant of the kernel, so that the
+    local solve's loops over the contacts compile to straight code (with the count read at run
+    time, one pantograph ran 18 % slower than this)."""
     vec = wp.types.vector(length=lanes, dtype=f64)
     if mixed and damped:
         raise ValueError("mixed packs are built for undamped (beta = 0) designs only")
@@ -134,9 +136,10 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
         """Work: each pantograph's contact window, forward then final values, 2 nz entries a
         pantograph, shape (nslot, npanto 2 nz)."""
         pc: wp.array2d(dtype=f64)
-        """Work, 6 a pantograph: n^T z (its own), the CW there with no contact and dropper
+        """Work, 7 a pantograph: n^T z (its own), the CW there with no contact and dropper
         corrections, the head with no contact force, the head per unit contact force, the
-        contact force, the window's first dof; shape (nslot, 6 npanto)."""
+        contact force, the window's first dof, the wire's irregularity r(x) there; shape
+        (nslot, 7 npanto)."""
         gq: wp.array2d(dtype=f64)
         """Work: n_q^T z_r, the CW under pantograph q per unit contact force of r (0 where
         their windows do not meet), at q npanto + r, shape (nslot, npanto^2)."""
@@ -307,7 +310,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
         the module docstring); applies the corrections to (u, v, a) and the pantograph updates.
         Returns the sweeps (negative when not converged)."""
         grp = ps.lane_group[v]
-        npanto = m.panto_offset.shape[0]
+        npanto = wp.static(pantographs)
         nd = m.dropper_node.shape[0]
         ndof = 4 * m.x.shape[0]
         W = f.window[grp]
@@ -335,17 +338,19 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
             zo = q * zs
             rb = contact_window(m, f, ps, grp, v, e, n, zo)
             i0 = 4 * e
-            ps.pc[v, 6 * q] = (
+            ps.pc[v, 7 * q] = (
                 n[0] * ps.z[v, zo + nz + i0 - rb]
                 + n[1] * ps.z[v, zo + nz + i0 + 1 - rb]
                 + n[2] * ps.z[v, zo + nz + i0 + 4 - rb]
                 + n[3] * ps.z[v, zo + nz + i0 + 5 - rb]
             )
-            ps.pc[v, 6 * q + 1] = cw_at(m, p, ps, pk, l, v, e, n, 1) + irregularity(p.irr, v % p.irr.shape[0], xq)
-            ps.pc[v, 6 * q + 2] = s.pw[v, 4 * k0 + 2 * ns]
-            ps.pc[v, 6 * q + 3] = s.pw[v, 4 * k0 + 3 * ns]
-            ps.pc[v, 6 * q + 4] = f64(0.0)
-            ps.pc[v, 6 * q + 5] = f64(rb)
+            r_q = irregularity(p.irr, v % p.irr.shape[0], xq)
+            ps.pc[v, 7 * q + 6] = r_q  # the record at the step's end meets the wire at the same xq
+            ps.pc[v, 7 * q + 1] = cw_at(m, p, ps, pk, l, v, e, n, 1) + r_q
+            ps.pc[v, 7 * q + 2] = s.pw[v, 4 * k0 + 2 * ns]
+            ps.pc[v, 7 * q + 3] = s.pw[v, 4 * k0 + 3 * ns]
+            ps.pc[v, 7 * q + 4] = f64(0.0)
+            ps.pc[v, 7 * q + 5] = f64(rb)
             for d in range(nd):
                 node = m.dropper_node[d]
                 hd = f64(0.0)
@@ -365,7 +370,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
                 if r != q:
                     e = s.elem[v, q]
                     n = contact_shape(m, e, xp - m.panto_offset[q])
-                    rb = int(ps.pc[v, 6 * r + 5])
+                    rb = int(ps.pc[v, 7 * r + 5])
                     rt = wp.min(ndof - 1, rb + nz - 1)
                     i0 = 4 * e
                     if i0 >= rb and i0 + 5 <= rt:
@@ -386,7 +391,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
             for d in range(nd):
                 s_rest = ps.s0[v, d]
                 for q in range(npanto):
-                    s_rest = s_rest - ps.h[v, q * nd + d] * ps.pc[v, 6 * q + 4]
+                    s_rest = s_rest - ps.h[v, q * nd + d] * ps.pc[v, 7 * q + 4]
                 for k in range(2 * reach + 1):
                     i = d - reach + k
                     if i >= 0 and i < nd and i != d:
@@ -398,19 +403,19 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
                 worst_w = wp.max(worst_w, gdd * dc)
                 ps.c[v, d] = c_new
             for q in range(npanto):
-                cw = ps.pc[v, 6 * q + 1]
+                cw = ps.pc[v, 7 * q + 1]
                 for d in range(nd):
                     cw = cw + ps.h[v, q * nd + d] * ps.c[v, d]
                 for r in range(npanto):
                     if r != q:
-                        cw = cw + ps.gq[v, q * npanto + r] * ps.pc[v, 6 * r + 4]
+                        cw = cw + ps.gq[v, q * npanto + r] * ps.pc[v, 7 * r + 4]
                 kc = p.k_c[ikc, q]
-                comply = ps.pc[v, 6 * q + 3] + ps.pc[v, 6 * q]
-                fc_new = contact_force(kc, ps.pc[v, 6 * q + 2] - cw) / (f64(1.0) + kc * comply)
-                dfc = wp.abs(fc_new - ps.pc[v, 6 * q + 4])
+                comply = ps.pc[v, 7 * q + 3] + ps.pc[v, 7 * q]
+                fc_new = contact_force(kc, ps.pc[v, 7 * q + 2] - cw) / (f64(1.0) + kc * comply)
+                dfc = wp.abs(fc_new - ps.pc[v, 7 * q + 4])
                 worst_f = wp.max(worst_f, dfc)
                 worst_w = wp.max(worst_w, comply * dfc)
-                ps.pc[v, 6 * q + 4] = fc_new
+                ps.pc[v, 7 * q + 4] = fc_new
             if worst_f <= tol_f and worst_w <= tol_w:
                 done = 1
         # w = w0 + sum_j c_j t_j + sum_q fc_q z_q, on (u, v, a) through the linear Newmark update
@@ -427,9 +432,9 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
                         lane_add(ps.a, pk, r, l, a0 * dw)
         dt = f64(2.0) / a1
         for q in range(npanto):
-            fc = ps.pc[v, 6 * q + 4]
+            fc = ps.pc[v, 7 * q + 4]
             if fc != f64(0.0):
-                rb = int(ps.pc[v, 6 * q + 5])
+                rb = int(ps.pc[v, 7 * q + 5])
                 rt = wp.min(ndof - 1, rb + nz - 1)
                 zo = q * zs + nz - rb
                 for r in range(rb, rt + 1):
@@ -456,11 +461,11 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0):
     def record(m: Model, p: Params, s: State, ps: Pack, r: Record, pk: int, l: int, v: int, step: int, xp: f64):
         """Every pantograph's contact force at the step's end into the recorder."""
         ikc = v % p.k_c.shape[0]
-        for q in range(m.panto_offset.shape[0]):
+        for q in range(wp.static(pantographs)):
             e = s.elem[v, q]
             xq = xp - m.panto_offset[q]
             n = contact_shape(m, e, xq)
-            cw = cw_at(m, p, ps, pk, l, v, e, n, 1) + irregularity(p.irr, v % p.irr.shape[0], xq)
+            cw = cw_at(m, p, ps, pk, l, v, e, n, 1) + ps.pc[v, 7 * q + 6]  # resolve's r(xq)
             fc = contact_force(p.k_c[ikc, q], s.yp[v, m.panto_first[q]] - cw)
             record_contact(p, s, v, q, xq, fc)
         record_step(m, s, r, ps.u, pk, l, v, step)

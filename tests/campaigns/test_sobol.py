@@ -42,8 +42,8 @@ def test_the_estimators_recover_the_ishigami_indices_and_agree_with_scipy():
     np.testing.assert_allclose(ix["first"], S1, atol=0.03)
     np.testing.assert_allclose(ix["total"], ST, atol=0.03)
     for k in range(3):  # the intervals hold the known values
-        assert ix["first_ci"][k][0] - 0.01 <= S1[k] <= ix["first_ci"][k][1] + 0.01
-        assert ix["total_ci"][k][0] - 0.01 <= ST[k] <= ix["total_ci"][k][1] + 0.01
+        assert ix["first_ci"][k][0] <= S1[k] <= ix["first_ci"][k][1]
+        assert ix["total_ci"][k][0] <= ST[k] <= ix["total_ci"][k][1]
     res = stats.sobol_indices(
         func={"f_A": y[None, :n], "f_B": y[None, n : 2 * n], "f_AB": y[2 * n :].reshape(3, 1, n)}, n=n
     )
@@ -73,16 +73,7 @@ def test_per_dropper_groups_by_span_and_by_position():
     assert sobol.groups([_In("e", per="dropper")], span)[0].columns == tuple(range(12))
 
 
-SALTELLI = """
-[campaign]
-name = "sobol"
-design = "en50318-2002"
-samples = 16
-sampling = "saltelli"
-seed = 3
-chunk = 256
-
-[run]
+LINE = """[run]
 elements_between_droppers = 2
 dt = 5e-4
 start_position = 30.0
@@ -92,7 +83,19 @@ analysis_end = 120.0
 
 [set]
 "catenary.n_spans" = 3
+"""
+"""A 3-span line on a coarse mesh (as tests/campaigns/test_sweep.py's): a run in a fraction of a second."""
 
+SALTELLI = """
+[campaign]
+name = "sobol"
+design = "en50318-2002"
+samples = 16
+sampling = "saltelli"
+seed = 3
+chunk = 256
+
+{line}
 [[vary]]
 path = "catenary.contact_wire.tension"
 distribution = "uniform"
@@ -111,7 +114,7 @@ per = "dropper"
 group = "span"
 distribution = "normal"
 std = 0.005
-"""
+""".replace("{line}", LINE)
 
 
 def test_a_saltelli_campaign_reports_the_indices_of_its_groups(tmp_path, capsys):
@@ -141,17 +144,7 @@ sampling = "saltelli"
 seed = 9
 chunk = 1024
 
-[run]
-elements_between_droppers = 2
-dt = 5e-4
-start_position = 30.0
-end_position = 150.0
-analysis_start = 60.0
-analysis_end = 120.0
-
-[set]
-"catenary.n_spans" = 3
-
+{line}
 [[vary]]
 path = "catenary.contact_wire.tension"
 distribution = "uniform"
@@ -163,13 +156,15 @@ path = "run.speed_kmh"
 distribution = "uniform"
 low = 200.0
 high = 240.0
-"""
+""".replace("{line}", LINE)
 
 
 def test_saltelli_on_a_catenary_agrees_with_a_brute_force_estimate(tmp_path):
     """Two inputs, tension and speed, on a small line: the campaign's indices of sigma against
     Gauss-Legendre quadrature of the same model on a 12 x 12 grid (V = Var y, V_i = Var E[y|x_i];
-    S_i = V_i / V, ST_1 = 1 - V_2 / V), within the bootstrap interval widened by 0.05."""
+    S_i = V_i / V, ST_1 = 1 - V_2 / V), inside the 95 % bootstrap intervals. Measured when this
+    test was written: brute force S 0.359, 0.498 and ST 0.502, 0.641; Saltelli S 0.425 [0.26,
+    0.59], 0.547 [0.37, 0.73] and ST 0.508 [0.38, 0.66], 0.642 [0.50, 0.82]."""
     from warpcat.campaigns import runner as sw
     from warpcat.campaigns.report import summarize
     from warpcat.design.presets import preset
@@ -201,7 +196,7 @@ def test_saltelli_on_a_catenary_agrees_with_a_brute_force_estimate(tmp_path):
     brute_total = (1 - v_speed / var, 1 - v_tension / var)
     for k in range(2):
         lo, hi = ix["first_ci"][k]
-        assert lo - 0.05 <= brute_first[k] <= hi + 0.05, (k, brute_first[k], ix["first_ci"][k])
+        assert lo <= brute_first[k] <= hi, (k, brute_first[k], ix["first_ci"][k])
         lo, hi = ix["total_ci"][k]
-        assert lo - 0.05 <= brute_total[k] <= hi + 0.05, (k, brute_total[k], ix["total_ci"][k])
+        assert lo <= brute_total[k] <= hi, (k, brute_total[k], ix["total_ci"][k])
     assert max(brute_total) > 0.3  # not a trivial case: an input that matters

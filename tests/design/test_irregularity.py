@@ -65,7 +65,8 @@ def test_an_irregular_wire_runs_as_its_float64_reference():
     r = reference_run(d, speed_kmh=250.0, elements=15, dt=dt, max_steps=steps)
     n = r.nrec(0)
     assert w.ok(0) and r.ok(0)
-    assert np.max(np.abs(w.fc[0, :n] - r.fc[0, :n])) < 2e-10 * np.max(np.abs(r.fc[0, :n]))
+    measured = 6.9e-11  # the force record's largest difference, relative, when this test was written
+    assert np.max(np.abs(w.fc[0, :n] - r.fc[0, :n])) < 3 * measured * np.max(np.abs(r.fc[0, :n]))
     plain = run_batch(preset("en50318-2002"), {"speed_kmh": [250.0]}, elements=15, dt=dt, max_steps=steps)
     assert np.max(np.abs(w.fc[0, :n] - plain.fc[0, :n])) > 5.0  # 5 mm of irregularity moves the force
 

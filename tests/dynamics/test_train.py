@@ -55,6 +55,8 @@ def test_two_pantographs_match_the_float64_newmark_reference(offset, steps, meas
 
 
 def test_two_pantographs_match_the_float64_explicit_reference():
+    """Each pantograph's force record agreed to `measured` (relative) when this test was written."""
+    measured = (3.6e-13, 4.4e-12)
     d = train([0.0, 40.0])
     d.run.analysis_start, d.run.analysis_end = 80.0, 200.0
     steps = 6000
@@ -64,7 +66,7 @@ def test_two_pantographs_match_the_float64_explicit_reference():
     assert (w.dt, w.nsteps[0]) == (r.dt, r.nsteps[0]) and w.ok(0) and r.ok(0)
     for q in range(2):
         a, b = w.pantograph(q), r.pantograph(q)
-        assert np.max(np.abs(a.fc[0, :n] - b.fc[0, :n])) < 1e-11 * np.max(np.abs(b.fc[0, :n]))
+        assert np.max(np.abs(a.fc[0, :n] - b.fc[0, :n])) < 3 * measured[q] * np.max(np.abs(b.fc[0, :n]))
         assert (a.n_analysis[0], a.n_loss[0]) == (b.n_analysis[0], b.n_loss[0]) and a.n_analysis[0] > 0
     assert np.max(np.abs(w.panto[0, :n] - r.panto[0, :n])) <= np.spacing(np.abs(r.panto).max())
 

@@ -365,12 +365,12 @@ def _check_dropper_count(design: Design, grid: list[Input]) -> None:
     n_spans, a spans entry, a span type's positions ...) that changes their number."""
     nd = design.catenary.layout().n_droppers
     for g in grid:
-        if g.apply != "value" or not (g.path.startswith("catenary.") and "span" in g.path):
-            continue
+        if not g.path.startswith("catenary."):
+            continue  # only the catenary holds droppers
         for j, x in enumerate(g.values):
             try:
-                n = fl.with_values(design, {g.path: x}).catenary.layout().n_droppers
-            except (KeyError, TypeError, ValueError):
+                n = fl.with_values(design, {g.path: g.resolve(x)}).catenary.layout().n_droppers
+            except (KeyError, IndexError, TypeError, ValueError):
                 continue  # an invalid value: refused by the checks that follow, in its own words
             if n != nd:
                 raise DesignError(

@@ -23,6 +23,7 @@ from warpcat.errors import DesignError
 from warpcat.post import en50318 as en
 from warpcat.post.row import FIELDS as ROW_FIELDS
 from warpcat.post.row import STATISTICS
+from warpcat.post.spectrum import GRID_HZ, on_grid
 from warpcat.publish.results import renders, save
 from warpcat.publish.tables import markdown_table
 
@@ -567,8 +568,6 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
     spectra = _spectra(cols, manifest)
     if spectra is not None:
         axis, curves = spectra
-        from warpcat.post.spectrum import GRID_HZ
-
         fig, ax = plt.subplots(figsize=(9, 4))
         for value, psd in curves:
             ax.semilogy(GRID_HZ, np.maximum(psd, 1e-6), label=f"{value:g}" if axis else None)
@@ -601,15 +600,10 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
     return written
 
 
-from warpcat.post.spectrum import GRID_HZ  # noqa: E402  (beside its one user)
-
-
 def _spectra(cols: dict, manifest: dict, most: int = 6):
     """(axis, [(value, median PSD at GRID_HZ)]) for the report's spectrum plot: the median over
     the variants at each of up to `most` values of the numeric grid axis with the most values
     (None as axis: one median over all); None without spectra in the table."""
-    from warpcat.post.spectrum import on_grid
-
     hz, raw = cols.get("spectrum_hz"), cols.get("spectrum_psd_N2_per_hz")
     if hz is None or raw is None or raw.ndim != 2:
         return None

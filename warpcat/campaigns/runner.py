@@ -125,10 +125,6 @@ def _failed_row(message: str) -> dict:
     return out | {"status": "failed", "message": message}
 
 
-def _train_keys(job: cp.Job) -> list[str]:
-    return train_columns(job.design)
-
-
 def _rows(job: cp.Job, rows: list[dict]) -> dict:
     """Table columns of a chunk from a row per variant (warpcat.post.row)."""
     n = len(job.variants)
@@ -145,7 +141,7 @@ def _rows(job: cp.Job, rows: list[dict]) -> dict:
         cols[key] = [r[key] for r in rows]
     for key in STATISTICS:  # NaN, not null, where there are no statistics (as the tables always had)
         cols[key] = [float("nan") if x is None else x for x in cols[key]]
-    for key in _train_keys(job):  # each trailing pantograph's statistics
+    for key in train_columns(job.design):  # each trailing pantograph's statistics
         cols[key] = [r.get(key, float("nan")) for r in rows]
     for key in SPECTRUM:
         cols[key] = [r.get(key) for r in rows]

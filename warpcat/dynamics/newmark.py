@@ -62,7 +62,8 @@ class NewmarkIntegrator(Integrator):
                 np.array_equal(table[0], table[g]) and np.array_equal(row[0], row[g]) for g in range(1, len(row))
             )
             mode = MIXED_FACTOR if same else MIXED_ALL
-        vec, Pack, self.kernel = newmark_kernel(lanes, self.stiffness_damped, mode)
+        npanto = batch.model.panto_offset.shape[0]
+        vec, Pack, self.kernel = newmark_kernel(lanes, self.stiffness_damped, mode, npanto)
         nd = len(mesh.dropper_nodes)
         ps = Pack()
         ps.u = put_displacements(prep, lay, run_ok, vec, dev)
@@ -79,10 +80,9 @@ class NewmarkIntegrator(Integrator):
             ps.mass = wp.array(interleave(masses, slot_group, lanes), dtype=vec, device=dev)
         ps.s0 = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
         ps.c = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
-        npanto = batch.model.panto_offset.shape[0]
         ps.h = wp.zeros((nslot, npanto * nd), dtype=wp.float64, device=dev)
         ps.z = wp.zeros((nslot, npanto * 2 * (8 * wmax + 16)), dtype=wp.float64, device=dev)
-        ps.pc = wp.zeros((nslot, 6 * npanto), dtype=wp.float64, device=dev)
+        ps.pc = wp.zeros((nslot, 7 * npanto), dtype=wp.float64, device=dev)
         ps.gq = wp.zeros((nslot, npanto * npanto), dtype=wp.float64, device=dev)
         self.infl, self.pack, self.extra = infl, ps, [infl, ps]
         self.scalars = [

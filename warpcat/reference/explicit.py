@@ -34,19 +34,8 @@ from warpcat.errors import DesignError
 from warpcat.fem import assembly as asm
 from warpcat.fem.mesh import CW, Mesh, dof
 from warpcat.kernels import structs as ks
+from warpcat.reference.newmark import _train
 from warpcat.statics.linear import StaticState
-
-
-def _chain(values: np.ndarray) -> np.ndarray:
-    """Matrix of springs [N/m] (or dampers [N s/m]) in series, head first: element i joins
-    stage i to stage i + 1, the last one joins the last stage to the roof (y = 0)."""
-    n = len(values)
-    A = np.diag(np.asarray(values, float))
-    for i in range(n - 1):
-        A[i + 1, i + 1] += values[i]
-        A[i, i + 1] -= values[i]
-        A[i + 1, i] -= values[i]
-    return A
 
 
 @dataclass
@@ -111,14 +100,6 @@ def _pantograph_acceleration(s: _System, y: np.ndarray, yv: np.ndarray, fc: np.n
     f[s.vd.first[1:] - 1] += s.vd.uplift
     f[s.vd.first[:-1]] -= fc
     return f / s.vd.stage_m
-
-
-def _train(values: np.ndarray, first: np.ndarray) -> np.ndarray:
-    """The chains of a train's pantographs, block by block (pantograph q: first[q]:first[q + 1])."""
-    A = np.zeros((len(values), len(values)))
-    for a, b in zip(first[:-1], first[1:]):
-        A[a:b, a:b] = _chain(values[a:b])
-    return A
 
 
 def reference_explicit_run(
