@@ -90,11 +90,6 @@ class Layout:
         return np.repeat(np.arange(self.n_spans), [len(p) for p in self.positions])
 
     @property
-    def dropper_local(self) -> np.ndarray:
-        """Each dropper's position from its span's first mast [m], shape (n_droppers,)."""
-        return np.concatenate(self.positions)
-
-    @property
     def dropper_x(self) -> np.ndarray:
         """Each dropper's position along the line [m], shape (n_droppers,)."""
         return np.concatenate([m + p for m, p in zip(self.masts[:-1], self.positions)])

@@ -70,8 +70,6 @@ class BatchResult:
     (nv, npanto), 'static_contact_force' (nv, npanto) of every pantograph; None: one."""
     offset: float = 0.0
     """Distance of this result's pantograph behind the first [m] (pantograph(q))."""
-    stages: slice | None = None
-    """This result's pantograph's stages in `panto` (pantograph(q)); None: from the first."""
 
     def __post_init__(self):
         if self.masts is None:
@@ -88,7 +86,6 @@ class BatchResult:
             return self
         from dataclasses import replace
 
-        first = np.concatenate([[0], np.cumsum([len(p.stages) for p in self.design.train])])
         t = self.train
         return replace(
             self,
@@ -97,17 +94,7 @@ class BatchResult:
             n_loss=t["n_loss"][:, q],
             static_contact_force=t["static_contact_force"][:, q],
             offset=float(self.design.train[q].offset),
-            stages=slice(int(first[q]), int(first[q + 1])),
         )
-
-    def stage_trace(self, v: int) -> np.ndarray:
-        """This result's pantograph's stage positions of variant v [m], shape (nrec, its stages)."""
-        k = self.stages if self.stages is not None else slice(0, len(self.design.train[0].stages))
-        return self.panto[v, :, k]
-
-    @property
-    def nvariant(self) -> int:
-        return len(self.status)
 
     def nrec(self, v: int) -> int:
         """Recorded samples of variant v."""
