@@ -96,6 +96,10 @@ class BatchResult:
             offset=float(self.design.train[q].offset),
         )
 
+    @property
+    def nvariant(self) -> int:
+        return len(self.status)
+
     def nrec(self, v: int) -> int:
         """Recorded samples of variant v."""
         return int(self.nsteps[v] // round(self.record_dt / self.dt))
