@@ -16,10 +16,10 @@ def lane_get(x: Any, pk: int, i: int, l: int) -> f64:
 
 @wp.func
 def lane_add(x: Any, pk: int, i: int, l: int, d: f64):
-    """Add d to lane l of row i of pack pk."""
-    t = x[pk, i]
-    t[l] = t[l] + d
-    x[pk, i] = t
+    """Add d to lane l of row i of pack pk, in place: on a CPU this is one scalar add in memory
+    (copying the row out and back costs a store-forwarding stall per call, which made the
+    Newmark kernel's window updates a third of a pack step with two pantographs)."""
+    x[pk, i][l] += d
 
 
 @wp.func

@@ -78,6 +78,21 @@ class Influence:
     """Index of each dof's stiffness row in `stiffness`, shape (ngroup, ndof) or (1, 1)."""
 
 
+@wp.func
+def first_dropper(m: Model, node: int) -> int:
+    """Index of the first dropper at `node` or beyond (nd if none): binary search of the
+    droppers' nodes, which ascend."""
+    lo = int(0)
+    hi = m.dropper_node.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if m.dropper_node[mid] < node:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
 MIXED_FACTOR = 1
 """Mixed packs whose lanes share the mass matrix (their groups differ in tension or dropper
 stiffness only): each lane's own factor, the pack group's mass rows."""
@@ -143,6 +158,12 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
         gq: wp.array2d(dtype=f64)
         """Work: n_q^T z_r, the CW under pantograph q per unit contact force of r (0 where
         their windows do not meet), at q npanto + r, shape (nslot, npanto^2)."""
+        near: wp.array2d(dtype=int)
+        """Work: the droppers whose windows hold pantograph q's element (the only ones with
+        n_q^T t_j != 0), indices near[2 q] .. near[2 q + 1] - 1, shape (nslot, 2 npanto)."""
+        stale: wp.array2d(dtype=int)
+        """Work: 1 where a dropper's inputs (its neighbours' corrections, the contact forces
+        that reach it) changed since the sweep last solved it, shape (nslot, ndropper)."""
 
     @wp.func
     def take_row(ps: Pack, pk: int, i: int, cm_u: f64, cm_v: f64, a0: f64, a1: f64, dt: f64) -> vec:
@@ -351,7 +372,12 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
             ps.pc[v, 7 * q + 3] = s.pw[v, 4 * k0 + 3 * ns]
             ps.pc[v, 7 * q + 4] = f64(0.0)
             ps.pc[v, 7 * q + 5] = f64(rb)
-            for d in range(nd):
+            # t_j holds e's four dofs for nodes e - W + 1 .. e + W (droppers sorted by node)
+            lo = first_dropper(m, e - W + 1)
+            hi = first_dropper(m, e + W + 1)
+            ps.near[v, 2 * q] = lo
+            ps.near[v, 2 * q + 1] = hi
+            for d in range(lo, hi):
                 node = m.dropper_node[d]
                 hd = f64(0.0)
                 off = 4 * (e - node + W)
@@ -382,6 +408,10 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
                             + n[3] * ps.z[v, zo + i0 + 5]
                         )
                 ps.gq[v, q * npanto + r] = g
+        for d in range(nd):
+            ps.stale[v, d] = 1
+        # Each sweep solves only the droppers whose inputs changed since it last solved them: the
+        # others would give the same correction again, so the sweeps are those of solving all
         sweeps = int(0)
         done = int(0)
         while sweeps < max_iter and done == 0:
@@ -389,22 +419,30 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
             worst_f = f64(0.0)
             worst_w = f64(0.0)
             for d in range(nd):
-                s_rest = ps.s0[v, d]
-                for q in range(npanto):
-                    s_rest = s_rest - ps.h[v, q * nd + d] * ps.pc[v, 7 * q + 4]
-                for k in range(2 * reach + 1):
-                    i = d - reach + k
-                    if i >= 0 and i < nd and i != d:
-                        s_rest = s_rest - f.g[grp, d, k] * ps.c[v, i]
-                gdd = f.g[grp, d, reach]
-                c_new = dropper_correction_solve(kd, p.e0[ie, d], s_rest, gdd)
-                dc = wp.abs(c_new - ps.c[v, d])
-                worst_f = wp.max(worst_f, dc)
-                worst_w = wp.max(worst_w, gdd * dc)
-                ps.c[v, d] = c_new
+                if ps.stale[v, d] != 0:
+                    ps.stale[v, d] = 0
+                    s_rest = ps.s0[v, d]
+                    for q in range(npanto):
+                        if d >= ps.near[v, 2 * q] and d < ps.near[v, 2 * q + 1]:
+                            s_rest = s_rest - ps.h[v, q * nd + d] * ps.pc[v, 7 * q + 4]
+                    for k in range(2 * reach + 1):
+                        i = d - reach + k
+                        if i >= 0 and i < nd and i != d:
+                            s_rest = s_rest - f.g[grp, d, k] * ps.c[v, i]
+                    gdd = f.g[grp, d, reach]
+                    c_new = dropper_correction_solve(kd, p.e0[ie, d], s_rest, gdd)
+                    if c_new != ps.c[v, d]:
+                        dc = wp.abs(c_new - ps.c[v, d])
+                        worst_f = wp.max(worst_f, dc)
+                        worst_w = wp.max(worst_w, gdd * dc)
+                        ps.c[v, d] = c_new
+                        for k in range(2 * reach + 1):
+                            i = d - reach + k
+                            if i >= 0 and i < nd and i != d:
+                                ps.stale[v, i] = 1
             for q in range(npanto):
                 cw = ps.pc[v, 7 * q + 1]
-                for d in range(nd):
+                for d in range(ps.near[v, 2 * q], ps.near[v, 2 * q + 1]):
                     cw = cw + ps.h[v, q * nd + d] * ps.c[v, d]
                 for r in range(npanto):
                     if r != q:
@@ -412,10 +450,13 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
                 kc = p.k_c[ikc, q]
                 comply = ps.pc[v, 7 * q + 3] + ps.pc[v, 7 * q]
                 fc_new = contact_force(kc, ps.pc[v, 7 * q + 2] - cw) / (f64(1.0) + kc * comply)
-                dfc = wp.abs(fc_new - ps.pc[v, 7 * q + 4])
-                worst_f = wp.max(worst_f, dfc)
-                worst_w = wp.max(worst_w, comply * dfc)
-                ps.pc[v, 7 * q + 4] = fc_new
+                if fc_new != ps.pc[v, 7 * q + 4]:
+                    dfc = wp.abs(fc_new - ps.pc[v, 7 * q + 4])
+                    worst_f = wp.max(worst_f, dfc)
+                    worst_w = wp.max(worst_w, comply * dfc)
+                    ps.pc[v, 7 * q + 4] = fc_new
+                    for d in range(ps.near[v, 2 * q], ps.near[v, 2 * q + 1]):
+                        ps.stale[v, d] = 1
             if worst_f <= tol_f and worst_w <= tol_w:
                 done = 1
         # w = w0 + sum_j c_j t_j + sum_q fc_q z_q, on (u, v, a) through the linear Newmark update

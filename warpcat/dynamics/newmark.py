@@ -84,6 +84,8 @@ class NewmarkIntegrator(Integrator):
         ps.z = wp.zeros((nslot, npanto * 2 * (8 * wmax + 16)), dtype=wp.float64, device=dev)
         ps.pc = wp.zeros((nslot, 7 * npanto), dtype=wp.float64, device=dev)
         ps.gq = wp.zeros((nslot, npanto * npanto), dtype=wp.float64, device=dev)
+        ps.near = wp.zeros((nslot, 2 * npanto), dtype=int, device=dev)
+        ps.stale = wp.zeros((nslot, nd), dtype=int, device=dev)
         self.infl, self.pack, self.extra = infl, ps, [infl, ps]
         self.scalars = [
             wp.float64(dt),
