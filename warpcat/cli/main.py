@@ -580,6 +580,33 @@ def cmd_sweep(args) -> int:
     return 0 if s.complete and not s.failed else 1
 
 
+def cmd_optimise(args) -> int:
+    from pathlib import Path
+
+    from warpcat.campaigns.lock import DirectoryLock
+    from warpcat.optimise import spec as ospec
+    from warpcat.optimise.driver import Optimisation, check_gradient
+
+    spec = ospec.load(args.file)
+    out = Path(args.out or f"optimise/{spec.name}")
+    with DirectoryLock(out, command="warpcat optimise"):
+        if args.check_gradient:
+            data = check_gradient(spec, log=lambda m: print(m, file=sys.stderr))
+            (out / "gradient-check.json").write_text(json.dumps(data, indent=1))
+            _save(args, f"gradient-check-{spec.name}", data)
+            return 0
+        from warpcat.optimise.outputs import write_outputs
+
+        opt = Optimisation(spec, out, log=lambda m: print(m, file=sys.stderr), progress=not args.quiet)
+        summary = opt.run()
+        summary = write_outputs(opt.problem, summary, out, log=lambda m: print(m, file=sys.stderr),
+                                rrd=not args.no_rrd)
+        _save(args, f"optimise-{spec.name}", summary)
+        print(f"optimise: {spec.objective} {summary['f0']:.5g} -> {summary['f']:.5g}; "
+              f"{out / 'optimised.toml'}, {out / 'report.md'}")
+    return 0
+
+
 def cmd_view(args) -> int:
     from warpcat.viz.view import merge, open_viewer
 
@@ -842,6 +869,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser(
+        "optimise",
+        help="optimise a line's dropper lengths, pre-sag and tensions for its contact force (resumable)",
+    )
+    p.add_argument("file", metavar="FILE.toml", help="the optimisation file")
+    p.add_argument("--out", metavar="DIR", help="its directory (default optimise/NAME); rerunning resumes it")
+    p.add_argument("--check-gradient", action="store_true",
+                   help="only compare the gradient with central differences at two other step sizes")
+    p.add_argument("--no-rrd", action="store_true", help="no rerun recording of nominal against optimised")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--results", metavar="DIR", help="also write the summary as a results file (docs tables)")
+    p.set_defaults(func=cmd_optimise)
+
+    p = sub.add_parser(
         "view", help="open recordings in the rerun viewer; several are merged and aligned on the position_mm timeline"
     )
     p.add_argument("files", nargs="+", metavar="FILE.rrd")
@@ -885,7 +925,7 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-OUTPUT_DIRS = {"sweep": ("out",), "report": ("campaign",)}
+OUTPUT_DIRS = {"sweep": ("out",), "optimise": ("out",), "report": ("campaign",)}
 """Per command, the options that name a directory written into (others name files)."""
 
 
