@@ -599,11 +599,20 @@ def cmd_optimise(args) -> int:
 
         opt = Optimisation(spec, out, log=lambda m: print(m, file=sys.stderr), progress=not args.quiet)
         summary = opt.run()
-        summary = write_outputs(opt.problem, summary, out, log=lambda m: print(m, file=sys.stderr),
-                                rrd=not args.no_rrd)
+        summary = write_outputs(opt.problem, summary, out, log=lambda m: print(m, file=sys.stderr), rrd=not args.no_rrd)
         _save(args, f"optimise-{spec.name}", summary)
-        print(f"optimise: {spec.objective} {summary['f0']:.5g} -> {summary['f']:.5g}; "
-              f"{out / 'optimised.toml'}, {out / 'report.md'}")
+        if args.results:  # the pictures beside the results file, for the docs
+            import shutil
+
+            plots = Path(args.results) / "plots"
+            plots.mkdir(parents=True, exist_ok=True)
+            for png in ("objective", "traces", "robustness"):
+                if (out / f"{png}.png").exists():
+                    shutil.copyfile(out / f"{png}.png", plots / f"optimise-{spec.name}-{png}.png")
+        print(
+            f"optimise: {spec.objective} {summary['f0']:.5g} -> {summary['f']:.5g}; "
+            f"{out / 'optimised.toml'}, {out / 'report.md'}"
+        )
     return 0
 
 
@@ -874,8 +883,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("file", metavar="FILE.toml", help="the optimisation file")
     p.add_argument("--out", metavar="DIR", help="its directory (default optimise/NAME); rerunning resumes it")
-    p.add_argument("--check-gradient", action="store_true",
-                   help="only compare the gradient with central differences at two other step sizes")
+    p.add_argument(
+        "--check-gradient",
+        action="store_true",
+        help="only compare the gradient with central differences at two other step sizes",
+    )
     p.add_argument("--no-rrd", action="store_true", help="no rerun recording of nominal against optimised")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--results", metavar="DIR", help="also write the summary as a results file (docs tables)")

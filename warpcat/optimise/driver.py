@@ -70,11 +70,15 @@ class Optimisation:
         if sp.exists():
             held = json.loads(sp.read_text()).get("digest")
             if held != digest:
-                raise DesignError("--out", str(self.out),
-                                  f"holds another optimisation (digest {held}, this file {digest}); use another directory")
+                raise DesignError(
+                    "--out",
+                    str(self.out),
+                    f"holds another optimisation (digest {held}, this file {digest}); use another directory",
+                )
         else:
-            sp.write_text(json.dumps({"digest": digest, "name": self.spec.name,
-                                      "variables": self.problem.vars.names}, indent=1))
+            sp.write_text(
+                json.dumps({"digest": digest, "name": self.spec.name, "variables": self.problem.vars.names}, indent=1)
+            )
         for e in read_lines(self.out / EVALUATIONS):
             self.cache[_key(e["x"])] = e
         if self.cache:
@@ -87,8 +91,14 @@ class Optimisation:
             return self.cache[k]
         runs0, wall0 = self.problem.runs, self.problem.wall_s
         f, g, stats = self.problem.evaluate(np.asarray(x, dtype=float))
-        entry = {"x": [float(v) for v in x], "f": f, "g": [float(v) for v in g], "stats": stats,
-                 "runs": self.problem.runs - runs0, "wall_s": self.problem.wall_s - wall0}
+        entry = {
+            "x": [float(v) for v in x],
+            "f": f,
+            "g": [float(v) for v in g],
+            "stats": stats,
+            "runs": self.problem.runs - runs0,
+            "wall_s": self.problem.wall_s - wall0,
+        }
         _append(self.out / EVALUATIONS, entry)
         self.cache[k] = entry
         self.new_runs += entry["runs"]
@@ -131,8 +141,10 @@ class Optimisation:
             cons = [{"type": "ineq", "fun": self._cons, "jac": self._cons_jac}]
         c0 = self._cons(x0) if cons else None
         if c0 is not None and np.any(c0 < 0):
-            self.log(f"optimise: the nominal design violates a constraint by {-float(np.min(c0)):.3g} "
-                     "(mm or N); the optimiser starts outside and moves in")
+            self.log(
+                f"optimise: the nominal design violates a constraint by {-float(np.min(c0)):.3g} "
+                "(mm or N); the optimiser starts outside and moves in"
+            )
         opts = {"maxiter": s.max_iterations}
         if s.method == "SLSQP":
             opts["ftol"] = s.tolerance
@@ -141,19 +153,31 @@ class Optimisation:
             opts["gtol"] = 1e-9
         self.bar = tqdm(total=s.max_iterations, desc="optimise", unit="it", disable=not self.show)
         try:
-            res = minimize(fun, x0, jac=True, method=s.method, bounds=bounds, constraints=cons,
-                           callback=callback, options=opts)
+            res = minimize(
+                fun, x0, jac=True, method=s.method, bounds=bounds, constraints=cons, callback=callback, options=opts
+            )
         finally:
             self.bar.close()
             self.bar = None
         best = self.evaluate(res.x)
-        return {"x": [float(v) for v in res.x], "f": best["f"], "f0": f0, "success": bool(res.success),
-                "message": str(res.message), "iterations": int(res.nit), "evaluations": len(self.cache),
-                "transient_runs": int(sum(e["runs"] for e in self.cache.values())),
-                "wall_s_evaluations": float(sum(e["wall_s"] for e in self.cache.values())),
-                "wall_s_this_session": time.perf_counter() - t0, "history": self.history,
-                "variables": p.vars.names, "units": p.vars.units, "objective_scale": scale,
-                "lower": p.vars.lower.tolist(), "upper": p.vars.upper.tolist()}
+        return {
+            "x": [float(v) for v in res.x],
+            "f": best["f"],
+            "f0": f0,
+            "success": bool(res.success),
+            "message": str(res.message),
+            "iterations": int(res.nit),
+            "evaluations": len(self.cache),
+            "transient_runs": int(sum(e["runs"] for e in self.cache.values())),
+            "wall_s_evaluations": float(sum(e["wall_s"] for e in self.cache.values())),
+            "wall_s_this_session": time.perf_counter() - t0,
+            "history": self.history,
+            "variables": p.vars.names,
+            "units": p.vars.units,
+            "objective_scale": scale,
+            "lower": p.vars.lower.tolist(),
+            "upper": p.vars.upper.tolist(),
+        }
 
     def _cons(self, x):
         """The constraints at x, cached (SLSQP asks for them several times at one point)."""
@@ -195,21 +219,31 @@ def check_gradient(spec: OptimiseSpec, log=print, progress: bool = True) -> dict
             e[i] = h[i]
             pts.append(x + e)
     f, _, _ = p.run(np.array(pts), label="gradient check")
-    out = {"variables": p.vars.names, "units": p.vars.units, "objective_scale": scale, "step": h.tolist(), "f0": float(f[0]),
-           "objective": spec.objective, "speeds": spec.speeds, "runs": p.runs, "wall_s": p.wall_s,
-           "gradient": spec.gradient}
+    out = {
+        "variables": p.vars.names,
+        "units": p.vars.units,
+        "step": h.tolist(),
+        "f0": float(f[0]),
+        "objective": spec.objective,
+        "speeds": spec.speeds,
+        "runs": p.runs,
+        "wall_s": p.wall_s,
+        "gradient": spec.gradient,
+    }
     k = 1
     central = {}
     for sc in scales:
-        c = (f[k:k + 2 * n:2] - f[k + 1:k + 2 * n:2]) / (2 * sc * h)
+        c = (f[k : k + 2 * n : 2] - f[k + 1 : k + 2 * n : 2]) / (2 * sc * h)
         central[sc] = c
         out[f"central_{sc:g}h"] = c.tolist()
         k += 2 * n
-    used = central[1.0] if spec.gradient == "central" else (f[k:k + n] - f[0]) / h
+    used = central[1.0] if spec.gradient == "central" else (f[k : k + n] - f[0]) / h
     out["optimiser"] = used.tolist()
     scale = max(float(np.max(np.abs(central[1.0]))), 1e-300)
     out["max_rel_diff_half"] = float(np.max(np.abs(used - central[0.5])) / scale)
     out["max_rel_diff_double"] = float(np.max(np.abs(used - central[2.0])) / scale)
-    log(f"gradient check: largest difference to central differences at h/2 {out['max_rel_diff_half']:.2e}, "
-        f"at 2h {out['max_rel_diff_double']:.2e} (of the largest component)")
+    log(
+        f"gradient check: largest difference to central differences at h/2 {out['max_rel_diff_half']:.2e}, "
+        f"at 2h {out['max_rel_diff_double']:.2e} (of the largest component)"
+    )
     return out

@@ -15,9 +15,15 @@ from warpcat.post import en50318 as en
 from warpcat.post.row import statistics
 from warpcat.publish.tables import markdown_table
 
-STATS = (("std_N", "σ [N]", ".2f"), ("sigma_over_fm", "σ/Fm", ".4f"), ("mean_N", "Fm [N]", ".2f"),
-         ("stat_min_N", "Fm − 3σ [N]", ".2f"), ("min_N", "min [N]", ".2f"), ("max_N", "max [N]", ".2f"),
-         ("uplift_mm", "uplift [mm]", ".1f"))
+STATS = (
+    ("std_N", "σ [N]", ".2f"),
+    ("sigma_over_fm", "σ/Fm", ".4f"),
+    ("mean_N", "Fm [N]", ".2f"),
+    ("stat_min_N", "Fm − 3σ [N]", ".2f"),
+    ("min_N", "min [N]", ".2f"),
+    ("max_N", "max [N]", ".2f"),
+    ("uplift_mm", "uplift [mm]", ".1f"),
+)
 
 
 def optimised_design(problem: Problem, x: np.ndarray):
@@ -56,17 +62,20 @@ def write_outputs(problem: Problem, summary: dict, out: Path, log=print, rrd: bo
     from warpcat.design.io import design_to_toml
 
     design = optimised_design(p, x)
-    header = (f"# {s.name}: {s.design_source} optimised by `warpcat optimise` for {s.objective} at "
-              f"{', '.join(f'{v:g}' for v in s.speeds)} km/h (weights {', '.join(f'{w:g}' for w in s.weights)}).\n"
-              "# The dropper lengths are given: the pre-sag below is the target they were designed to, not an input.\n")
+    header = (
+        f"# {s.name}: {s.design_source} optimised by `warpcat optimise` for {s.objective} at "
+        f"{', '.join(f'{v:g}' for v in s.speeds)} km/h (weights {', '.join(f'{w:g}' for w in s.weights)}).\n"
+        "# The dropper lengths are given: the pre-sag below is the target they were designed to, not an input.\n"
+    )
     (out / "optimised.toml").write_text(header + design_to_toml(design))
 
     # nominal and optimised at every speed, in one batch (no draws)
     speeds = comparison_speeds(s.speeds)
     _, stats, res = p.run(np.stack([x0, x]), extra_offsets=np.zeros((1, p.nd)), speeds=speeds, label="comparison")
     ns = len(speeds)
-    compare = [{"speed_kmh": v, "nominal": _row(stats[i]), "optimised": _row(stats[ns + i])}
-               for i, v in enumerate(speeds)]
+    compare = [
+        {"speed_kmh": v, "nominal": _row(stats[i]), "optimised": _row(stats[ns + i])} for i, v in enumerate(speeds)
+    ]
     main = int(np.argmax(s.weights))
     main_speed = s.speeds[main]
     iv = speeds.index(main_speed)
@@ -75,13 +84,20 @@ def write_outputs(problem: Problem, summary: dict, out: Path, log=print, rrd: bo
 
     # statics: dropper lengths and CW heights
     st0, st1 = p.statics(x0), p.statics(x)
-    statics_rows = [{"dropper": j + 1, "span": int(p.layout.dropper_span[j]) + 1,
-                     "x_m": float(p.layout.dropper_x[j]),
-                     "length_nominal_m": float(st0["lengths"][j]), "length_optimised_m": float(st1["lengths"][j]),
-                     "height_nominal_mm": 1e3 * float(st0["height"][j]),
-                     "height_optimised_mm": 1e3 * float(st1["height"][j]),
-                     "target_optimised_mm": 1e3 * float(st1["target"][j]),
-                     "force_optimised_N": float(st1["force"][j])} for j in range(p.nd)]
+    statics_rows = [
+        {
+            "dropper": j + 1,
+            "span": int(p.layout.dropper_span[j]) + 1,
+            "x_m": float(p.layout.dropper_x[j]),
+            "length_nominal_m": float(st0["lengths"][j]),
+            "length_optimised_m": float(st1["lengths"][j]),
+            "height_nominal_mm": 1e3 * float(st0["height"][j]),
+            "height_optimised_mm": 1e3 * float(st1["height"][j]),
+            "target_optimised_mm": 1e3 * float(st1["target"][j]),
+            "force_optimised_N": float(st1["force"][j]),
+        }
+        for j in range(p.nd)
+    ]
 
     # robustness: both designs under the same dropper-length draws
     rob = None
@@ -92,17 +108,33 @@ def write_outputs(problem: Problem, summary: dict, out: Path, log=print, rrd: bo
         n = s.robustness.samples
         sig = np.array([[r["std_N"] for r in rstats[:n]], [r["std_N"] for r in rstats[n:]]])
         sof = np.array([[r["std_N"] / r["mean_N"] for r in rstats[:n]], [r["std_N"] / r["mean_N"] for r in rstats[n:]]])
-        rob = {"samples": n, "std_mm": s.robustness.std_mm, "seed": s.robustness.seed, "speed_kmh": main_speed,
-               "sigma_N": sig.tolist(), "sigma_over_fm": sof.tolist(),
-               "better_share": float(np.mean(sig[1] < sig[0]))}
+        rob = {
+            "samples": n,
+            "std_mm": s.robustness.std_mm,
+            "seed": s.robustness.seed,
+            "speed_kmh": main_speed,
+            "sigma_N": sig.tolist(),
+            "sigma_over_fm": sof.tolist(),
+            "better_share": float(np.mean(sig[1] < sig[0])),
+        }
         _plot_robustness(sig, out / "robustness.png", main_speed, s.robustness.std_mm)
 
     if rrd:
         _recording(p, x0, x, main_speed, out / "comparison.rrd", log)
-    summary = summary | {"comparison": compare, "statics": statics_rows, "robustness": rob,
-                         "main_speed_kmh": main_speed, "objective": s.objective, "speeds": s.speeds,
-                         "weights": s.weights, "name": s.name, "design": s.design_source,
-                         "method": s.method, "gradient": s.gradient, "runs_total": p.runs}
+    summary = summary | {
+        "comparison": compare,
+        "statics": statics_rows,
+        "robustness": rob,
+        "main_speed_kmh": main_speed,
+        "objective": s.objective,
+        "speeds": s.speeds,
+        "weights": s.weights,
+        "name": s.name,
+        "design": s.design_source,
+        "method": s.method,
+        "gradient": s.gradient,
+        "runs_total": p.runs,
+    }
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     (out / "report.md").write_text(report(summary))
     return summary
@@ -115,8 +147,14 @@ def _recording(p: Problem, x0, x, speed: float, path: Path, log) -> None:
     rec = Recording({0: "nominal", 1: "optimised"}, path=path, design=p.design)
     ov = p.overrides(np.stack([x0, x]), np.zeros((1, p.nd)), [speed])
     x_start, _ = p.design.span_range()
-    r = run_batch(p.design, ov, integrator=p.spec.integrator, elements=p.spec.elements, dt=p.spec.dt,
-                  snapshots=rec.snapshots(x_start))
+    r = run_batch(
+        p.design,
+        ov,
+        integrator=p.spec.integrator,
+        elements=p.spec.elements,
+        dt=p.spec.dt,
+        snapshots=rec.snapshots(x_start),
+    )
     rec.log_result(r)
     rec.close()
     log(f"optimise: wrote {path}")
@@ -190,53 +228,139 @@ def _plot_robustness(sig: np.ndarray, path: Path, speed: float, std_mm: float) -
 
 def report(summary: dict) -> str:
     """report.md of an optimisation directory."""
-    lines = [f"# {summary['name']}", "",
-             f"{summary['design']} optimised for {summary['objective']} at "
-             f"{', '.join(f'{v:g}' for v in summary['speeds'])} km/h (weights "
-             f"{', '.join(f'{w:g}' for w in summary['weights'])}); {summary['method']} on {summary['gradient']} "
-             "finite differences, every point of a gradient in one batch.", "",
-             tables(summary), "", "![objective](objective.png)", "", "![traces](traces.png)", ""]
+    lines = [
+        f"# {summary['name']}",
+        "",
+        f"{summary['design']} optimised for {summary['objective']} at "
+        f"{', '.join(f'{v:g}' for v in summary['speeds'])} km/h (weights "
+        f"{', '.join(f'{w:g}' for w in summary['weights'])}); {summary['method']} on {summary['gradient']} "
+        "finite differences, every point of a gradient in one batch.",
+        "",
+        tables(summary),
+        "",
+        "![objective](objective.png)",
+        "",
+        "![traces](traces.png)",
+        "",
+    ]
     if summary.get("robustness"):
         lines += ["![robustness](robustness.png)", ""]
-    lines += ["## Dropper lengths and static CW height", "",
-              markdown_table(["dropper", "span", "x [m]", "length nominal [m]", "length optimised [m]",
-                              "change [mm]", "CW height nominal [mm]", "CW height optimised [mm]",
-                              "target [mm]", "force at rest [N]"],
-                             [[str(r["dropper"]), str(r["span"]), f"{r['x_m']:.2f}", f"{r['length_nominal_m']:.4f}",
-                               f"{r['length_optimised_m']:.4f}",
-                               f"{1e3 * (r['length_optimised_m'] - r['length_nominal_m']):+.2f}",
-                               f"{r['height_nominal_mm']:.1f}", f"{r['height_optimised_mm']:.1f}",
-                               f"{r['target_optimised_mm']:.1f}", f"{r['force_optimised_N']:.1f}"]
-                              for r in summary["statics"]])]
+    lines += [
+        "## Dropper lengths and static CW height",
+        "",
+        markdown_table(
+            [
+                "dropper",
+                "span",
+                "x [m]",
+                "length nominal [m]",
+                "length optimised [m]",
+                "change [mm]",
+                "CW height nominal [mm]",
+                "CW height optimised [mm]",
+                "target [mm]",
+                "force at rest [N]",
+            ],
+            [
+                [
+                    str(r["dropper"]),
+                    str(r["span"]),
+                    f"{r['x_m']:.2f}",
+                    f"{r['length_nominal_m']:.4f}",
+                    f"{r['length_optimised_m']:.4f}",
+                    f"{1e3 * (r['length_optimised_m'] - r['length_nominal_m']):+.2f}",
+                    f"{r['height_nominal_mm']:.1f}",
+                    f"{r['height_optimised_mm']:.1f}",
+                    f"{r['target_optimised_mm']:.1f}",
+                    f"{r['force_optimised_N']:.1f}",
+                ]
+                for r in summary["statics"]
+            ],
+        ),
+    ]
     return "\n".join(lines) + "\n"
 
 
 def tables(summary: dict) -> str:
     """The variables, nominal against optimised at every speed, the robustness and the cost."""
-    var = markdown_table(["variable", "optimised", "bounds"],
-                         [[n, f"{x:+.2f} {u}", f"[{lo:g}, {hi:g}]"] for n, x, u, lo, hi in
-                          zip(summary["variables"], summary["x"], summary["units"], summary["lower"], summary["upper"])])
+    var = markdown_table(
+        ["variable", "optimised", "bounds"],
+        [
+            [n, f"{x:+.2f} {u}", f"[{lo:g}, {hi:g}]"]
+            for n, x, u, lo, hi in zip(
+                summary["variables"], summary["x"], summary["units"], summary["lower"], summary["upper"]
+            )
+        ],
+    )
     head = ["speed [km/h]"] + [f"{lab} nominal → optimised" for _, lab, _ in STATS[:5]]
     rows = []
     for c in summary["comparison"]:
         mark = " (optimised for)" if c["speed_kmh"] in summary["speeds"] else ""
-        rows.append([f"{c['speed_kmh']:g}{mark}"] + [
-            f"{c['nominal'][k]:{fmt}} → {c['optimised'][k]:{fmt}}" for k, _, fmt in STATS[:5]])
+        rows.append(
+            [f"{c['speed_kmh']:g}{mark}"]
+            + [f"{c['nominal'][k]:{fmt}} → {c['optimised'][k]:{fmt}}" for k, _, fmt in STATS[:5]]
+        )
     out = [var, "", markdown_table(head, rows), ""]
     rob = summary.get("robustness")
     if rob:
         sig = np.array(rob["sigma_N"])
         q = lambda a: " / ".join(f"{v:.2f}" for v in np.quantile(a, [0.1, 0.5, 0.9]))  # noqa: E731
-        out += [f"Robustness at {rob['speed_kmh']:g} km/h: {rob['samples']} draws of N(0, {rob['std_mm']:g} mm) "
-                f"dropper-length errors (seed {rob['seed']}), the same draws for both designs:", "",
-                markdown_table(["design", "σ 10 % / 50 % / 90 % [N]"], [["nominal", q(sig[0])], ["optimised", q(sig[1])]]),
-                "", f"The optimised design has the lower σ in {100 * rob['better_share']:.0f} % of the draws.", ""]
+        out += [
+            f"Robustness at {rob['speed_kmh']:g} km/h: {rob['samples']} draws of N(0, {rob['std_mm']:g} mm) "
+            f"dropper-length errors (seed {rob['seed']}), the same draws for both designs:",
+            "",
+            markdown_table(["design", "σ 10 % / 50 % / 90 % [N]"], [["nominal", q(sig[0])], ["optimised", q(sig[1])]]),
+            "",
+            f"The optimised design has the lower σ in {100 * rob['better_share']:.0f} % of the draws.",
+            "",
+        ]
     dev = max(abs(r["height_optimised_mm"] - r["target_optimised_mm"]) for r in summary["statics"])
     fmin = min(r["force_optimised_N"] for r in summary["statics"])
-    out += [f"Static state of the optimised design: CW height within {dev:.1f} mm of its pre-sag target at every "
-            f"dropper; smallest dropper force at rest {fmin:.1f} N.", "",
-            f"Cost: {summary['iterations']} iterations, {summary['evaluations']} evaluations (each the point and its "
-            f"finite-difference neighbours in one batch), {summary['transient_runs']} transient runs in "
-            f"{summary['wall_s_evaluations'] / 60:.1f} min; with the comparison, robustness and recording runs "
-            f"{summary['runs_total']} runs in this session. Optimiser: {summary['message']}"]
+    out += [
+        f"Static state of the optimised design: CW height within {dev:.1f} mm of its pre-sag target at every "
+        f"dropper; smallest dropper force at rest {fmin:.1f} N.",
+        "",
+        f"Cost: {summary['iterations']} iterations, {summary['evaluations']} evaluations (each the point and its "
+        f"finite-difference neighbours in one batch), {summary['transient_runs']} transient runs in "
+        f"{summary['wall_s_evaluations'] / 60:.1f} min; with the comparison, robustness and recording runs "
+        f"{summary['runs_total']} runs in this session. Optimiser: {summary['message']}",
+    ]
     return "\n".join(out)
+
+
+SHIPPED = ("en50318-250", "en50318-200-300")
+"""The optimisations whose summaries the docs show (sweeps/optimise_*.toml)."""
+
+
+def _register() -> None:
+    from warpcat.publish.results import renders
+
+    for name in SHIPPED:
+        renders(f"optimise-{name}", f"optimise-{name}")(tables)
+    renders("gradient-check-en50318-250", "gradient-check-en50318-250")(render_gradient_check)
+
+
+def render_gradient_check(data: dict) -> str:
+    """The gradient check: the optimiser's gradient beside central differences at h/2 and 2h."""
+    rows = [
+        [n, f"{h:g} {u}", f"{g:.4e}", f"{a:.4e}", f"{b:.4e}"]
+        for n, u, h, g, a, b in zip(
+            data["variables"], data["units"], data["step"], data["optimiser"], data["central_0.5h"], data["central_2h"]
+        )
+    ]
+    return "\n".join(
+        [
+            f"d({data['objective']})/dx at the nominal design, {', '.join(f'{v:g}' for v in data['speeds'])} km/h, "
+            f"{data['runs']} transient runs in one batch ({data['wall_s']:.0f} s):",
+            "",
+            markdown_table(
+                ["variable", "step h", f"optimiser ({data['gradient']}, h)", "central h/2", "central 2h"], rows
+            ),
+            "",
+            f"Largest difference to the central differences, as a share of the largest component: at h/2 "
+            f"{data['max_rel_diff_half']:.3f}, at 2h {data['max_rel_diff_double']:.3f}.",
+        ]
+    )
+
+
+_register()

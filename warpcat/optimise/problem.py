@@ -125,8 +125,16 @@ class Problem:
                 step.append(s.step_pct)
                 cols.append(np.zeros(self.nd))
             cw, mw = len(names) - 2, len(names) - 1
-        return Variables(names, units, np.array(lo), np.array(hi), np.array(step),
-                         np.stack(cols, axis=1) if cols else np.zeros((self.nd, 0)), cw, mw)
+        return Variables(
+            names,
+            units,
+            np.array(lo),
+            np.array(hi),
+            np.array(step),
+            np.stack(cols, axis=1) if cols else np.zeros((self.nd, 0)),
+            cw,
+            mw,
+        )
 
     def _presag_pattern(self) -> np.ndarray:
         """Dropper-length change per mm of pre-sag [m/mm] at the nominal tensions."""
@@ -159,8 +167,10 @@ class Problem:
             "speed_kmh": np.broadcast_to(speeds[None, :, None], (npt, ns, nr)).reshape(-1),
         }
         c = self.design.catenary
-        for i, key, t in ((self.vars.cw, "cw_tension", c.contact_wire.tension),
-                          (self.vars.mw, "mw_tension", c.messenger_wire.tension)):
+        for i, key, t in (
+            (self.vars.cw, "cw_tension", c.contact_wire.tension),
+            (self.vars.mw, "mw_tension", c.messenger_wire.tension),
+        ):
             if i is not None:
                 ov[key] = np.broadcast_to((t * (1 + X[:, i] / 100.0))[:, None, None], (npt, ns, nr)).reshape(-1)
         return ov
@@ -194,8 +204,13 @@ class Problem:
         if self.spec.presag:
             dp = 1e-3 * x[self.vars.names.index("pre-sag change")]
         target = with_presag(self.design, dp).catenary.layout().presag_targets()
-        return {"height": y1[dof(self.mesh.dropper_nodes, CW)], "target": target,
-                "force": vd.k_d * np.maximum(e0, 0.0), "elongation": e0, "lengths": lengths}
+        return {
+            "height": y1[dof(self.mesh.dropper_nodes, CW)],
+            "target": target,
+            "force": vd.k_d * np.maximum(e0, 0.0),
+            "elongation": e0,
+            "lengths": lengths,
+        }
 
     def constraints(self, x: np.ndarray) -> np.ndarray:
         """Inequality constraints c(x) >= 0 [mm, N]: the CW height within ± cw_height_mm of its
@@ -231,9 +246,16 @@ class Problem:
         speeds = self.spec.speeds if speeds is None else list(speeds)
         nv = len(ov["speed_kmh"])
         t = time.perf_counter()
-        r = run_batch(self.design, ov, integrator=self.spec.integrator, elements=self.spec.elements,
-                      dt=self.spec.dt, lanes=self.spec.lanes if nv > 1 else None, masts="analysis",
-                      progress=self.progress or False)
+        r = run_batch(
+            self.design,
+            ov,
+            integrator=self.spec.integrator,
+            elements=self.spec.elements,
+            dt=self.spec.dt,
+            lanes=self.spec.lanes if nv > 1 else None,
+            masts="analysis",
+            progress=self.progress or False,
+        )
         self.wall_s += time.perf_counter() - t
         self.runs += nv
         ns = len(speeds)
@@ -245,15 +267,20 @@ class Problem:
             s_, d_ = divmod(rest, nr)
             st = en.run_statistics(r, v) if r.ran(v) else None
             if st is None:
-                raise SolveError(f"{label} design point {list(X[p])} at {speeds[s_]:g} km/h did not run: "
-                                 f"{r.messages.get(v, 'diverged')}")
+                raise SolveError(
+                    f"{label} design point {list(X[p])} at {speeds[s_]:g} km/h did not run: "
+                    f"{r.messages.get(v, 'diverged')}"
+                )
             stats.append(st)
             vals[p, s_, d_] = self.per_variant(st)
         if speeds != self.spec.speeds:
             return None, stats, r
         if self.spec.robust.draws and extra_offsets is None:
-            agg = (np.mean(vals, axis=2) if self.spec.robust.statistic == "mean"
-                   else np.quantile(vals, self.spec.robust.quantile, axis=2))
+            agg = (
+                np.mean(vals, axis=2)
+                if self.spec.robust.statistic == "mean"
+                else np.quantile(vals, self.spec.robust.quantile, axis=2)
+            )
         else:
             agg = vals[:, :, 0]
         w = np.asarray(self.spec.weights)

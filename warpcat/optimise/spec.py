@@ -28,8 +28,18 @@ METHODS = ("L-BFGS-B", "SLSQP")
 GRADIENTS = ("central", "forward")
 STATISTICS = ("mean", "quantile")
 
-TOP_KEYS = ("optimise", "speeds", "objective", "variables", "bounds", "constraints", "gradient", "robust", "run",
-            "robustness")
+TOP_KEYS = (
+    "optimise",
+    "speeds",
+    "objective",
+    "variables",
+    "bounds",
+    "constraints",
+    "gradient",
+    "robust",
+    "run",
+    "robustness",
+)
 
 
 @dataclass
@@ -162,13 +172,27 @@ def parse(data: dict, folder: Path | str = ".") -> OptimiseSpec:
 
     ob = data.get("objective", {})
     _refuse_unknown(ob, ("kind",), "objective")
-    objective = _take(ob, "kind", "objective", str, "sigma_over_fm", lambda s: s in OBJECTIVES,
-                      f"must be one of {', '.join(OBJECTIVES)}")
+    objective = _take(
+        ob,
+        "kind",
+        "objective",
+        str,
+        "sigma_over_fm",
+        lambda s: s in OBJECTIVES,
+        f"must be one of {', '.join(OBJECTIVES)}",
+    )
 
     va = data.get("variables", {})
     _refuse_unknown(va, ("droppers", "symmetric", "presag", "tensions"), "variables")
-    droppers = _take(va, "droppers", "variables", str, "position", lambda s: s in DROPPER_MODES,
-                     f"must be one of {', '.join(DROPPER_MODES)}")
+    droppers = _take(
+        va,
+        "droppers",
+        "variables",
+        str,
+        "position",
+        lambda s: s in DROPPER_MODES,
+        f"must be one of {', '.join(DROPPER_MODES)}",
+    )
     symmetric = _take(va, "symmetric", "variables", bool, True, allowed="must be true or false")
     presag = _take(va, "presag", "variables", bool, True, allowed="must be true or false")
     tensions = _take(va, "tensions", "variables", bool, False, allowed="must be true or false")
@@ -179,8 +203,12 @@ def parse(data: dict, folder: Path | str = ".") -> OptimiseSpec:
     _refuse_unknown(bo, ("dropper_mm", "presag_mm", "tension_pct"), "bounds")
     dropper_mm = _take(bo, "dropper_mm", "bounds", NUM, 20.0, lambda x: 0 < x <= 200, "must be in (0, 200] mm")
     lo_hi = bo.get("presag_mm", [0.0, 150.0])
-    if not (isinstance(lo_hi, list) and len(lo_hi) == 2 and all(isinstance(x, NUM) for x in lo_hi)
-            and 0 <= lo_hi[0] < lo_hi[1] <= 1000):
+    if not (
+        isinstance(lo_hi, list)
+        and len(lo_hi) == 2
+        and all(isinstance(x, NUM) for x in lo_hi)
+        and 0 <= lo_hi[0] < lo_hi[1] <= 1000
+    ):
         raise DesignError("bounds.presag_mm", lo_hi, "must be [low, high] with 0 <= low < high <= 1000 mm")
     tension_pct = _take(bo, "tension_pct", "bounds", NUM, 10.0, lambda x: 0 < x <= 50, "must be in (0, 50] %")
 
@@ -189,10 +217,13 @@ def parse(data: dict, folder: Path | str = ".") -> OptimiseSpec:
     cw_height = _take(co, "cw_height_mm", "constraints", NUM, 20.0, lambda x: x > 0, "must be > 0 mm")
     min_force = _take(co, "min_dropper_force", "constraints", NUM, 10.0, lambda x: x >= 0, "must be >= 0 N")
 
-    method = _take(head, "method", "optimise", str, "SLSQP", lambda s: s in METHODS, f"must be one of {', '.join(METHODS)}")
+    method = _take(
+        head, "method", "optimise", str, "SLSQP", lambda s: s in METHODS, f"must be one of {', '.join(METHODS)}"
+    )
     if method == "L-BFGS-B" and co:
-        raise DesignError("optimise.method", method,
-                          "L-BFGS-B takes bounds only; the [constraints] need SLSQP (or remove them)")
+        raise DesignError(
+            "optimise.method", method, "L-BFGS-B takes bounds only; the [constraints] need SLSQP (or remove them)"
+        )
     if method == "L-BFGS-B":
         cw_height = min_force = None
     max_it = _take(head, "max_iterations", "optimise", int, 15, lambda n: 1 <= n <= 1000, "must be in 1..1000")
@@ -201,7 +232,9 @@ def parse(data: dict, folder: Path | str = ".") -> OptimiseSpec:
 
     gr = data.get("gradient", {})
     _refuse_unknown(gr, ("kind", "step_mm", "step_pct"), "gradient")
-    gradient = _take(gr, "kind", "gradient", str, "central", lambda s: s in GRADIENTS, f"must be one of {', '.join(GRADIENTS)}")
+    gradient = _take(
+        gr, "kind", "gradient", str, "central", lambda s: s in GRADIENTS, f"must be one of {', '.join(GRADIENTS)}"
+    )
     step_mm = _take(gr, "step_mm", "gradient", NUM, 0.5, lambda x: 0 < x <= 10, "must be in (0, 10] mm")
     step_pct = _take(gr, "step_pct", "gradient", NUM, 0.1, lambda x: 0 < x <= 5, "must be in (0, 5] %")
 
@@ -211,8 +244,9 @@ def parse(data: dict, folder: Path | str = ".") -> OptimiseSpec:
         draws=_take(rb, "draws", "robust", int, 0, lambda n: 0 <= n <= 4096, "must be in 0..4096"),
         std_mm=_take(rb, "std_mm", "robust", NUM, 5.0, lambda x: x > 0, "must be > 0 mm"),
         seed=_take(rb, "seed", "robust", int, 1, allowed="must be an integer"),
-        statistic=_take(rb, "statistic", "robust", str, "mean", lambda s: s in STATISTICS,
-                        f"must be one of {', '.join(STATISTICS)}"),
+        statistic=_take(
+            rb, "statistic", "robust", str, "mean", lambda s: s in STATISTICS, f"must be one of {', '.join(STATISTICS)}"
+        ),
         quantile=_take(rb, "quantile", "robust", NUM, 0.9, lambda q: 0 < q < 1, "must be in (0, 1)"),
     )
     rs = data.get("robustness", {})
@@ -224,22 +258,54 @@ def parse(data: dict, folder: Path | str = ".") -> OptimiseSpec:
     )
     ru = data.get("run", {})
     _refuse_unknown(ru, ("integrator", "elements", "dt", "lanes"), "run")
-    integrator = _take(ru, "integrator", "run", str, design.run.integrator, lambda s: s in ("newmark", "explicit"),
-                       "must be newmark or explicit")
+    integrator = _take(
+        ru,
+        "integrator",
+        "run",
+        str,
+        design.run.integrator,
+        lambda s: s in ("newmark", "explicit"),
+        "must be newmark or explicit",
+    )
     elements = _take(ru, "elements", "run", int, None, lambda n: 1 <= n <= 200, "must be in 1..200")
     dt = _take(ru, "dt", "run", NUM, None, lambda x: 0 < x <= 1e-2, "must be in (0, 0.01] s")
     lanes = _take(ru, "lanes", "run", int, 8, lambda n: n in (1, 2, 4, 8, 16), "must be 1, 2, 4, 8 or 16")
     if presag and design.catenary.droppers.unstressed_lengths is not None:
-        raise DesignError("variables.presag", True,
-                          "the design gives its dropper lengths (catenary.droppers.unstressed_lengths): "
-                          "pre-sag no longer sets them; optimise the dropper lengths instead")
+        raise DesignError(
+            "variables.presag",
+            True,
+            "the design gives its dropper lengths (catenary.droppers.unstressed_lengths): "
+            "pre-sag no longer sets them; optimise the dropper lengths instead",
+        )
     return OptimiseSpec(
-        name=name, design=design, design_source=source, speeds=[float(s) for s in kmh],
-        weights=[float(w) for w in weights], objective=objective, droppers=droppers, symmetric=symmetric,
-        presag=presag, tensions=tensions, dropper_mm=dropper_mm, presag_mm=(float(lo_hi[0]), float(lo_hi[1])),
-        tension_pct=tension_pct, cw_height_mm=cw_height, min_dropper_force=min_force, method=method,
-        max_iterations=max_it, tolerance=tol, first_step=first, gradient=gradient, step_mm=step_mm, step_pct=step_pct,
-        robust=robust, robustness=robustness, integrator=integrator, elements=elements, dt=dt, lanes=lanes,
+        name=name,
+        design=design,
+        design_source=source,
+        speeds=[float(s) for s in kmh],
+        weights=[float(w) for w in weights],
+        objective=objective,
+        droppers=droppers,
+        symmetric=symmetric,
+        presag=presag,
+        tensions=tensions,
+        dropper_mm=dropper_mm,
+        presag_mm=(float(lo_hi[0]), float(lo_hi[1])),
+        tension_pct=tension_pct,
+        cw_height_mm=cw_height,
+        min_dropper_force=min_force,
+        method=method,
+        max_iterations=max_it,
+        tolerance=tol,
+        first_step=first,
+        gradient=gradient,
+        step_mm=step_mm,
+        step_pct=step_pct,
+        robust=robust,
+        robustness=robustness,
+        integrator=integrator,
+        elements=elements,
+        dt=dt,
+        lanes=lanes,
     )
 
 

@@ -17,6 +17,7 @@ import re
 from pathlib import Path
 
 from warpcat.campaigns import report as _campaign_report  # noqa: F401  (registers renderers)
+from warpcat.optimise import outputs as _optimise  # noqa: F401
 from warpcat.publish import results as res
 from warpcat.studies import assumptions as _assumptions  # noqa: F401
 from warpcat.studies import bench as _bench  # noqa: F401

@@ -1,0 +1,154 @@
+"""`warpcat optimise`: the file's checks, the design variables against the statics they stand
+for, the gradient against central differences at two step sizes, resume after a kill, and the
+optimised design file reproducing the optimiser's figures."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from warpcat.dynamics.batch import run_batch
+from warpcat.errors import DesignError
+from warpcat.optimise import spec as ospec
+from warpcat.optimise.driver import EVALUATIONS, Optimisation, check_gradient, read_lines
+from warpcat.optimise.problem import Problem, with_presag
+from warpcat.post import en50318 as en
+
+COARSE = {"elements": 2, "dt": 1e-3}
+"""A coarse mesh and step: the optimiser's mechanics, not the physics, are under test."""
+
+
+def small(**over) -> dict:
+    data = {
+        "optimise": {"name": "t", "design": "en50318-2002", "max_iterations": 2},
+        "speeds": {"kmh": [250.0]},
+        "variables": {"droppers": "position", "symmetric": True, "presag": True},
+        "run": dict(COARSE),
+        "robustness": {"samples": 0},
+    }
+    for k, v in over.items():
+        data[k] = {**data.get(k, {}), **v}
+    return data
+
+
+def test_file_errors_name_the_key():
+    cases = [
+        ({"objective": {"kind": "best"}}, "objective.kind"),
+        ({"variables": {"droppers": "each"}}, "variables.droppers"),
+        ({"optimise": {"method": "L-BFGS-B"}, "constraints": {"cw_height_mm": 5.0}}, "optimise.method"),
+        ({"speeds": {"kmh": [250.0], "weights": [1.0, 2.0]}}, "speeds.weights"),
+        ({"bounds": {"presag_mm": [50.0, 10.0]}}, "bounds.presag_mm"),
+        ({"variables": {"droppers": "none", "presag": False}}, "variables"),
+        ({"gradient": {"stepmm": 1.0}}, "gradient.stepmm"),
+    ]
+    for over, field in cases:
+        with pytest.raises(DesignError) as e:
+            ospec.parse(small(**over))
+        assert e.value.field == field, (over, e.value.field)
+
+
+def test_position_variables_cover_each_dropper_once_and_mirror():
+    p = Problem(ospec.parse(small()))
+    lay = p.layout
+    assert p.vars.names[-1] == "pre-sag change"
+    P = p.vars.P[:, :-1]
+    assert P.shape == (lay.n_droppers, 5)  # 9 positions mirrored: 5
+    assert np.all(np.count_nonzero(P, axis=1) == 1)
+    per_span = P.reshape(lay.n_spans, 9, 5)
+    assert np.array_equal(per_span, per_span[:1].repeat(lay.n_spans, axis=0))  # every span alike
+    assert np.array_equal(per_span[0], per_span[0][::-1])  # position k and 8 - k share a variable
+
+
+def test_presag_variable_is_the_lengths_that_the_statics_give_that_presag():
+    """The pre-sag pattern (derivative of the lengths) at another pre-sag change gives the lengths
+    the statics compute for that pre-sag, and puts the CW on its target at every dropper."""
+    from warpcat.design.variants import make_variants, variant_data
+    from warpcat.statics.linear import design_lengths
+
+    p = Problem(ospec.parse(small()))
+    x = np.zeros(p.vars.n)
+    x[-1] = 37.0  # mm
+    vd = variant_data(p.design, make_variants(p.design, p.nd), 0)
+    direct = design_lengths(p.mesh, with_presag(p.design, 0.037), vd)
+    assert np.max(np.abs(p.lengths_of(x) - direct)) < 1e-12
+    st = p.statics(x)
+    assert np.max(np.abs(st["height"] - st["target"])) < 1e-9
+    assert np.min(st["target"]) == pytest.approx(-0.037)
+    # a dropper change moves the CW: the constraint sees it
+    x[0] = 10.0
+    c = p.constraints(x)
+    assert np.min(c) < 20.0 - 1.0
+
+
+def test_gradient_against_central_differences_at_two_steps():
+    """The optimiser's central-difference gradient (pre-sag, step h = 0.5 mm) against central
+    differences at h/2 and 2h on a mesh fine enough for the force to be smooth in the pre-sag
+    (8 elements between droppers, 0.25 ms). Measured: 1.5 % and 1.0 % of the gradient. The
+    objective is piecewise smooth (droppers slacken, the contact may open), so the differences
+    do not fall as h squared; at 2 elements and 1 ms they reach the gradient's own size."""
+    spec = ospec.parse(small(variables={"droppers": "none", "presag": True}, run={"elements": 8, "dt": 2.5e-4}))
+    out = check_gradient(spec, log=lambda m: None)
+    g = np.array(out["optimiser"])
+    assert g.shape == (1,) and np.isfinite(g[0]) and g[0] != 0
+    assert np.sign(out["central_0.5h"][0]) == np.sign(out["central_2h"][0]) == np.sign(g[0])
+    assert out["max_rel_diff_half"] < 0.05
+    assert out["max_rel_diff_double"] < 0.05
+
+
+def test_resume_after_kill_gives_the_uninterrupted_result(tmp_path):
+    data = small(optimise={"max_iterations": 3})
+    text = "\n".join(
+        f"[{t}]\n" + "\n".join(f"{k} = {json.dumps(v)}" for k, v in tab.items()) for t, tab in data.items()
+    )
+    f = tmp_path / "opt.toml"
+    f.write_text(text)
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "warpcat.cli", "optimise", str(f), "--out", str(killed), "--quiet", "--no-rrd"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    t0 = time.time()
+    while len(read_lines(killed / EVALUATIONS)) < 2 and time.time() - t0 < 300:
+        time.sleep(0.2)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    on_file = len(read_lines(killed / EVALUATIONS))
+    assert on_file >= 2
+    spec = ospec.parse(data)
+    resumed = Optimisation(spec, killed, log=lambda m: None, progress=False)
+    a = resumed.run()
+    fresh = Optimisation(spec, tmp_path / "fresh", log=lambda m: None, progress=False)
+    b = fresh.run()
+    assert a["x"] == b["x"] and a["f"] == b["f"]
+    assert a["evaluations"] == b["evaluations"]
+    per = 2 * spec_n(spec) + 1
+    assert resumed.new_runs == (b["evaluations"] - on_file) * per  # the evaluations on file were not run again
+
+
+def spec_n(spec) -> int:
+    return Problem(spec).vars.n
+
+
+def test_optimised_design_file_reproduces_the_optimiser(tmp_path):
+    from warpcat.design.io import load_design
+    from warpcat.optimise.outputs import write_outputs
+
+    spec = ospec.parse(small(optimise={"max_iterations": 1}))
+    opt = Optimisation(spec, tmp_path, log=lambda m: None, progress=False)
+    summary = write_outputs(opt.problem, opt.run(), tmp_path, log=lambda m: None, rrd=False)
+    d = load_design(tmp_path / "optimised.toml")
+    r = run_batch(d, {"speed_kmh": [250.0]}, **COARSE)
+    st = en.run_statistics(r, 0)
+    row = next(c for c in summary["comparison"] if c["speed_kmh"] == 250.0)
+    assert st["std_N"] == row["optimised"]["std_N"]
+    assert st["mean_N"] == row["optimised"]["mean_N"]
+    assert row["optimised"]["std_N"] != row["nominal"]["std_N"]
+    assert (tmp_path / "report.md").read_text().count("|") > 50
+    assert Path(tmp_path / "traces.png").stat().st_size > 10_000
