@@ -152,3 +152,20 @@ def test_optimised_design_file_reproduces_the_optimiser(tmp_path):
     assert row["optimised"]["std_N"] != row["nominal"]["std_N"]
     assert (tmp_path / "report.md").read_text().count("|") > 50
     assert Path(tmp_path / "traces.png").stat().st_size > 10_000
+
+
+def test_robust_objective_is_the_statistic_over_the_fixed_draws():
+    """[robust]: the objective of a point is the mean (or the quantile) of its objective under each
+    draw, the draws fixed by the seed and the same for every point."""
+    spec = ospec.parse(small(robust={"draws": 3, "std_mm": 5.0, "seed": 7}))
+    p = Problem(spec)
+    x = np.zeros(p.vars.n)
+    x[0] = 2.0
+    f, stats, _ = p.run(np.stack([np.zeros(p.vars.n), x]))
+    per = np.array([s["std_N"] / s["mean_N"] for s in stats]).reshape(2, 3)
+    assert np.array_equal(f, per.mean(axis=1))
+    _, st, _ = p.run(x[None, :], extra_offsets=p.draws[1:2], speeds=[250.0])
+    assert st[0]["std_N"] / st[0]["mean_N"] == per[1, 1]
+    q = ospec.parse(small(robust={"draws": 3, "std_mm": 5.0, "seed": 7, "statistic": "quantile", "quantile": 0.9}))
+    fq, _, _ = Problem(q).run(np.stack([np.zeros(p.vars.n), x]))
+    assert np.array_equal(fq, np.quantile(per, 0.9, axis=1))

@@ -186,6 +186,8 @@ def _plot_traces(res, v0: int, v1: int, path: Path, speed: float) -> None:
         fr, ps = np.array(sp["frequency_hz"]), np.array(sp["psd_N2_per_hz"])
         keep = fr <= 2 * d.run.filter_hz
         ax1.semilogy(fr[keep], np.maximum(ps[keep], 1e-12), color=color, label=label)
+    lo, hi = ax0.get_ylim()
+    ax0.set_ylim(lo, hi + 0.25 * (hi - lo))  # room for the legend above the traces
     ax0.axvspan(a0, a1, color="tab:green", alpha=0.1, label="analysis section")
     ax0.set_xlabel("pantograph position [m]")
     ax0.set_ylabel(f"contact force, filtered {d.run.filter_hz:g} Hz [N]")

@@ -62,7 +62,7 @@ def with_presag(design: Design, delta_m: float) -> Design:
 
 
 class Problem:
-    """Evaluates design points of an OptimiseSpec; `log(str)` gets progress lines."""
+    """Evaluates design points of an OptimiseSpec; `progress(share)` is called as each batch runs."""
 
     def __init__(self, spec: OptimiseSpec, progress=None):
         self.spec = spec
@@ -76,7 +76,6 @@ class Problem:
         self.wall_s = 0.0
         self.vars = self._variables()
         self.draws = self._draws()
-        self.base_lengths = self.lengths_of(np.zeros(self.vars.n))
 
     # --- variables -------------------------------------------------------------------------
     def _variables(self) -> Variables:
