@@ -169,3 +169,23 @@ def test_robust_objective_is_the_statistic_over_the_fixed_draws():
     q = ospec.parse(small(robust={"draws": 3, "std_mm": 5.0, "seed": 7, "statistic": "quantile", "quantile": 0.9}))
     fq, _, _ = Problem(q).run(np.stack([np.zeros(p.vars.n), x]))
     assert np.array_equal(fq, np.quantile(per, 0.9, axis=1))
+
+
+def test_robustness_from_a_campaign_takes_its_draws():
+    """[robustness] campaign: the nominal half of the check is the campaign's own first variants
+    (the same draws, common random numbers); the optimised half differs by x's changes only."""
+    from warpcat.campaigns.files import Chunk, load
+    from warpcat.optimise.outputs import robustness
+
+    root = Path(__file__).resolve().parents[2]
+    spec = ospec.parse(small(robustness={"samples": 2, "campaign": "sweeps/dropper_tolerance_mc.toml"}), root)
+    p = Problem(spec)
+    x = np.zeros(p.vars.n)
+    x[1] = 3.0
+    rob = robustness(p, x, 250.0)
+    camp = load(root / "sweeps/dropper_tolerance_mc.toml")
+    job = camp.job(Chunk(index=0, variants=np.arange(2)), camp.table())
+    r = run_batch(job.design, job.overrides, **COARSE, masts="analysis")
+    assert rob["sigma_N"][0] == [en.run_statistics(r, v)["std_N"] for v in range(2)]
+    assert rob["sigma_N"][1] != rob["sigma_N"][0]
+    assert rob["campaign"] == "dropper_tolerance_mc" and rob["speed_kmh"] == 250.0

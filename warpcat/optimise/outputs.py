@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from warpcat.errors import SolveError
 from warpcat.optimise.problem import Problem, with_presag
 from warpcat.post import en50318 as en
 from warpcat.post.row import statistics
@@ -99,25 +100,10 @@ def write_outputs(problem: Problem, summary: dict, out: Path, log=print, rrd: bo
         for j in range(p.nd)
     ]
 
-    # robustness: both designs under the same dropper-length draws
-    rob = None
-    if s.robustness.samples:
-        rng = np.random.default_rng(s.robustness.seed)
-        draws = rng.normal(0.0, 1e-3 * s.robustness.std_mm, (s.robustness.samples, p.nd))
-        _, rstats, _ = p.run(np.stack([x0, x]), extra_offsets=draws, speeds=[main_speed], label="robustness")
-        n = s.robustness.samples
-        sig = np.array([[r["std_N"] for r in rstats[:n]], [r["std_N"] for r in rstats[n:]]])
-        sof = np.array([[r["std_N"] / r["mean_N"] for r in rstats[:n]], [r["std_N"] / r["mean_N"] for r in rstats[n:]]])
-        rob = {
-            "samples": n,
-            "std_mm": s.robustness.std_mm,
-            "seed": s.robustness.seed,
-            "speed_kmh": main_speed,
-            "sigma_N": sig.tolist(),
-            "sigma_over_fm": sof.tolist(),
-            "better_share": float(np.mean(sig[1] < sig[0])),
-        }
-        _plot_robustness(sig, out / "robustness.png", main_speed, s.robustness.std_mm)
+    # robustness: both designs under the same draws (common random numbers)
+    rob = robustness(p, x, main_speed)
+    if rob is not None:
+        _plot_robustness(np.array(rob["sigma_N"]), out / "robustness.png", rob)
 
     if rrd:
         _recording(p, x0, x, main_speed, out / "comparison.rrd", log)
@@ -138,6 +124,95 @@ def write_outputs(problem: Problem, summary: dict, out: Path, log=print, rrd: bo
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     (out / "report.md").write_text(report(summary))
     return summary
+
+
+def robustness(p: Problem, x: np.ndarray, speed: float) -> dict | None:
+    """σ and σ/Fm of the nominal design and of x under the same draws: N(0, std_mm) dropper-length
+    errors at `speed`, or the first `samples` variants of a Monte Carlo campaign at its own speed
+    (every input it draws; a drawn tension re-designs both lines' dropper lengths, as the
+    campaign does for the nominal line, and x's changes come on top)."""
+    rs = p.spec.robustness
+    n = rs.samples
+    if n == 0:
+        return None
+    x0 = np.zeros_like(x)
+    if getattr(rs, "campaign", None) is None:
+        rng = np.random.default_rng(rs.seed)
+        draws = rng.normal(0.0, 1e-3 * rs.std_mm, (n, p.nd))
+        _, st, _ = p.run(np.stack([x0, x]), extra_offsets=draws, speeds=[speed], label="robustness")
+        src = {"samples": n, "std_mm": rs.std_mm, "seed": rs.seed, "speed_kmh": speed, "campaign": None}
+    else:
+        st, src = _campaign_runs(p, x, n)
+        n = src["samples"]
+    sig = np.array([[r["std_N"] for r in st[:n]], [r["std_N"] for r in st[n:]]])
+    sof = np.array([[r["std_N"] / r["mean_N"] for r in st[:n]], [r["std_N"] / r["mean_N"] for r in st[n:]]])
+    return src | {
+        "sigma_N": sig.tolist(),
+        "sigma_over_fm": sof.tolist(),
+        "better_share": float(np.mean(sig[1] < sig[0])),
+    }
+
+
+def _tension(design, key: str) -> float:
+    c = design.catenary
+    return (c.contact_wire if key == "cw_tension" else c.messenger_wire).tension
+
+
+def _campaign_runs(p: Problem, x: np.ndarray, n: int):
+    """The campaign's first n variants for the nominal design, then with x's changes, in one batch."""
+    import dataclasses
+
+    from warpcat.campaigns.files import Chunk, load
+    from warpcat.dynamics.batch import run_batch
+    from warpcat.errors import DesignError
+
+    path = p.spec.robustness.campaign
+    camp = load(path)
+    if camp.grid_points != 1:
+        raise DesignError("robustness.campaign", path, "must be a Monte Carlo study without a grid")
+    same = dataclasses.asdict(camp.design.catenary) == dataclasses.asdict(p.design.catenary) and [
+        dataclasses.asdict(q) for q in camp.design.train
+    ] == [dataclasses.asdict(q) for q in p.design.train]
+    if not same:
+        raise DesignError("robustness.campaign", path, "must study the optimised design's line")
+    n = min(n, camp.nvariant)
+    job = camp.job(Chunk(index=0, variants=np.arange(n)), camp.table())
+    opt = p.overrides(x[None, :], np.zeros((1, p.nd)), [job.design.run.speed_kmh])
+    ov = {k: np.asarray(v, dtype=float) for k, v in job.overrides.items()}
+    ov.setdefault("dropper_offset", np.zeros((n, p.nd)))
+    for key in ("cw_tension", "mw_tension"):
+        if key in opt and key not in ov:
+            ov[key] = np.full(n, _tension(p.design, key))
+    both = {}
+    for key, a in ov.items():
+        b = a
+        if key == "dropper_offset":
+            b = a + opt["dropper_offset"][0]
+        elif key in opt and key in ("cw_tension", "mw_tension"):
+            b = a * (opt[key][0] / _tension(p.design, key))
+        both[key] = np.concatenate([a, b])
+    r = run_batch(
+        job.design,
+        both,
+        integrator=p.spec.integrator,
+        elements=p.spec.elements,
+        dt=p.spec.dt,
+        lanes=p.spec.lanes,
+        masts="analysis",
+        progress=p.progress or False,
+    )
+    p.runs += 2 * n
+    for v in range(2 * n):
+        if not r.ran(v):
+            raise SolveError(f"robustness: campaign sample {v % n} did not run: {r.messages.get(v, 'diverged')}")
+    st = [en.run_statistics(r, v) for v in range(2 * n)]
+    return st, {
+        "samples": n,
+        "campaign": camp.name,
+        "speed_kmh": float(job.design.run.speed_kmh),
+        "seed": camp.seed,
+        "inputs": [i.path for i in camp.inputs],
+    }
 
 
 def _recording(p: Problem, x0, x, speed: float, path: Path, log) -> None:
@@ -214,7 +289,7 @@ def _plot_history(history: list[dict], path: Path, objective: str) -> None:
     plt.close(fig)
 
 
-def _plot_robustness(sig: np.ndarray, path: Path, speed: float, std_mm: float) -> None:
+def _plot_robustness(sig: np.ndarray, path: Path, rob: dict) -> None:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
     bins = np.linspace(float(sig.min()), float(sig.max()), 25)
@@ -222,7 +297,8 @@ def _plot_robustness(sig: np.ndarray, path: Path, speed: float, std_mm: float) -
         ax.hist(sig[k], bins=bins, alpha=0.55, color=color, label=f"{label}: median {np.median(sig[k]):.2f} N")
     ax.set_xlabel("σ [N]")
     ax.set_ylabel("draws")
-    ax.set_title(f"dropper-length errors N(0, {std_mm:g} mm), the same draws for both, {speed:g} km/h")
+    what = f"campaign {rob['campaign']}" if rob.get("campaign") else f"dropper-length errors N(0, {rob['std_mm']:g} mm)"
+    ax.set_title(f"{what}: the same {rob['samples']} draws for both, {rob['speed_kmh']:g} km/h", fontsize=10)
     ax.legend()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -307,9 +383,14 @@ def tables(summary: dict) -> str:
     if rob:
         sig = np.array(rob["sigma_N"])
         q = lambda a: " / ".join(f"{v:.2f}" for v in np.quantile(a, [0.1, 0.5, 0.9]))  # noqa: E731
+        what = (
+            f"the first {rob['samples']} draws of the campaign `{rob['campaign']}` ({', '.join(rob['inputs'])}; "
+            f"seed {rob['seed']})"
+            if rob.get("campaign")
+            else f"{rob['samples']} draws of N(0, {rob['std_mm']:g} mm) dropper-length errors (seed {rob['seed']})"
+        )
         out += [
-            f"Robustness at {rob['speed_kmh']:g} km/h: {rob['samples']} draws of N(0, {rob['std_mm']:g} mm) "
-            f"dropper-length errors (seed {rob['seed']}), the same draws for both designs:",
+            f"Robustness at {rob['speed_kmh']:g} km/h: {what}, the same draws for both designs:",
             "",
             markdown_table(["design", "σ 10 % / 50 % / 90 % [N]"], [["nominal", q(sig[0])], ["optimised", q(sig[1])]]),
             "",

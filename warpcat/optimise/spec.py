@@ -62,6 +62,9 @@ class Robustness:
     samples: int = 64
     std_mm: float = 5.0
     seed: int = 50318
+    campaign: str | None = None
+    """A Monte Carlo campaign file (relative to the optimisation file): its first `samples` draws
+    of every input, at its speed, instead of N(0, std_mm) dropper-length errors."""
 
 
 @dataclass
@@ -250,11 +253,12 @@ def parse(data: dict, folder: Path | str = ".") -> OptimiseSpec:
         quantile=_take(rb, "quantile", "robust", NUM, 0.9, lambda q: 0 < q < 1, "must be in (0, 1)"),
     )
     rs = data.get("robustness", {})
-    _refuse_unknown(rs, ("samples", "std_mm", "seed"), "robustness")
+    _refuse_unknown(rs, ("samples", "std_mm", "seed", "campaign"), "robustness")
     robustness = Robustness(
         samples=_take(rs, "samples", "robustness", int, 64, lambda n: 0 <= n <= 4096, "must be in 0..4096"),
         std_mm=_take(rs, "std_mm", "robustness", NUM, 5.0, lambda x: x > 0, "must be > 0 mm"),
         seed=_take(rs, "seed", "robustness", int, 50318, allowed="must be an integer"),
+        campaign=_campaign_path(rs, Path(folder)),
     )
     ru = data.get("run", {})
     _refuse_unknown(ru, ("integrator", "elements", "dt", "lanes"), "run")
@@ -307,6 +311,16 @@ def parse(data: dict, folder: Path | str = ".") -> OptimiseSpec:
         dt=dt,
         lanes=lanes,
     )
+
+
+def _campaign_path(table: dict, folder: Path) -> str | None:
+    if "campaign" not in table:
+        return None
+    c = table["campaign"]
+    path = folder / c if isinstance(c, str) and not Path(c).is_absolute() else Path(str(c))
+    if not (isinstance(c, str) and path.is_file()):
+        raise DesignError("robustness.campaign", c, f"must be a campaign file ({path} not found)")
+    return str(path)
 
 
 def load(path: str | Path) -> OptimiseSpec:
