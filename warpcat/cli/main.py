@@ -586,6 +586,7 @@ def cmd_optimise(args) -> int:
     from warpcat.campaigns.lock import DirectoryLock
     from warpcat.optimise import spec as ospec
     from warpcat.optimise.driver import Optimisation, check_gradient
+    from warpcat.optimise.outputs import write_outputs  # also registers the results renderers
 
     spec = ospec.load(args.file)
     out = Path(args.out or f"optimise/{spec.name}")
@@ -595,8 +596,6 @@ def cmd_optimise(args) -> int:
             (out / "gradient-check.json").write_text(json.dumps(data, indent=1))
             _save(args, f"gradient-check-{spec.name}", data)
             return 0
-        from warpcat.optimise.outputs import write_outputs
-
         opt = Optimisation(spec, out, log=lambda m: print(m, file=sys.stderr), progress=not args.quiet)
         summary = opt.run()
         summary = write_outputs(opt.problem, summary, out, log=lambda m: print(m, file=sys.stderr), rrd=not args.no_rrd)
