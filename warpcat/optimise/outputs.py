@@ -231,8 +231,20 @@ def _recording(p: Problem, x0, x, speed: float, path: Path, log) -> None:
         snapshots=rec.snapshots(x_start),
     )
     rec.log_result(r)
+    _comparison_tab(rec, r)
     rec.close()
     log(f"optimise: wrote {path}")
+
+
+def _comparison_tab(rec, r) -> None:
+    """The blueprint of `warpcat view` for several recordings: a comparison tab first (both wire
+    views, both filtered forces overlaid near the pantograph and over the whole run), then each
+    design's own tab."""
+    from warpcat.viz.view import compare_blueprint
+
+    views = [rec.views[k] for k in ("nominal", "optimised") if k in rec.views]
+    if views:
+        rec.layout = compare_blueprint(views)
 
 
 def _plt():
