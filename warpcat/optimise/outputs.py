@@ -197,9 +197,9 @@ def _campaign_runs(p: Problem, x: np.ndarray, n: int):
         integrator=p.spec.integrator,
         elements=p.spec.elements,
         dt=p.spec.dt,
-        lanes=p.spec.lanes,
         masts="analysis",
         progress=p.progress or False,
+        **p.packing(both),
     )
     p.runs += 2 * n
     for v in range(2 * n):

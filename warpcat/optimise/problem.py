@@ -234,6 +234,20 @@ class Problem:
             return -stats["stat_min_N"]
         return -stats["min_N"]
 
+    def packing(self, ov: dict) -> dict:
+        """run_batch's packing for a batch of these overrides: packs of `lanes` even in a small
+        batch (run_batch would run under 16 variants a variant a thread); mixed packs where the
+        tensions differ between variants (each its own matrix group: packs of one group would be
+        mostly padding), when the scheme has them (Newmark, undamped), else run_batch's choice.
+        The packing changes no result (every choice does the same arithmetic per variant)."""
+        nv = max(len(np.atleast_1d(v)) for v in ov.values())
+        groups = any(np.unique(np.asarray(ov[k])).size > 1 for k in ("cw_tension", "mw_tension") if k in ov)
+        if not groups:
+            return {"lanes": self.spec.lanes} if nv > 1 else {}
+        if self.spec.integrator == "newmark" and self.design.catenary.damping.beta == 0:
+            return {"lanes": self.spec.lanes, "mixed": True}
+        return {}
+
     def run(self, X: np.ndarray, extra_offsets=None, speeds=None, label: str = ""):
         """Run the points X in one batch, at `speeds` (default the file's) under `extra_offsets`
         (default the robust draws); returns (the weighted objective per point, None with other
@@ -251,9 +265,9 @@ class Problem:
             integrator=self.spec.integrator,
             elements=self.spec.elements,
             dt=self.spec.dt,
-            lanes=self.spec.lanes if nv > 1 else None,
             masts="analysis",
             progress=self.progress or False,
+            **self.packing(ov),
         )
         self.wall_s += time.perf_counter() - t
         self.runs += nv
