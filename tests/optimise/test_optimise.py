@@ -118,16 +118,20 @@ def test_resume_after_kill_gives_the_uninterrupted_result(tmp_path):
     while len(read_lines(killed / EVALUATIONS)) < 2 and time.time() - t0 < 300:
         time.sleep(0.2)
     os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
+    assert proc.wait() == -signal.SIGKILL  # killed, not finished
     on_file = len(read_lines(killed / EVALUATIONS))
     assert on_file >= 2
+    with open(killed / EVALUATIONS, "a") as fh:
+        fh.write('{"x": [0.5, ')  # a line cut short, as a kill in the middle of a write leaves it
     spec = ospec.parse(data)
     resumed = Optimisation(spec, killed, log=lambda m: None, progress=False)
     a = resumed.run()
     fresh = Optimisation(spec, tmp_path / "fresh", log=lambda m: None, progress=False)
     b = fresh.run()
     assert a["x"] == b["x"] and a["f"] == b["f"]
-    assert a["evaluations"] == b["evaluations"]
+    assert a["evaluations"] == b["evaluations"] > on_file
+    assert (killed / "iterates.jsonl").read_text() == (tmp_path / "fresh" / "iterates.jsonl").read_text()
+    assert len(read_lines(killed / EVALUATIONS)) == len((killed / EVALUATIONS).read_text().splitlines())
     per = 2 * spec_n(spec) + 1
     assert resumed.new_runs == (b["evaluations"] - on_file) * per  # the evaluations on file were not run again
 
@@ -143,11 +147,12 @@ def test_optimised_design_file_reproduces_the_optimiser(tmp_path):
     spec = ospec.parse(small(optimise={"max_iterations": 1}))
     opt = Optimisation(spec, tmp_path, log=lambda m: None, progress=False)
     summary = write_outputs(opt.problem, opt.run(), tmp_path, log=lambda m: None, rrd=False)
-    d = load_design(tmp_path / "optimised.toml")
-    r = run_batch(d, {"speed_kmh": [250.0]}, **COARSE)
+    d = load_design(tmp_path / "optimised.toml")  # its [run] holds the optimisation's mesh and step
+    r = run_batch(d, {"speed_kmh": [250.0]})
     st = en.run_statistics(r, 0)
     row = next(c for c in summary["comparison"] if c["speed_kmh"] == 250.0)
-    assert st["std_N"] == row["optimised"]["std_N"]
+    own = opt.cache[json.dumps(summary["x"])]["stats"][0]  # the optimiser's own evaluation of x
+    assert st["std_N"] == row["optimised"]["std_N"] == own["std_N"]
     assert st["mean_N"] == row["optimised"]["mean_N"]
     assert row["optimised"]["std_N"] != row["nominal"]["std_N"]
     assert (tmp_path / "report.md").read_text().count("|") > 50
@@ -189,3 +194,16 @@ def test_robustness_from_a_campaign_takes_its_draws():
     assert rob["sigma_N"][0] == [en.run_statistics(r, v)["std_N"] for v in range(2)]
     assert rob["sigma_N"][1] != rob["sigma_N"][0]
     assert rob["campaign"] == "dropper_tolerance_mc" and rob["speed_kmh"] == 250.0
+
+
+def test_every_package_is_declared():
+    """pyproject's packages list every folder of warpcat/ with an __init__.py (an editable install
+    finds them anyway; a wheel would not)."""
+    import tomllib
+
+    root = Path(__file__).resolve().parents[2]
+    declared = set(tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {"warpcat", "warpcat.kernels"} | {
+        "warpcat." + d.name for d in (root / "warpcat").iterdir() if (d / "__init__.py").is_file()
+    }
+    assert declared == found

@@ -39,7 +39,7 @@ class DirectoryLock:
             raise DesignError(
                 "--out",
                 str(self.out),
-                f"is held by another warpcat sweep ({holder(self.out)}): wait for it to finish, or stop it "
+                f"is held by another {self.command} ({holder(self.out)}): wait for it to finish, or stop it "
                 "(Ctrl-C) and run the same command again to resume; `warpcat report DIR` reads it meanwhile",
             ) from None
         except OSError as e:

@@ -79,7 +79,11 @@ class Optimisation:
             sp.write_text(
                 json.dumps({"digest": digest, "name": self.spec.name, "variables": self.problem.vars.names}, indent=1)
             )
-        for e in read_lines(self.out / EVALUATIONS):
+        ev = self.out / EVALUATIONS
+        kept = read_lines(ev)
+        if ev.exists() and ev.read_text() != "".join(json.dumps(e) + "\n" for e in kept):
+            ev.write_text("".join(json.dumps(e) + "\n" for e in kept))  # a line cut short by a kill goes
+        for e in kept:
             self.cache[_key(e["x"])] = e
         if self.cache:
             self.log(f"optimise: resuming {self.out}: {len(self.cache)} evaluations on file")
@@ -192,7 +196,7 @@ class Optimisation:
         J = np.zeros((len(c), len(x)))
         for i in range(len(x)):
             e = np.zeros(len(x))
-            e[i] = 1.0  # the statics are linear in the dropper lengths and the pre-sag: any step is exact
+            e[i] = 1.0  # exact while the droppers' active set holds (linear in lengths and pre-sag)
             J[:, i] = self._cons(x + e) - c
         return J
 

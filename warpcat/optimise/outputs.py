@@ -40,14 +40,30 @@ def optimised_design(problem: Problem, x: np.ndarray):
     if p.vars.mw is not None:
         c.messenger_wire.tension = float(c.messenger_wire.tension * (1 + x[p.vars.mw] / 100.0))
     c.droppers.unstressed_lengths = [float(v) for v in p.lengths_of(x)]
+    d.run.integrator = s.integrator  # the lengths are those of this mesh: the file runs on it
+    if s.elements is not None:
+        d.run.elements_between_droppers = s.elements
+    if s.dt is not None:
+        d.run.dt = s.dt
     return d
 
 
-def comparison_speeds(speeds: list[float]) -> list[float]:
-    """The speeds of the optimisation and a 25 km/h grid from 50 km/h below to 50 km/h above."""
+WAVE_SPEED_SHARE = 0.9
+"""The comparison grid stays below this share of the lower CW wave speed of the two designs."""
+
+
+def comparison_speeds(speeds: list[float], limit_kmh: float = float("inf")) -> list[float]:
+    """The speeds of the optimisation and a 25 km/h grid from 50 km/h below to 50 km/h above,
+    the grid below `limit_kmh`."""
     lo, hi = min(speeds) - 50.0, max(speeds) + 50.0
     grid = np.arange(np.ceil(lo / 25.0) * 25.0, hi + 1e-9, 25.0)
-    return sorted({float(v) for v in grid if v > 0} | {float(v) for v in speeds})
+    return sorted({float(v) for v in grid if 0 < v < limit_kmh} | {float(v) for v in speeds})
+
+
+def wave_speed_kmh(design) -> float:
+    """The CW's wave speed sqrt(T / rho) [km/h]."""
+    cw = design.catenary.contact_wire
+    return 3.6 * float(np.sqrt(cw.tension / cw.linear_density))
 
 
 def _row(st: dict) -> dict:
@@ -62,6 +78,7 @@ def write_outputs(problem: Problem, summary: dict, out: Path, log=print, rrd: bo
     x0 = np.zeros_like(x)
     from warpcat.design.io import design_to_toml
 
+    runs0 = p.runs
     design = optimised_design(p, x)
     header = (
         f"# {s.name}: {s.design_source} optimised by `warpcat optimise` for {s.objective} at "
@@ -71,7 +88,7 @@ def write_outputs(problem: Problem, summary: dict, out: Path, log=print, rrd: bo
     (out / "optimised.toml").write_text(header + design_to_toml(design))
 
     # nominal and optimised at every speed, in one batch (no draws)
-    speeds = comparison_speeds(s.speeds)
+    speeds = comparison_speeds(s.speeds, WAVE_SPEED_SHARE * min(wave_speed_kmh(p.design), wave_speed_kmh(design)))
     _, stats, res = p.run(np.stack([x0, x]), extra_offsets=np.zeros((1, p.nd)), speeds=speeds, label="comparison")
     ns = len(speeds)
     compare = [
@@ -119,7 +136,7 @@ def write_outputs(problem: Problem, summary: dict, out: Path, log=print, rrd: bo
         "design": s.design_source,
         "method": s.method,
         "gradient": s.gradient,
-        "runs_total": p.runs,
+        "check_runs": p.runs - runs0,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     (out / "report.md").write_text(report(summary))
@@ -230,6 +247,7 @@ def _recording(p: Problem, x0, x, speed: float, path: Path, log) -> None:
         dt=p.spec.dt,
         snapshots=rec.snapshots(x_start),
     )
+    p.runs += 2
     rec.log_result(r)
     _comparison_tab(rec, r)
     rec.close()
@@ -417,8 +435,13 @@ def tables(summary: dict) -> str:
         "",
         f"Cost: {summary['iterations']} iterations, {summary['evaluations']} evaluations (each the point and its "
         f"finite-difference neighbours in one batch), {summary['transient_runs']} transient runs in "
-        f"{summary['wall_s_evaluations'] / 60:.1f} min; with the comparison, robustness and recording runs "
-        f"{summary['runs_total']} runs in this session. Optimiser: {summary['message']}",
+        f"{summary['wall_s_evaluations'] / 60:.1f} min"
+        + (
+            f"; the comparison, robustness and recording runs {summary['check_runs']} more"
+            if "check_runs" in summary
+            else ""
+        )
+        + f". Optimiser: {summary['message']}",
     ]
     return "\n".join(out)
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from warpcat.design.spec import DEFAULT_ELEMENTS, Design
 from warpcat.design.variants import make_variants, variant_data
-from warpcat.errors import SolveError
+from warpcat.errors import DesignError, SolveError
 from warpcat.fem.mesh import CW, build_mesh, dof
 from warpcat.optimise.spec import OptimiseSpec
 from warpcat.post import en50318 as en
@@ -54,10 +54,10 @@ def with_presag(design: Design, delta_m: float) -> Design:
     """The design with every span's pre-sag changed by delta_m [m]."""
     d = copy.deepcopy(design)
     c = d.catenary
-    if c.span_types:
-        c.span_types = [dataclasses.replace(t, presag=t.presag + delta_m) for t in c.span_types]
+    if c.span_types:  # a pre-sag at its lower bound 0 may come out as -1e-17: held at 0
+        c.span_types = [dataclasses.replace(t, presag=max(0.0, t.presag + delta_m)) for t in c.span_types]
     else:
-        c.presag = c.presag + delta_m
+        c.presag = max(0.0, c.presag + delta_m)
     return d
 
 
@@ -108,6 +108,14 @@ class Problem:
                 cols.append(col)
         if s.presag:
             presags = 1e3 * lay.presags
+            lo_p, hi_p = s.presag_mm[0] - float(presags.min()), s.presag_mm[1] - float(presags.max())
+            if not (lo_p <= 0.0 <= hi_p):
+                raise DesignError(
+                    "bounds.presag_mm",
+                    list(s.presag_mm),
+                    f"must hold every span's nominal pre-sag ({presags.min():g}–{presags.max():g} mm) "
+                    "with room for one change shared by all spans",
+                )
             names.append("pre-sag change")
             units.append("mm")
             lo.append(s.presag_mm[0] - float(presags.min()))

@@ -111,6 +111,8 @@ class OptimiseSpec:
         d.pop("design")
         d.pop("name")
         d.pop("robustness")
+        for k in ("max_iterations", "tolerance", "lanes"):  # the stop and the packing: not the points asked for
+            d.pop(k)
         d["design_toml"] = _design_text(self.design)
         return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
