@@ -207,3 +207,30 @@ def test_every_package_is_declared():
         "warpcat." + d.name for d in (root / "warpcat").iterdir() if (d / "__init__.py").is_file()
     }
     assert declared == found
+
+
+def test_lbfgsb_forward_differences_with_tensions(tmp_path):
+    """L-BFGS-B on forward differences over the tensions and the pre-sag: the points of one
+    gradient differ in tension (mixed packs), and the optimised design file, with its tensions
+    and lengths, reproduces the optimiser's own evaluation of its optimum."""
+    from warpcat.design.io import design_to_toml, load_design
+    from warpcat.optimise.outputs import optimised_design
+
+    data = small(
+        optimise={"method": "L-BFGS-B", "max_iterations": 1},
+        variables={"droppers": "none", "presag": True, "tensions": True},
+        gradient={"kind": "forward"},
+    )
+    data.pop("constraints", None)
+    spec = ospec.parse(data)
+    assert spec.cw_height_mm is None and spec.min_dropper_force is None
+    opt = Optimisation(spec, tmp_path, log=lambda m: None, progress=False)
+    out = opt.run()
+    assert out["evaluations"] >= 2 and opt.new_runs == out["evaluations"] * (spec_n(spec) + 1)
+    x = np.array(out["x"])
+    assert np.any(x[1:] != 0)  # the tensions moved
+    assert opt.problem.packing(opt.problem.overrides(np.stack([x, x + 1.0]))) == {"lanes": 8, "mixed": True}
+    d = optimised_design(opt.problem, x)
+    (tmp_path / "d.toml").write_text(design_to_toml(d))
+    r = run_batch(load_design(tmp_path / "d.toml"), {"speed_kmh": [250.0]})
+    assert en.run_statistics(r, 0)["std_N"] == opt.cache[json.dumps(out["x"])]["stats"][0]["std_N"]
