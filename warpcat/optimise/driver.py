@@ -149,11 +149,8 @@ class Optimisation:
                 f"optimise: the nominal design violates a constraint by {-float(np.min(c0)):.3g} "
                 "(mm or N); the optimiser starts outside and moves in"
             )
-        opts = {"maxiter": s.max_iterations}
-        if s.method == "SLSQP":
-            opts["ftol"] = s.tolerance
-        else:
-            opts["ftol"] = s.tolerance
+        opts = {"maxiter": s.max_iterations, "ftol": s.tolerance}
+        if s.method == "L-BFGS-B":
             opts["gtol"] = 1e-9
         self.bar = tqdm(total=s.max_iterations, desc="optimise", unit="it", disable=not self.show)
         try:

@@ -180,7 +180,6 @@ def _campaign_runs(p: Problem, x: np.ndarray, n: int):
     import dataclasses
 
     from warpcat.campaigns.files import Chunk, load
-    from warpcat.dynamics.batch import run_batch
     from warpcat.errors import DesignError
 
     path = p.spec.robustness.campaign
@@ -208,17 +207,7 @@ def _campaign_runs(p: Problem, x: np.ndarray, n: int):
         elif key in opt and key in ("cw_tension", "mw_tension"):
             b = a * (opt[key][0] / _tension(p.design, key))
         both[key] = np.concatenate([a, b])
-    r = run_batch(
-        job.design,
-        both,
-        integrator=p.spec.integrator,
-        elements=p.spec.elements,
-        dt=p.spec.dt,
-        masts="analysis",
-        progress=p.progress or False,
-        **p.packing(both),
-    )
-    p.runs += 2 * n
+    r = p.batch(job.design, both)
     for v in range(2 * n):
         if not r.ran(v):
             raise SolveError(f"robustness: campaign sample {v % n} did not run: {r.messages.get(v, 'diverged')}")
@@ -233,21 +222,12 @@ def _campaign_runs(p: Problem, x: np.ndarray, n: int):
 
 
 def _recording(p: Problem, x0, x, speed: float, path: Path, log) -> None:
-    from warpcat.dynamics.batch import run_batch
     from warpcat.viz.recording import Recording
 
     rec = Recording({0: "nominal", 1: "optimised"}, path=path, design=p.design)
     ov = p.overrides(np.stack([x0, x]), np.zeros((1, p.nd)), [speed])
     x_start, _ = p.design.span_range()
-    r = run_batch(
-        p.design,
-        ov,
-        integrator=p.spec.integrator,
-        elements=p.spec.elements,
-        dt=p.spec.dt,
-        snapshots=rec.snapshots(x_start),
-    )
-    p.runs += 2
+    r = p.batch(p.design, ov, masts="all", progress=False, snapshots=rec.snapshots(x_start))
     rec.log_result(r)
     _comparison_tab(rec, r)
     rec.close()

@@ -256,29 +256,33 @@ class Problem:
             return {"lanes": self.spec.lanes, "mixed": True}
         return {}
 
-    def run(self, X: np.ndarray, extra_offsets=None, speeds=None, label: str = ""):
-        """Run the points X in one batch, at `speeds` (default the file's) under `extra_offsets`
-        (default the robust draws); returns (the weighted objective per point, None with other
-        speeds; the statistics per point, speed and draw; the BatchResult)."""
+    def batch(self, design: Design, ov: dict, **options):
+        """run_batch of these overrides with the file's integrator, mesh, step and packing
+        (`options`: more run_batch options), counted in `runs` and `wall_s`."""
         from warpcat.dynamics.batch import run_batch
 
-        X = np.atleast_2d(X)
-        ov = self.overrides(X, extra_offsets, speeds)
-        speeds = self.spec.speeds if speeds is None else list(speeds)
-        nv = len(ov["speed_kmh"])
         t = time.perf_counter()
         r = run_batch(
-            self.design,
+            design,
             ov,
             integrator=self.spec.integrator,
             elements=self.spec.elements,
             dt=self.spec.dt,
-            masts="analysis",
-            progress=self.progress or False,
-            **self.packing(ov),
+            **({"masts": "analysis", "progress": self.progress or False} | self.packing(ov) | options),
         )
         self.wall_s += time.perf_counter() - t
-        self.runs += nv
+        self.runs += r.nvariant
+        return r
+
+    def run(self, X: np.ndarray, extra_offsets=None, speeds=None, label: str = ""):
+        """Run the points X in one batch, at `speeds` (default the file's) under `extra_offsets`
+        (default the robust draws); returns (the weighted objective per point, None with other
+        speeds; the statistics per point, speed and draw; the BatchResult)."""
+        X = np.atleast_2d(X)
+        ov = self.overrides(X, extra_offsets, speeds)
+        speeds = self.spec.speeds if speeds is None else list(speeds)
+        nv = len(ov["speed_kmh"])
+        r = self.batch(self.design, ov)
         ns = len(speeds)
         nr = nv // (len(X) * ns)
         stats = []
