@@ -53,10 +53,10 @@ def test_the_estimators_recover_the_ishigami_indices_and_agree_with_scipy():
 
 def test_a_group_of_inputs_has_the_indices_of_their_union():
     """x1 and x3 as one group: its first-order index is S1 + S3 + S13, its total 1 - S2."""
-    g = [sobol.Group("x1 and x3", 0, (0,)), sobol.Group("x2", 1, (0,))]
+    g = [sobol.InputGroup("x1 and x3", 0, (0,)), sobol.InputGroup("x2", 1, (0,))]
     # the group takes x1 and x3 from B together: a plan over two inputs, the first 2-wide
     n = 2**13
-    u = sobol.plan(5, n, [2, 1], [sobol.Group("x1 and x3", 0, (0, 1)), g[1]])
+    u = sobol.plan(5, n, [2, 1], [sobol.InputGroup("x1 and x3", 0, (0, 1)), g[1]])
     x = np.stack([stats.uniform(-math.pi, 2 * math.pi).ppf(c) for c in (u[0][:, 0], u[1][:, 0], u[0][:, 1])])
     ix = sobol.indices(ishigami(x), n, 2, bootstrap=100)
     assert ix["first"][0] == pytest.approx(S1[0] + S13, abs=0.03)

@@ -11,7 +11,7 @@ from scipy import signal
 from warpcat.design.irregularity import Irregularity, components, profile
 from warpcat.design.presets import preset
 from warpcat.dynamics.batch import run_batch
-from warpcat.kernels.elements import irregularity
+from warpcat.kernels.common.elements import irregularity
 from warpcat.reference.newmark import reference_run
 
 f64 = wp.float64

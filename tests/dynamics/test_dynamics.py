@@ -7,7 +7,7 @@ import pytest
 
 from warpcat.dynamics.batch import run_batch
 from warpcat.errors import DesignError, SolveError
-from warpcat.kernels.structs import STATUS_DIVERGED, STATUS_INVALID, STATUS_NOT_CONVERGED
+from warpcat.kernels.common.structs import STATUS_DIVERGED, STATUS_INVALID, STATUS_NOT_CONVERGED
 from warpcat.post import en50318 as en
 from warpcat.reference.newmark import reference_run
 
@@ -152,7 +152,7 @@ def test_newmark_is_second_order_in_dt(design):
 def test_explicit_stable_step_estimate_is_sharp(design, monkeypatch):
     """Just below the estimated limit the explicit run is stable, just above it diverges."""
     from warpcat.design.variants import make_variants
-    from warpcat.dynamics import explicit
+    from warpcat.dynamics.integrators import explicit
     from warpcat.dynamics.prepare import prepare
 
     prep = prepare(design, make_variants(design, 90), "explicit", 30)

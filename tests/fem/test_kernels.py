@@ -10,8 +10,8 @@ from warpcat.device import init_warp
 from warpcat.fem import assembly as asm
 from warpcat.fem import laws
 from warpcat.fem.band import to_band
-from warpcat.kernels.banded import ldlt_factor, ldlt_solve_kernel
-from warpcat.kernels.elements import (
+from warpcat.kernels.common.banded import ldlt_factor, ldlt_solve_kernel
+from warpcat.kernels.common.elements import (
     chain_apply,
     chain_diagonal,
     chain_upper,

@@ -134,7 +134,7 @@ def test_heavy_cable_matches_the_catenary():
 
 
 def test_adjoint_gradient_matches_central_differences(design):
-    prob = ff.Problem(design, elements=4)
+    prob = ff.FormfindProblem(design, elements=4)
     rng = np.random.default_rng(1)
     p = prob.x0() + rng.normal(scale=1.0, size=prob.nvar)
     _, g = prob.adjoint(p)

@@ -67,7 +67,9 @@ def test_newmark_default_is_converged_against_finer_meshes_and_steps(fresh_conve
     (120 elements) and against its step halved: sigma within 1 %, uplift within 1 mm, actual
     max and min within 2.5 % at both speeds. (The explicit default misses this at 300 km/h;
     the README states by how much.)"""
-    from warpcat.design.spec import DEFAULT_ELEMENTS, DEFAULT_NEWMARK_DT
+    from warpcat.dynamics.integrators import DEFAULT_ELEMENTS, SCHEMES
+
+    DEFAULT_NEWMARK_DT = SCHEMES["newmark"].default_dt
     from warpcat.studies.convergence import meets_criterion
 
     mesh = {r["elements"]: r for r in fresh_convergence["mesh"]["newmark"]}

@@ -131,7 +131,7 @@ def test_run_recording_reads_back(tmp_path):
     from warpcat.dynamics import prepare as mdl
 
     nd = design.catenary.n_spans * len(design.catenary.droppers.positions)
-    prep = mdl.prepare(design, make_variants(design, nd, {"speed_kmh": [250.0]}), "newmark", None)
+    prep = mdl.prepare(design, make_variants(design, nd, {"speed_kmh": [250.0]}), "newmark", 30)
     y1 = prep.y1[prep.step1[0]]
     scale = rec.frame.vscale  # heights are logged as -vscale * h (rerun's 2D y points down)
     strip = np.array(frames[k][2][0])

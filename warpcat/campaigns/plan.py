@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from warpcat.campaigns import files as cp
-from warpcat.design.spec import DEFAULT_NEWMARK_DT
+from warpcat.dynamics.integrators import NewmarkIntegrator
 from warpcat.errors import DesignError, SolveError
 
 CALIBRATION_VARIANTS = 64
@@ -32,7 +32,7 @@ CONFIRM_HOURS = 24.0
 
 
 @dataclass
-class Plan:
+class CampaignPlan:
     variants: int
     grid_points: int
     samples_per_point: int
@@ -146,11 +146,11 @@ def make_plan(
     *,
     estimate: bool = True,
     device: str = "cpu",
-) -> Plan:
+) -> CampaignPlan:
     todo_ids = np.concatenate([c.variants for c in todo]) if todo else np.zeros(0, dtype=np.int64)
     split = [i.path for i in camp.inputs if i.kernel is None]
     groups = len({tuple(cp._key(table[p][int(c.variants[0])]) for p in split) for c in chunks}) if chunks else 0
-    plan = Plan(
+    plan = CampaignPlan(
         variants=camp.nvariant,
         grid_points=camp.grid_points,
         samples_per_point=camp.samples_per_point,
@@ -173,7 +173,7 @@ def make_plan(
         by_index = {c.index: c for c in chunks}
         done = [by_index[i].variants for i in logged[1] if i in by_index]
         done_ids = np.concatenate(done) if done else np.zeros(0, dtype=np.int64)
-        dt = camp.design.run.dt or DEFAULT_NEWMARK_DT
+        dt = camp.design.run.dt or NewmarkIntegrator.default_dt
         steps_done = float(variant_steps(camp, table, done_ids, dt).sum()) if len(done_ids) else 0.0
         if steps_done > 0:
             plan.step_s = logged[0] / steps_done

@@ -35,7 +35,7 @@ LEVEL = 0.95
 
 
 @dataclass(frozen=True)
-class Group:
+class InputGroup:
     name: str
     """How the report names it."""
     input: int
@@ -44,32 +44,32 @@ class Group:
     """Its columns of that input (0 for a scalar input; the droppers of a per-dropper one)."""
 
 
-def groups(vary, dropper_span: np.ndarray | None) -> list[Group]:
+def groups(vary, dropper_span: np.ndarray | None) -> list[InputGroup]:
     """The groups of a campaign's [[vary]] inputs (each Input with .path, .per, .group);
     `dropper_span`: the span of each dropper of the line."""
     out = []
     for i, inp in enumerate(vary):
         if inp.per != "dropper":
-            out.append(Group(inp.path, i, (0,)))
+            out.append(InputGroup(inp.path, i, (0,)))
             continue
         nd = len(dropper_span)
         how = inp.group or "all"
         if how == "all":
-            out.append(Group(f"{inp.path} (every dropper)", i, tuple(range(nd))))
+            out.append(InputGroup(f"{inp.path} (every dropper)", i, tuple(range(nd))))
         elif how == "span":
             for s in np.unique(dropper_span):
                 cols = tuple(int(j) for j in np.flatnonzero(dropper_span == s))
-                out.append(Group(f"{inp.path}, span {s + 1}", i, cols))
+                out.append(InputGroup(f"{inp.path}, span {s + 1}", i, cols))
         else:
             first = np.concatenate([[0], np.flatnonzero(np.diff(dropper_span)) + 1])
             position = np.arange(nd) - first[dropper_span]
             for p in np.unique(position):
                 cols = tuple(int(j) for j in np.flatnonzero(position == p))
-                out.append(Group(f"{inp.path}, dropper {p + 1} of every span", i, cols))
+                out.append(InputGroup(f"{inp.path}, dropper {p + 1} of every span", i, cols))
     return out
 
 
-def plan(seed: int, n: int, dims: list[int], grouped: list[Group]) -> list[np.ndarray]:
+def plan(seed: int, n: int, dims: list[int], grouped: list[InputGroup]) -> list[np.ndarray]:
     """Uniforms of each input, shape (n (G + 2), dims[i]): the rows of A, B, AB_1 .. AB_G."""
     total = sum(dims)
     points = qmc.Sobol(d=2 * total, scramble=True, rng=np.random.default_rng(seed)).random(n)

@@ -19,7 +19,7 @@ from pathlib import Path
 from warpcat import __version__
 from warpcat.checks import check_count, check_writable_dir, check_writable_file
 from warpcat.design.presets import ASSUMED, PRESETS, preset
-from warpcat.design.spec import INTEGRATORS
+from warpcat.dynamics.integrators import NAMES as INTEGRATORS
 from warpcat.errors import DesignError, OutputError, SolveError
 from warpcat.post import en50318 as en
 

@@ -11,7 +11,7 @@ from warpcat.errors import DesignError
 
 
 @dataclass(frozen=True)
-class Model:
+class PantographModel:
     stages: tuple[tuple[float, float, float], ...]
     """(mass [kg], stiffness [N/m], damping [N s/m]) per stage, head first."""
     uplift_force: float
@@ -21,14 +21,14 @@ class Model:
     """True where the values are not checked against their primary source."""
 
 
-MODELS: dict[str, Model] = {
-    "two-stage-en50318": Model(
+MODELS: dict[str, PantographModel] = {
+    "two-stage-en50318": PantographModel(
         stages=((7.2, 4200.0, 10.0), (15.0, 50.0, 90.0)),
         uplift_force=120.0,
         source="EN 50318:2002 reference model, as in the reference paper (docs/model.md §3)",
         assumed=False,
     ),
-    "three-stage-benchmark": Model(
+    "three-stage-benchmark": PantographModel(
         stages=((7.5, 7000.0, 45.0), (9.0, 15500.0, 0.1), (6.0, 160.0, 100.0)),
         uplift_force=120.0,
         source="published reproductions of the 2015 pantograph-catenary benchmark (Bruni et al., Vehicle "
@@ -39,7 +39,7 @@ MODELS: dict[str, Model] = {
 """Head, then the frames; the uplift acts on the last stage."""
 
 
-def model(name: str, where: str = "pantograph") -> Model:
+def model(name: str, where: str = "pantograph") -> PantographModel:
     if name not in MODELS:
         raise DesignError(f"{where}.model", name, f"unknown pantograph model; the library has {sorted(MODELS)}")
     return MODELS[name]

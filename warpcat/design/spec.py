@@ -23,13 +23,6 @@ from warpcat.errors import DesignError
 GRAVITY = 9.81
 """Gravitational acceleration [m/s^2] (docs/model.md §3)."""
 
-INTEGRATORS = ("newmark", "explicit")
-"""The time integrators of step 3 (warpcat.dynamics.batch.SCHEMES holds their classes)."""
-DEFAULT_ELEMENTS = {"newmark": 30, "explicit": 60}
-"""Default elements between droppers per integrator, from the mesh-convergence study
-(docs/convergence.md)."""
-DEFAULT_NEWMARK_DT = 1.25e-4
-"""Default Newmark time step [s], from the time-step convergence study (docs/convergence.md)."""
 MAX_ELEMENTS = 200
 """Most elements between droppers a mesh may have [-]."""
 
@@ -316,8 +309,9 @@ class Run:
             raise DesignError(
                 f"{path}.speed_kmh", self.speed_kmh, f"must be below the contact-wire wave speed {c * 3.6:.1f} km/h"
             )
-        if self.integrator not in INTEGRATORS:
-            raise DesignError(f"{path}.integrator", self.integrator, f"must be one of {INTEGRATORS}")
+        if not isinstance(self.integrator, str) or not self.integrator:
+            # the names are those of warpcat.dynamics.integrators.SCHEMES, checked where the run starts
+            raise DesignError(f"{path}.integrator", self.integrator, "must be the name of an integrator")
         if self.dt is not None:
             _positive(f"{path}.dt", self.dt, "s")
         check_elements(f"{path}.elements_between_droppers", self.elements_between_droppers)

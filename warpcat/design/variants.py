@@ -234,8 +234,8 @@ def stage_first(design: Design) -> np.ndarray:
     return np.concatenate([[0], np.cumsum([len(p.stages) for p in design.train])]).astype(int)
 
 
-def variant_data(design: Design, var: Variants, v: int) -> VariantData:
-    """The scalars of variant v of `var`."""
+def variant_data(design: Design, var: Variants, v: int, first: np.ndarray | None = None) -> VariantData:
+    """The scalars of variant v of `var` (`first`: stage_first(design), when already known)."""
     c = design.catenary
     g = var.get
     return VariantData(
@@ -252,7 +252,7 @@ def variant_data(design: Design, var: Variants, v: int) -> VariantData:
         stage_r=np.atleast_1d(g("stage_damping", v)),
         uplift=np.atleast_1d(g("uplift_force", v)),
         k_c=np.atleast_1d(g("contact_stiffness", v)),
-        first=stage_first(design),
+        first=stage_first(design) if first is None else first,
         offsets=np.array([p.offset for p in design.train]),
         irregularity=np.atleast_2d(g("irregularity", v)),
         speed=g("speed_kmh", v) / 3.6,

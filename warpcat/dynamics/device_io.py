@@ -1,6 +1,6 @@
 """The one place where the batch's host data becomes device arrays: the shared Model, the
-per-variant Params, the State and the Record of a batch (``warpcat.kernels.structs``) with its
-snapshot buffers, in the slots of its Layout. Each integrator adds its own pack state
+per-variant Params, the State and the Record of a batch (``warpcat.kernels.common.structs``) with its
+snapshot buffers, in the slots of its plan. Each integrator adds its own pack state
 (``Integrator.allocate``, beside its kernel)."""
 
 from __future__ import annotations
@@ -10,11 +10,11 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from warpcat.design.variants import stage_first
-from warpcat.dynamics.layout import PAD, Layout
+from warpcat.dynamics.plan import StepPlan
 from warpcat.dynamics.prepare import Prepared
+from warpcat.dynamics.slots import PAD, Slots
 from warpcat.fem.mesh import Mesh
-from warpcat.kernels import structs as ks
+from warpcat.kernels.common import structs as ks
 
 
 @dataclass
@@ -23,7 +23,7 @@ class DeviceBatch:
 
     device: object
     """The Warp device."""
-    layout: Layout
+    slots: Slots
     model: ks.Model
     params: ks.Params
     state: ks.State
@@ -43,11 +43,12 @@ def struct_bytes(struct) -> int:
     return sum(a.capacity for a in vars(struct).values() if isinstance(a, wp.array))
 
 
-def put_model(mesh: Mesh, design, device) -> ks.Model:
-    """The shared Model struct of a batch on `device`: the mesh and the train's layout."""
+def put_model(mesh: Mesh, first: np.ndarray, offsets: np.ndarray, device) -> ks.Model:
+    """The shared Model struct of a batch on `device`: the mesh and the train's stage order
+    (`first`: each pantograph's first stage and the stage count last) and offsets [m]."""
     dm = ks.Model()
-    dm.panto_first = wp.array(stage_first(design).astype(np.int32), dtype=int, device=device)
-    dm.panto_offset = wp.array(np.array([p.offset for p in design.train]), dtype=wp.float64, device=device)
+    dm.panto_first = wp.array(first.astype(np.int32), dtype=int, device=device)
+    dm.panto_offset = wp.array(offsets, dtype=wp.float64, device=device)
     fixed = np.zeros(mesh.ndof, dtype=np.int32)
     fixed[mesh.fixed_dofs] = 1
     dm.x = wp.array(mesh.x, dtype=wp.float64, device=device)
@@ -57,11 +58,10 @@ def put_model(mesh: Mesh, design, device) -> ks.Model:
     return dm
 
 
-def put_params(prep: Prepared, order: np.ndarray, device, tables: dict[str, np.ndarray]) -> ks.Params:
+def put_params(prep: Prepared, order: np.ndarray, device) -> ks.Params:
     """Parameters of the device variants `order` (indices into the batch; a variant may appear
     more than once, to fill a pack): tables by matrix group and step-1 row, the rest with a
-    leading dimension of 1 (shared) or one row per device slot. `tables`: the integrator's
-    per-group rows (Integrator.param_tables: stiffness, gain, drop_slot)."""
+    leading dimension of 1 (shared) or one row per device slot."""
     var, design = prep.variants, prep.design
     order = np.asarray(order, dtype=int)
 
@@ -81,8 +81,6 @@ def put_params(prep: Prepared, order: np.ndarray, device, tables: dict[str, np.n
     # step-1 heights and slopes of every step-1 row (read at the contact point only): on a CPU
     # the host's array itself, not a second copy of it
     p.y1 = wp.array(prep.y1, dtype=wp.float64, device=device, copy=not wp.get_device(device).is_cpu)
-    p.stiffness, p.gain = arr(tables["stiffness"]), arr(tables["gain"])
-    p.drop_slot = arr(tables["drop_slot"], int)
     p.stage_m = arr(per_variant("stage_mass"))
     p.stage_k = arr(per_variant("stage_stiffness"))
     p.stage_r = arr(per_variant("stage_damping"))
@@ -91,21 +89,18 @@ def put_params(prep: Prepared, order: np.ndarray, device, tables: dict[str, np.n
     p.irr = arr(per_variant("irregularity"))
     p.alpha = wp.float64(design.catenary.damping.alpha)
     p.beta = wp.float64(design.catenary.damping.beta)
-    x0, _ = design.span_range()
-    a0, a1 = design.run.analysis_range(design.catenary)
-    p.x0, p.a_start, p.a_end = wp.float64(x0), wp.float64(a0), wp.float64(a1)
+    a0, a1 = prep.analysis
+    p.x0, p.a_start, p.a_end = wp.float64(prep.x0), wp.float64(a0), wp.float64(a1)
     return p
 
 
-def put_state(prep: Prepared, layout: Layout, status: np.ndarray, nsteps: np.ndarray, device) -> ks.State:
+def put_state(prep: Prepared, plan: StepPlan, device) -> ks.State:
     """Pantograph state (at rest in its step-2 position), status and counters of every slot
-    (status: of every batch variant; 0: it runs)."""
-    order, nslot = layout.order, layout.nslot
-    mesh = prep.mesh
-    ns = int(stage_first(prep.design)[-1])
-    offsets = [p.offset for p in prep.design.train]
+    (plan.status: of every batch variant; 0: it runs)."""
+    order, nslot, status = plan.slots.order, plan.slots.nslot, plan.status
+    mesh, offsets, x0 = prep.mesh, prep.offsets, prep.x0
+    ns = int(prep.first[-1])
     npanto = len(offsets)
-    x0, _ = prep.design.span_range()
     yp0 = np.zeros((nslot, ns))
     for k, v in enumerate(order):
         if status[v] == 0:
@@ -115,15 +110,13 @@ def put_state(prep: Prepared, layout: Layout, status: np.ndarray, nsteps: np.nda
     st.vp = wp.zeros((nslot, ns), dtype=wp.float64, device=device)
     st.ap = wp.zeros((nslot, ns), dtype=wp.float64, device=device)
     st.pw = wp.zeros((nslot, 4 * ns), dtype=wp.float64, device=device)
-    st.nsteps = wp.array(nsteps[order], dtype=int, device=device)
+    st.nsteps = wp.array(plan.nsteps[order], dtype=int, device=device)
     elem = np.array([mesh.element_at(x0 - o) for o in offsets], dtype=np.int32)
     st.elem = wp.array(np.tile(elem, (nslot, 1)), dtype=int, device=device)
     st.status = wp.array(status[order], dtype=int, device=device)
     st.fc_sum = wp.zeros((nslot, npanto), dtype=wp.float64, device=device)
     st.n_analysis = wp.zeros((nslot, npanto), dtype=int, device=device)
     st.n_loss = wp.zeros((nslot, npanto), dtype=int, device=device)
-    st.max_iter = wp.zeros(nslot, dtype=int, device=device)
-    st.bad_step = wp.array(np.full(nslot, -1, dtype=np.int32), dtype=int, device=device)
     return st
 
 
@@ -160,7 +153,7 @@ def put_snapshot_buffers(
     rec.snap_drop = wp.zeros((nlog, nsample, ndropper), dtype=wp.float64, device=dev)
 
 
-def put_displacements(prep: Prepared, layout: Layout, run_ok: np.ndarray, vec, device) -> wp.array:
+def put_displacements(prep: Prepared, layout: Slots, run_ok: np.ndarray, vec, device) -> wp.array:
     """The step-2 states in the packed layout (rows past the end stay zero), written in place
     on a CPU; each variant's own copy is dropped once packed (10 000 variants: 0.9 to 1.8 GB
     that would otherwise be held twice, or three times)."""
@@ -175,32 +168,23 @@ def put_displacements(prep: Prepared, layout: Layout, run_ok: np.ndarray, vec, d
     return u if u is not None else wp.array(host, dtype=vec, device=device)
 
 
-def put_batch(
-    prep: Prepared,
-    layout: Layout,
-    status: np.ndarray,
-    nsteps: np.ndarray,
-    nrec: int,
-    every: int,
-    mast_ids: np.ndarray,
-    tables: dict[str, np.ndarray],
-    device,
-) -> DeviceBatch:
-    """Model, Params, State and Record of a batch on `device` (status, nsteps: of every batch
-    variant)."""
-    order, lanes = layout.order, layout.lanes
-    first = stage_first(prep.design)
+def put_batch(prep: Prepared, plan: StepPlan, device) -> DeviceBatch:
+    """Model, Params, State and Record of a prepared batch on `device`, in the plan's slots."""
+    slots = plan.slots
+    order, lanes, first = slots.order, slots.lanes, prep.first
 
     def ints(a):
         return wp.array(a.astype(np.int32), dtype=int, device=device)
 
     return DeviceBatch(
         device=device,
-        layout=layout,
-        model=put_model(prep.mesh, prep.design, device),
-        params=put_params(prep, order, device, tables),
-        state=put_state(prep, layout, status, nsteps, device),
-        record=put_record(prep.mesh, layout.nslot, nrec, len(first) - 1, int(first[-1]), every, mast_ids, device),
+        slots=slots,
+        model=put_model(prep.mesh, first, prep.offsets, device),
+        params=put_params(prep, order, device),
+        state=put_state(prep, plan, device),
+        record=put_record(
+            prep.mesh, slots.nslot, plan.nrec, len(first) - 1, int(first[-1]), plan.every, plan.mast_ids, device
+        ),
         pack_group=ints(np.maximum(prep.groups[order[::lanes]], 0)),
-        pack_steps=ints(nsteps[order].reshape(layout.npack, lanes).max(axis=1)),
+        pack_steps=ints(plan.nsteps[order].reshape(slots.npack, lanes).max(axis=1)),
     )

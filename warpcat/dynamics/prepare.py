@@ -14,32 +14,58 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from warpcat.design.spec import DEFAULT_ELEMENTS, Design
-from warpcat.design.variants import MATRIX_KEYS, STEP1_KEYS, STEP2_KEYS, Variants, variant_data
+from warpcat.design.spec import Design
+from warpcat.design.variants import (
+    MATRIX_KEYS,
+    STEP1_KEYS,
+    STEP2_KEYS,
+    VariantData,
+    Variants,
+    make_variants,
+    stage_first,
+    variant_data,
+)
 from warpcat.errors import DesignError, SolveError
 from warpcat.fem.mesh import Mesh, build_mesh
 from warpcat.statics.batched import step1_rows
-from warpcat.statics.groups import Group, make_group
+from warpcat.statics.groups import MatrixGroup, make_group
 from warpcat.statics.linear import Factors, StaticState, step2
 
 
 @dataclass
 class Prepared:
-    """Everything the host knows about a batch before the time loop: three tables and the
-    row of each variant in them (-1: the variant is invalid)."""
+    """Everything the host knows about a batch before the time loop, computed once and handed
+    on whole: the mesh, the train's stage order, the run's positions, three tables and the row
+    of each variant in them (-1: the variant is invalid), and each row's variant data."""
 
     design: Design
     mesh: Mesh
+    """The mesh of the batch (its elements between droppers resolved: the run's, the design's,
+    else the integrator's default)."""
     variants: Variants
     integrator: str
+    first: np.ndarray
+    """Index of each pantograph's first stage, and the stage count last, shape (npanto + 1,)."""
+    offsets: np.ndarray
+    """Each pantograph's distance behind the first [m], shape (npanto,)."""
+    x0: float
+    """Start position of the first pantograph [m]."""
+    analysis: tuple[float, float]
+    """The analysis section [m]."""
+    nominal: VariantData
+    """The design's own values (no overrides)."""
+    nominal_group: int | None
+    """The matrix group with the design's own values (None: no variant of the batch has them)."""
     groups: np.ndarray
     """Matrix group of each variant, shape (nv,)."""
     step1: np.ndarray
     """Step-1 row of each variant, shape (nv,)."""
     step2: np.ndarray
     """Step-2 row (static state) of each variant, shape (nv,)."""
-    group: list[Group]
+    group: list[MatrixGroup]
     """The matrix groups."""
+    group_rep: list[int]
+    """The first variant of each matrix group."""
     step1_group: np.ndarray
     """Matrix group of each step-1 row, shape (nstep1,)."""
     y1: np.ndarray
@@ -50,6 +76,8 @@ class Prepared:
     """Unstressed dropper lengths of each step-1 row [m], shape (nstep1, ndropper)."""
     step1_error: list[str | None]
     """Why a step-1 row failed."""
+    row_data: list[VariantData]
+    """The variant data of each step-2 row (of its first variant)."""
     statics: list[StaticState | None]
     """Static state (steps 1 and 2) of each step-2 row (None: failed)."""
     step2_error: list[str | None]
@@ -83,7 +111,7 @@ class Prepared:
         """Indices of the variants that can run."""
         return np.array([v for v in range(self.variants.nvariant) if self.error(v) is None], dtype=int)
 
-    def group_of(self, v: int) -> Group:
+    def group_of(self, v: int) -> MatrixGroup:
         """The matrix group of variant v."""
         return self.group[self.groups[v]]
 
@@ -103,18 +131,20 @@ def _table(variants: Variants, names: tuple[str, ...], valid: list[int], parent:
     return rows, reps
 
 
-def prepare(design: Design, variants: Variants, integrator: str, elements: int | None, device: str = "cpu") -> Prepared:
-    """Mesh, matrix groups and static states (steps 1 and 2) of the batch, each computed once
-    per distinct input: step 1 of all rows in one launch of the batched static kernel.
-    `elements`: elements between droppers (None: the design's, else the integrator's default)."""
-    n = next(x for x in (elements, design.run.elements_between_droppers, DEFAULT_ELEMENTS[integrator]) if x is not None)
-    mesh = build_mesh(design.catenary, n)
+def prepare(design: Design, variants: Variants, integrator: str, elements: int, device: str = "cpu") -> Prepared:
+    """Mesh (`elements` between droppers), matrix groups and static states (steps 1 and 2) of
+    the batch, each computed once per distinct input: step 1 of all rows in one launch of the
+    batched static kernel; the variant data once per step-2 row."""
+    mesh = build_mesh(design.catenary, elements)
     x0, _ = design.span_range()
+    first = stage_first(design)
     valid = [v for v in range(variants.nvariant) if v not in variants.invalid]
     groups, greps = _table(variants, MATRIX_KEYS, valid)
     step1, s1reps = _table(variants, STEP1_KEYS, valid, groups)
     step2_rows, s2reps = _table(variants, STEP2_KEYS, valid, step1)
-    group = [make_group(mesh, design, variant_data(design, variants, v)) for v in greps]
+    # a group's first variant starts a step-2 row: its data serves both tables
+    data = {v: variant_data(design, variants, v, first) for v in s2reps}
+    group = [make_group(mesh, design, data[v]) for v in greps]
     s1g = np.array([groups[v] for v in s1reps], dtype=int)
     nd = len(mesh.dropper_nodes)
     lengths = np.zeros((len(s1reps), nd))
@@ -132,7 +162,7 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int |
             statics.append(None)
             s2err.append(g.error or s1err[r1])
             continue
-        vd = variant_data(design, variants, v)
+        vd = data[v]
         try:
             u2, yp, fc = step2(
                 mesh,
@@ -155,20 +185,30 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int |
         except (SolveError, DesignError, np.linalg.LinAlgError) as e:  # flagged; the batch goes on
             statics.append(None)
             s2err.append(f"static solve failed: {e}")
+    nominal = make_variants(design, nd)
+    own = nominal.key(0, MATRIX_KEYS)
     return Prepared(
         design=design,
         mesh=mesh,
         variants=variants,
         integrator=integrator,
+        first=first,
+        offsets=np.array([p.offset for p in design.train]),
+        x0=x0,
+        analysis=design.run.analysis_range(design.catenary),
+        nominal=variant_data(design, nominal, 0, first),
+        nominal_group=next((g for g, v in enumerate(greps) if variants.key(v, MATRIX_KEYS) == own), None),
         groups=groups,
         step1=step1,
         step2=step2_rows,
         group=group,
+        group_rep=greps,
         step1_group=s1g,
         y1=y1,
         e0=e0,
         lengths=lengths,
         step1_error=s1err,
+        row_data=[data[v] for v in s2reps],
         statics=statics,
         step2_error=s2err,
         u2=u2_rows,

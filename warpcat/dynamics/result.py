@@ -10,7 +10,7 @@ import numpy as np
 from warpcat.design.spec import Design
 from warpcat.errors import SolveError
 from warpcat.fem.mesh import Mesh
-from warpcat.kernels import structs as ks
+from warpcat.kernels.common import structs as ks
 
 
 @dataclass
@@ -44,7 +44,7 @@ class BatchResult:
     """Newmark: most sweeps of any step (the reference: active-set passes; 0 for explicit),
     shape (nv,)."""
     status: np.ndarray
-    """STATUS_* flags of warpcat.kernels.structs, shape (nv,)."""
+    """STATUS_* flags of warpcat.kernels.common.structs, shape (nv,)."""
     messages: dict[int, str] = field(default_factory=dict)
     """Variant -> why it was flagged."""
     static_contact_force: np.ndarray | None = None

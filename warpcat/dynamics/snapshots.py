@@ -12,10 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from warpcat.design.variants import stage_first
 from warpcat.dynamics.device_io import put_snapshot_buffers
 from warpcat.errors import DesignError
-from warpcat.kernels.structs import STATUS_DIVERGED
+from warpcat.kernels.common.structs import STATUS_DIVERGED
 
 
 @dataclass
@@ -203,11 +202,13 @@ def buffer_length(chunk: int, every: int) -> int:
     return chunk // every + 2
 
 
-def snapshot_statics(request: SnapshotRequest | None, prep, run_ok: np.ndarray, nsteps: np.ndarray, speeds) -> list:
+def snapshot_statics(request: SnapshotRequest | None, prep, plan) -> list:
     """The VariantStatics of the requested variants that run ([] without a request), taken
-    before the step-2 displacements go to the device (they are the frames at time 0)."""
+    before the step-2 displacements go to the device (they are the frames at time 0); `prep`:
+    the batch's Prepared, `plan` its StepPlan."""
     if request is None:
         return []
+    run_ok, nsteps, speeds = plan.run_ok, plan.nsteps, plan.speeds
     nv = len(run_ok)
     bad = [v for v in request.variants if not (isinstance(v, (int, np.integer)) and 0 <= v < nv)]
     if bad:
@@ -227,8 +228,8 @@ def snapshot_statics(request: SnapshotRequest | None, prep, run_ok: np.ndarray, 
                 nsteps=int(nsteps[v]),
                 u2=state.u2.copy(),
                 y_panto=np.array(state.y_panto, dtype=np.float64),
-                first=stage_first(prep.design),
-                offsets=np.array([p.offset for p in prep.design.train]),
+                first=prep.first,
+                offsets=prep.offsets,
             )
         )
     return out
@@ -238,21 +239,21 @@ def attach_snapshots(
     request: SnapshotRequest | None,
     statics: list[VariantStatics],
     prep,
+    plan,
     batch,
-    dt: float,
-    every: int,
     chunk: int,
 ) -> Drain | None:
     """Have the recorder's snapshot buffers sized for the requested variants (`statics`, from
     snapshot_statics; warpcat.dynamics.device_io.put_snapshot_buffers) and return the Drain
     that hands them to the request's sink (None: no request). `prep`: the batch's Prepared,
-    `batch` its DeviceBatch."""
+    `plan` its StepPlan, `batch` its DeviceBatch."""
     if request is None:
         return None
+    dt, every = plan.dt, plan.every
     rec, st, mesh = batch.record, batch.state, prep.mesh
     frame_every = request.frame_steps(dt)
-    slot = batch.layout.slot_of(len(prep.step1))
-    table = np.full(batch.layout.nslot, -1, dtype=np.int32)
+    slot = batch.slots.slot_of(len(prep.step1))
+    table = np.full(batch.slots.nslot, -1, dtype=np.int32)
     for k, s in enumerate(statics):
         table[slot[s.variant]] = k
     put_snapshot_buffers(

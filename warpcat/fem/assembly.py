@@ -1,7 +1,7 @@
 """Float64 element matrices and global sparse assembly of the linearised vertical model.
 
 This is the NumPy/SciPy side of the physics (statics, the SciPy reference, the explicit
-stable-step estimate). The Warp kernels in ``warpcat.kernels.elements`` implement the
+stable-step estimate). The Warp kernels in ``warpcat.kernels.common.elements`` implement the
 same element laws; tests compare the two.
 """
 

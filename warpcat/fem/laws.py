@@ -2,7 +2,7 @@
 restraint and the pantograph chain (docs/model.md §2).
 
 Every host path (linear and nonlinear statics, batched statics set-up) uses these, and the
-Warp kernels use their twins in ``warpcat.kernels.elements``; a test checks the two against
+Warp kernels use their twins in ``warpcat.kernels.common.elements``; a test checks the two against
 each other on random inputs. The SciPy reference (``warpcat.reference``) keeps its own
 transcription on purpose, so that it stays a check.
 """

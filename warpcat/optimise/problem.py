@@ -23,8 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from warpcat.design.spec import DEFAULT_ELEMENTS, Design
+from warpcat.design.spec import Design
 from warpcat.design.variants import make_variants, variant_data
+from warpcat.dynamics.integrators import DEFAULT_ELEMENTS
 from warpcat.errors import DesignError, SolveError
 from warpcat.fem.mesh import CW, build_mesh, dof
 from warpcat.optimise.spec import OptimiseSpec

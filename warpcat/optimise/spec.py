@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from warpcat.design.spec import Design
+from warpcat.dynamics.integrators import NAMES
 from warpcat.errors import DesignError
 
 OBJECTIVES = {
@@ -270,8 +271,8 @@ def parse(data: dict, folder: Path | str = ".") -> OptimiseSpec:
         "run",
         str,
         design.run.integrator,
-        lambda s: s in ("newmark", "explicit"),
-        "must be newmark or explicit",
+        lambda s: s in NAMES,
+        f"must be one of {', '.join(NAMES)}",
     )
     elements = _take(ru, "elements", "run", int, None, lambda n: 1 <= n <= 200, "must be in 1..200")
     dt = _take(ru, "dt", "run", NUM, None, lambda x: 0 < x <= 1e-2, "must be in (0, 0.01] s")

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from warpcat.kernels import structs as ks
+from warpcat.kernels.common import structs as ks
 from warpcat.post import en50318 as en
 
 STATUSES = ("ok", "not_converged", "diverged", "invalid", "failed")

@@ -28,12 +28,12 @@ from warpcat.design.irregularity import profile
 from warpcat.design.spec import Design
 from warpcat.design.variants import VariantData, make_variants, variant_data
 from warpcat.dynamics import prepare as mdl
-from warpcat.dynamics.explicit import choose_dt
+from warpcat.dynamics.integrators.explicit import ExplicitIntegrator, choose_dt
 from warpcat.dynamics.result import BatchResult
 from warpcat.errors import DesignError
 from warpcat.fem import assembly as asm
 from warpcat.fem.mesh import CW, Mesh, dof
-from warpcat.kernels import structs as ks
+from warpcat.kernels.common import structs as ks
 from warpcat.reference.newmark import _train
 from warpcat.statics.linear import StaticState
 
@@ -113,7 +113,7 @@ def reference_explicit_run(
     variant: int = 0,
 ) -> BatchResult:
     """One explicit run of variant `variant` of the batch described by `overrides` (default:
-    the design). Mesh: `elements` between droppers (default DEFAULT_ELEMENTS["explicit"]);
+    the design). Mesh: `elements` between droppers (default ExplicitIntegrator.default_elements);
     dt [s]: as warpcat.dynamics.batch.run_batch chooses it for that batch (requested steps above the
     stability limit are refused); `max_steps` caps the steps."""
     t_prep = time.perf_counter()
@@ -123,7 +123,8 @@ def reference_explicit_run(
     if speed_kmh is not None:
         ov["speed_kmh"] = [speed_kmh]
     var = make_variants(design, cat.layout().n_droppers, ov)
-    prep = mdl.prepare(design, var, "explicit", elements)
+    n = next(x for x in (elements, run.elements_between_droppers, ExplicitIntegrator.default_elements) if x is not None)
+    prep = mdl.prepare(design, var, "explicit", n)
     dt, too_fast = choose_dt(prep, dt if dt is not None else run.dt)
     if variant in too_fast:
         raise DesignError(f"variants[{variant}]", "<variant>", too_fast[variant])

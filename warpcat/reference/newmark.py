@@ -18,13 +18,14 @@ import numpy as np
 import scipy.linalg as sla
 
 from warpcat.design.irregularity import profile
-from warpcat.design.spec import DEFAULT_ELEMENTS, DEFAULT_NEWMARK_DT, Design
+from warpcat.design.spec import Design
 from warpcat.design.variants import make_variants, variant_data
+from warpcat.dynamics.integrators import NewmarkIntegrator
 from warpcat.dynamics.result import BatchResult
 from warpcat.fem import assembly as asm
 from warpcat.fem import laws
 from warpcat.fem.mesh import CW, build_mesh, dof
-from warpcat.kernels import structs as ks
+from warpcat.kernels.common import structs as ks
 from warpcat.statics.linear import static_state
 
 
@@ -63,8 +64,8 @@ def reference_run(
     t_start = time.perf_counter()
     design.validate()
     run, cat = design.run, design.catenary
-    n = next(x for x in (elements, run.elements_between_droppers, DEFAULT_ELEMENTS["newmark"]) if x is not None)
-    dt = next(x for x in (dt, run.dt, DEFAULT_NEWMARK_DT) if x is not None)
+    n = next(x for x in (elements, run.elements_between_droppers, NewmarkIntegrator.default_elements) if x is not None)
+    dt = next(x for x in (dt, run.dt, NewmarkIntegrator.default_dt) if x is not None)
     mesh = build_mesh(cat, n)
     ov = dict(overrides or {})
     if speed_kmh is not None:

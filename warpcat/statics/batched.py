@@ -12,9 +12,9 @@ from warpcat.design.variants import make_variants, variant_data
 from warpcat.device import get_device
 from warpcat.fem.band import hold_fixed, to_band
 from warpcat.fem.mesh import HALF_BANDWIDTH, Mesh, build_mesh
-from warpcat.kernels.statics import static_lengths
+from warpcat.kernels.common.statics import static_lengths
 from warpcat.statics import linear as lin
-from warpcat.statics.groups import Group, make_group
+from warpcat.statics.groups import MatrixGroup, make_group
 
 WORKSPACE_BYTES_CPU = 256 * 2**20
 """Band factors and solutions one launch of the step-1 kernel may hold on a CPU (a few hundred
@@ -24,7 +24,12 @@ WORKSPACE_BYTES_CUDA = 4 * 2**30
 
 
 def step1_rows(
-    mesh: Mesh, design: Design, groups: list[Group], row_group: np.ndarray, lengths: np.ndarray, device: str = "cpu"
+    mesh: Mesh,
+    design: Design,
+    groups: list[MatrixGroup],
+    row_group: np.ndarray,
+    lengths: np.ndarray,
+    device: str = "cpu",
 ) -> tuple[np.ndarray, np.ndarray, list[str | None], np.ndarray]:
     """Linear step-1 equilibria of rows with unstressed lengths `lengths` (nrow, ndropper) [m]
     on the matrix groups `groups` (row r uses groups[row_group[r]]).

@@ -162,7 +162,7 @@ class FormFindResult:
     message: str = ""
 
 
-class Problem:
+class FormfindProblem:
     """Objective, adjoint and finite-difference gradients for one design."""
 
     def __init__(self, design: Design, elements: int = 8, targets: str = "design", bending: bool = True):
@@ -302,7 +302,7 @@ def formfind(
             design.catenary.messenger_support,
             "form-finding holds the messenger at the masts; leave the supports rigid (remove the key) to form-find",
         )
-    prob = Problem(design, elements, targets, bending)
+    prob = FormfindProblem(design, elements, targets, bending)
     t0 = time.perf_counter()
     fun = prob.adjoint if gradient == "adjoint" else prob.fd
     res = so.minimize(fun, prob.x0(), jac=True, method="BFGS", options={"gtol": gtol, "maxiter": maxiter})

@@ -1,7 +1,7 @@
 """Matrix groups: the variants of a batch that share tensions, densities, dropper stiffness and
 masses share one assembly of the catenary's matrices (docs/model.md §5.4).
 
-A Group is assembled once (``make_group``) and then taken as it is by every stage that needs
+A MatrixGroup is assembled once (``make_group``) and then taken as it is by every stage that needs
 the matrices: step 1 (all rows of the group in one launch), step 2, the explicit stable step,
 the Newmark step matrix and the Newmark dropper responses.
 """
@@ -23,7 +23,7 @@ from warpcat.statics.linear import design_lengths
 
 
 @dataclass
-class Group:
+class MatrixGroup:
     """One matrix group's matrices and loads, assembled once."""
 
     data: VariantData
@@ -66,13 +66,13 @@ def step_matrix(
     return hold_fixed(mesh, A)
 
 
-def make_group(mesh: Mesh, design: Design, vd: VariantData) -> Group:
+def make_group(mesh: Mesh, design: Design, vd: VariantData) -> MatrixGroup:
     """Assemble a matrix group's matrices and loads, and its dropper lengths (a failed
-    dropper-length solve is kept in Group.error: the batch goes on)."""
+    dropper-length solve is kept in MatrixGroup.error: the batch goes on)."""
     K = asm.stiffness(mesh, vd)
     grav = asm.gravity(mesh, design, vd)
     x0, _ = design.span_range()
-    g = Group(
+    g = MatrixGroup(
         data=vd,
         K=K,
         M=asm.mass(mesh, design, vd, lumped=False),

@@ -23,9 +23,10 @@ import numpy as np
 
 from warpcat.checks import check_count
 from warpcat.design.presets import preset
-from warpcat.design.spec import DEFAULT_ELEMENTS, DEFAULT_NEWMARK_DT, INTEGRATORS
 from warpcat.device import get_device
 from warpcat.dynamics.batch import run_batch
+from warpcat.dynamics.integrators import DEFAULT_ELEMENTS, SCHEMES
+from warpcat.dynamics.integrators import NAMES as INTEGRATORS
 from warpcat.errors import DesignError
 from warpcat.publish.results import renders
 from warpcat.publish.tables import markdown_table
@@ -315,7 +316,7 @@ def _ceiling(design, log, steps: int = 200) -> dict | None:
         return None
     out = {}
     for lanes in (8, 1):
-        c = ceiling.measure(design, elements=DEFAULT_ELEMENTS["newmark"], dt=DEFAULT_NEWMARK_DT, lanes=lanes)
+        c = ceiling.measure(design, elements=DEFAULT_ELEMENTS["newmark"], dt=SCHEMES["newmark"].default_dt, lanes=lanes)
         ov = {"speed_kmh": [250.0] * lanes}
         run_batch(design, ov, integrator="newmark", max_steps=2, threads=1, lanes=lanes)  # compile
         # best of 3: one short run is at the mercy of the machine's other work

@@ -22,8 +22,9 @@ import sys
 
 import numpy as np
 
-from warpcat.design.spec import DEFAULT_ELEMENTS, DEFAULT_NEWMARK_DT, INTEGRATORS, Design, check_elements
+from warpcat.design.spec import Design, check_elements
 from warpcat.dynamics.batch import run_batch
+from warpcat.dynamics.integrators import DEFAULT_ELEMENTS, NAMES, SCHEMES
 from warpcat.errors import DesignError
 from warpcat.post import en50318 as en
 from warpcat.publish.results import fmt, renders
@@ -99,7 +100,7 @@ def convergence_study(
     meshes=MESHES,
     newmark_dts=NEWMARK_DTS,
     explicit_safety=EXPLICIT_SAFETY,
-    integrators=INTEGRATORS,
+    integrators=NAMES,
     progress: bool = True,
 ) -> dict:
     """Run the mesh and time-step studies; returns the results-file content."""
@@ -110,8 +111,10 @@ def convergence_study(
             raise DesignError(
                 "--meshes", meshes, f"must include the {integ} default, {DEFAULT_ELEMENTS[integ]} elements"
             )
-    if "newmark" in integrators and DEFAULT_NEWMARK_DT not in dts:
-        raise DesignError("--dts", dts, f"must include the Newmark default {DEFAULT_NEWMARK_DT} s")
+    for integ in integrators:
+        own = SCHEMES[integ].default_dt
+        if own is not None and own not in dts:
+            raise DesignError("--dts", dts, f"must include the {integ} default {own} s")
     count = {"k": 0}
 
     def log(msg):
@@ -119,11 +122,11 @@ def convergence_study(
         if progress:
             print(f"  convergence run {count['k']}: {msg}", file=sys.stderr, flush=True)
 
-    default_dt = {"newmark": DEFAULT_NEWMARK_DT, "explicit": None}
+    default_dt = {name: cls.default_dt for name, cls in SCHEMES.items()}
     data = {
         "speeds": list(speeds),
         "defaults": {
-            "newmark": {"elements": DEFAULT_ELEMENTS["newmark"], "dt_s": DEFAULT_NEWMARK_DT},
+            "newmark": {"elements": DEFAULT_ELEMENTS["newmark"], "dt_s": default_dt["newmark"]},
             "explicit": {"elements": DEFAULT_ELEMENTS["explicit"], "safety": design.run.safety_factor},
         },
         "mesh": {},
@@ -136,7 +139,7 @@ def convergence_study(
         by_n = {row["elements"]: row for row in data["mesh"][integ]}
         if integ == "newmark":
             steps = [
-                by_n[n_def] if dt == DEFAULT_NEWMARK_DT else _run(design, speeds, integ, n_def, dt=dt, log=log)
+                by_n[n_def] if dt == default_dt[integ] else _run(design, speeds, integ, n_def, dt=dt, log=log)
                 for dt in dts
             ]
         else:

@@ -12,6 +12,7 @@ import numpy as np
 
 from warpcat.design.presets import preset
 from warpcat.dynamics.batch import run_batch
+from warpcat.dynamics.integrators import NAMES
 from warpcat.publish.results import renders
 from warpcat.publish.tables import markdown_table
 from warpcat.reference.explicit import reference_explicit_run
@@ -26,7 +27,7 @@ def check(name: str, steps: int = 16000, elements: int = 15, speed_kmh: float = 
     value, kernel against reference, for both integrators."""
     design = preset(name).validate()
     rows = []
-    for integrator in ("newmark", "explicit"):
+    for integrator in NAMES:
         dt = 2.5e-4 if integrator == "newmark" else None
         n_steps = steps
         t0 = time.perf_counter()

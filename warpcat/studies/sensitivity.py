@@ -17,10 +17,11 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from warpcat.design.spec import DEFAULT_ELEMENTS, DEFAULT_NEWMARK_DT, Design
+from warpcat.design.spec import Design
 from warpcat.design.variants import make_variants
 from warpcat.dynamics import prepare as mdl
 from warpcat.dynamics.batch import run_batch
+from warpcat.dynamics.integrators import DEFAULT_ELEMENTS, NewmarkIntegrator
 from warpcat.errors import DesignError
 from warpcat.post import en50318 as en
 from warpcat.post.en50318 import SPEEDS
@@ -125,7 +126,7 @@ def cases(elements: int) -> list[Case]:
         return fn
 
     def record_every_step(d):
-        d.run.record_dt = d.run.dt or DEFAULT_NEWMARK_DT
+        d.run.record_dt = d.run.dt or NewmarkIntegrator.default_dt
 
     return [
         Case("nominal", "design", "none (the design as validated)"),

@@ -15,8 +15,8 @@ PAD = 5
 
 
 @dataclass
-class Layout:
-    """Device slots of a batch."""
+class Slots:
+    """Device slots of a batch: which variant sits in each, in packs of `lanes`."""
 
     order: np.ndarray
     """Batch variant of every device slot, shape (nslot,); a short pack is filled with copies
@@ -47,7 +47,7 @@ class Layout:
         return slot
 
 
-def make_layout(groups: np.ndarray, run_ok: np.ndarray, lanes: int, mixed: bool = False) -> Layout:
+def make_slots(groups: np.ndarray, run_ok: np.ndarray, lanes: int, mixed: bool = False) -> Slots:
     """The runnable variants sorted by matrix group (`groups`: group of each variant), in packs
     of `lanes` of one group (mixed: of any groups). Variants that cannot run get no slot."""
     order: list[int] = []
@@ -60,7 +60,7 @@ def make_layout(groups: np.ndarray, run_ok: np.ndarray, lanes: int, mixed: bool 
         order += [order[-1]] * ((-len(order)) % lanes)
     if not order:  # nothing runs: one idle slot keeps the arrays non-empty
         order = [0] * lanes
-    return Layout(order=np.asarray(order, dtype=int), lanes=lanes, mixed=mixed)
+    return Slots(order=np.asarray(order, dtype=int), lanes=lanes, mixed=mixed)
 
 
 def interleave(per_group: np.ndarray, slot_group: np.ndarray, lanes: int) -> np.ndarray:

@@ -3,8 +3,8 @@ the recorder.
 
 What variants share comes from tables indexed per variant, by what it depends on: matrix
 groups (``Params.group[v]``: tensions, densities, dropper stiffness, masses, damping, dt)
-hold the dropper stiffness, the explicit mass and stiffness rows and (in the Newmark
-kernel's own struct) the factor; step-1 states
+hold the dropper stiffness (and, in each integrator's own structs, its matrices: the
+explicit gains and stiffness rows, the Newmark factor); step-1 states
 (``Params.s1[v]``: a matrix group plus the dropper lengths) hold the geometry and the
 dropper elongations. The remaining per-variant parameters (speed, pantograph, contact) have
 a leading dimension of 1 (shared) or nslot and are read as ``p[v % p.shape[0]]``.
@@ -70,16 +70,6 @@ class Params:
     """Step-1 dropper elongation [m] (< 0: slack), shape (nstep1, ndropper)."""
     y1: wp.array2d(dtype=f64)
     """Step-1 geometry [m, rad], shape (nstep1, ndof)."""
-    gain: wp.array2d(dtype=f64)
-    """Explicit: dt / m_i, the step over the HRZ-lumped diagonal mass incl. point masses
-    [s/kg, s/(kg m^2)], 0 on the held dofs, shape (ngroup, ndof) (Newmark: (1, 1))."""
-    stiffness: wp.array3d(dtype=f64)
-    """Explicit: the nonzero band entries of each row of K (beam and steady arm): on row i of
-    wire c at node n, the entries of the deflection and rotation of c at nodes n - 1, n, n + 1
-    [N/m, N, N m] (the wires are coupled only by the droppers), shape (ngroup, ndof, 6)
-    (Newmark: (1, 1, 6))."""
-    drop_slot: wp.array(dtype=int)
-    """Explicit: 1 + the dropper at each node, 0 where none, shape (nnode,) (Newmark: (1,))."""
     stage_m: wp.array2d(dtype=f64)
     """Pantograph stage masses [kg], head first, pantograph by pantograph (Model.panto_first),
     shape (1 or nslot, nstage)."""
@@ -129,10 +119,6 @@ class State:
     """Steps with each pantograph in the analysis section, shape (nslot, npanto)."""
     n_loss: wp.array2d(dtype=int)
     """Of those, steps with its contact force zero, shape (nslot, npanto)."""
-    max_iter: wp.array(dtype=int)
-    """Newmark: most iterations any step needed, shape (nslot,)."""
-    bad_step: wp.array(dtype=int)
-    """Newmark: first step that reached max_iterations unconverged (-1: none), shape (nslot,)."""
 
 
 @wp.struct

@@ -24,14 +24,14 @@ contracts by k G ~ 1e-3 per sweep). A sweep is accepted when no force changed by
 `tol_f` [N] and no displacement it moves at its own dofs by more than `tol_w` [m]. Then
 w = w0 + sum_j c_j t_j + f_c z is applied to (u, v, a) on the windows (the Newmark update is
 linear in w). A step that reaches `max_iter` sweeps keeps its last iterate, sets
-STATUS_NOT_CONVERGED and records its index in s.bad_step.
+STATUS_NOT_CONVERGED and records its index in Pack.bad_step.
 """
 
 import functools
 
 import warp as wp
 
-from .elements import (
+from ..common.elements import (
     chain_apply,
     chain_diagonal,
     chain_upper,
@@ -41,9 +41,9 @@ from .elements import (
     irregularity,
     locate,
 )
-from .lanes import lane_add, lane_get, wire_row, wire_row_lanes
-from .recorder import record_contact, record_step
-from .structs import CPU_OPTIONS, STATUS_DIVERGED, STATUS_NOT_CONVERGED, Model, Params, Record, State
+from ..common.lanes import lane_add, lane_get, wire_row, wire_row_lanes
+from ..common.recorder import record_contact, record_step
+from ..common.structs import CPU_OPTIONS, STATUS_DIVERGED, STATUS_NOT_CONVERGED, Model, Params, Record, State
 
 f64 = wp.float64
 
@@ -164,6 +164,10 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
         stale: wp.array2d(dtype=int)
         """Work: 1 where a dropper's inputs (its neighbours' corrections, the contact forces
         that reach it) changed since the sweep last solved it, shape (nslot, ndropper)."""
+        max_iter: wp.array(dtype=int)
+        """Most sweeps any step needed, shape (nslot,)."""
+        bad_step: wp.array(dtype=int)
+        """First step that reached max_iterations unconverged (-1: none), shape (nslot,)."""
 
     @wp.func
     def take_row(ps: Pack, pk: int, i: int, cm_u: f64, cm_v: f64, a0: f64, a1: f64, dt: f64) -> vec:
@@ -667,10 +671,10 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
                     sweeps = resolve(m, p, f, s, ps, pk, l, v, xp, a0, a1, a2, tol_w, tol_f, max_iter)
                     if sweeps < 0:
                         s.status[v] = s.status[v] | STATUS_NOT_CONVERGED
-                        if s.bad_step[v] < 0:
-                            s.bad_step[v] = step
+                        if ps.bad_step[v] < 0:
+                            ps.bad_step[v] = step
                         sweeps = -sweeps
-                    s.max_iter[v] = wp.max(s.max_iter[v], sweeps)
+                    ps.max_iter[v] = wp.max(ps.max_iter[v], sweeps)
                     record(m, p, s, ps, r, pk, l, v, step, xp)
 
     return vec, Pack, newmark_steps

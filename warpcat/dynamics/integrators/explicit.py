@@ -1,5 +1,5 @@
 """Explicit central differences with HRZ-lumped mass (docs/model.md §5.4): the stable step and
-the host side of ``kernels/explicit.py``."""
+the host side of ``kernels/explicit/kernel.py``."""
 
 from __future__ import annotations
 
@@ -10,22 +10,32 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 import warp as wp
 
-from warpcat.design.variants import MATRIX_KEYS, make_variants, variant_data
+from warpcat.design.variants import variant_data
 from warpcat.dynamics.device_io import DeviceBatch, put_displacements
-from warpcat.dynamics.integrator import Integrator
-from warpcat.dynamics.layout import PAD
+from warpcat.dynamics.integrators.base import Integrator
+from warpcat.dynamics.plan import StepPlan
 from warpcat.dynamics.prepare import Prepared
+from warpcat.dynamics.slots import PAD
 from warpcat.errors import DesignError
 from warpcat.fem import laws
 from warpcat.fem.assembly import hermite
 from warpcat.fem.band import wire_rows
 from warpcat.fem.mesh import CW, Mesh, dof
-from warpcat.kernels.explicit import explicit_kernel
-from warpcat.statics.groups import Group, make_group
+from warpcat.kernels.explicit.kernel import explicit_kernel
+from warpcat.statics.groups import MatrixGroup, make_group
+
+OWN_LIMIT_KEYS = ("stage_mass", "stage_stiffness", "contact_stiffness")
+"""What a variant's stable step depends on beside its matrix group (and the design's damping)."""
 
 
 class ExplicitIntegrator(Integrator):
     name = "explicit"
+    kernel_factory = staticmethod(explicit_kernel)
+    """kernels/explicit/kernel.py: the kernel and its pack struct for a batch's packing."""
+    default_elements = 60
+    """From the mesh-convergence study (docs/convergence.md)."""
+    default_dt = None
+    """run.safety_factor times the stable step (choose_dt)."""
 
     def choose_dt(self, prep: Prepared, requested: float | None) -> tuple[float, dict[int, str]]:
         """The design's own stable step (never the batch's other members) times the safety
@@ -33,7 +43,8 @@ class ExplicitIntegrator(Integrator):
         the step is flagged."""
         return choose_dt(prep, requested)
 
-    def param_tables(self, prep: Prepared, dt: float) -> dict[str, np.ndarray]:
+    @staticmethod
+    def tables(prep: Prepared, dt: float) -> dict[str, np.ndarray]:
         """Each group's six wire-row entries of K, its gains dt / m (0 on the held dofs) and the
         dropper slot of every node (0: none)."""
         mesh = prep.mesh
@@ -47,9 +58,10 @@ class ExplicitIntegrator(Integrator):
         drop_slot[mesh.dropper_nodes] = 1 + np.arange(len(mesh.dropper_nodes))
         return {"stiffness": stiffness, "gain": gain, "drop_slot": drop_slot}
 
-    def allocate(self, prep: Prepared, batch: DeviceBatch, run_ok: np.ndarray, dt: float) -> None:
-        lay, dev, ndof = batch.layout, batch.device, prep.mesh.ndof
-        npack, lanes = lay.npack, lay.lanes
+    def allocate(self, prep: Prepared, plan: StepPlan, batch: DeviceBatch) -> None:
+        """The packs' state and the groups' gains, stiffness rows and dropper slots."""
+        lay, dev, ndof = batch.slots, batch.device, prep.mesh.ndof
+        npack, lanes, run_ok, dt = lay.npack, lay.lanes, plan.run_ok, plan.dt
         self.vec, Pack, self.kernel = explicit_kernel(lanes, self.damped)
         ps = Pack()
         ps.u = put_displacements(prep, lay, run_ok, self.vec, dev)
@@ -61,6 +73,10 @@ class ExplicitIntegrator(Integrator):
         ps.group, ps.nsteps = batch.pack_group, batch.pack_steps
         ps.fc = wp.zeros((lay.nslot, batch.model.panto_offset.shape[0]), dtype=wp.float64, device=dev)
         ps.fd = wp.zeros((npack, 1 + len(prep.mesh.dropper_nodes)), dtype=self.vec, device=dev)
+        tables = self.tables(prep, dt)
+        ps.gain = wp.array(tables["gain"], dtype=wp.float64, device=dev)
+        ps.stiffness = wp.array(tables["stiffness"], dtype=wp.float64, device=dev)
+        ps.drop_slot = wp.array(tables["drop_slot"], dtype=int, device=dev)
         self.pack, self.extra, self.dt = ps, [ps], dt
 
     def launch(self, batch: DeviceBatch, pack0: int, count: int, step0: int, nsteps: int) -> None:
@@ -99,9 +115,13 @@ def choose_dt(prep: Prepared, requested: float | None) -> tuple[float, dict[int,
     else:
         dt = run.safety_factor * limit
         dt = run.record_dt / math.ceil(run.record_dt / dt)
-    flagged = {}
+    flagged, limits = {}, {}
     for v in prep.runnable():
-        own = stable_dt(prep, int(v))
+        # a variant's limit depends on its matrix group and its pantograph: once per pair
+        key = (int(prep.groups[v]), prep.variants.key(int(v), OWN_LIMIT_KEYS))
+        if key not in limits:
+            limits[key] = stable_dt(prep, int(v))
+        own = limits[key]
         if own < dt:
             flagged[int(v)] = (
                 f"explicit step {dt:.3e} s (set by the design) is above this variant's "
@@ -117,13 +137,10 @@ def stable_dt(prep: Prepared, v: int | None = None) -> float:
     Rayleigh damping."""
     mesh = prep.mesh
     if v is None:
-        nominal = make_variants(prep.design, len(mesh.dropper_nodes))
-        vd = variant_data(prep.design, nominal, 0)
-        key = nominal.key(0, MATRIX_KEYS)
-        same = [g for g, grp in enumerate(prep.group) if prep.variants.key(_first(prep, g), MATRIX_KEYS) == key]
-        grp = prep.group[same[0]] if same else make_group(mesh, prep.design, vd)
+        vd, g = prep.nominal, prep.nominal_group
+        grp = prep.group[g] if g is not None else make_group(mesh, prep.design, vd)
     else:
-        vd = variant_data(prep.design, prep.variants, v)
+        vd = variant_data(prep.design, prep.variants, v, prep.first)
         grp = prep.group_of(v)
     lam_cat, worst = _catenary_bound(mesh, grp)
     ms = vd.stage_m
@@ -138,11 +155,7 @@ def stable_dt(prep: Prepared, v: int | None = None) -> float:
     return 2.0 / w * (np.sqrt(1.0 + xi_d**2) - xi_d)
 
 
-def _first(prep: Prepared, g: int) -> int:
-    return int(np.flatnonzero(prep.groups == g)[0])
-
-
-def _catenary_bound(mesh: Mesh, grp: Group) -> tuple[float, float]:
+def _catenary_bound(mesh: Mesh, grp: MatrixGroup) -> tuple[float, float]:
     """Largest eigenvalue of M^-1 K of the lumped catenary with taut droppers, and the largest
     sum over a contact point's shapes of N_i^2 / m_i [1/kg] (cached on the group)."""
     if grp.bound is not None:

@@ -1,5 +1,5 @@
 """Newmark average acceleration with consistent mass (docs/model.md §5.4): the host side of
-``kernels/newmark.py``. The step matrix (every dropper taut) is factored once per matrix group;
+``kernels/newmark/kernel.py``. The step matrix (every dropper taut) is factored once per matrix group;
 slack droppers and the contact are resolved on a few local unknowns each step."""
 
 from __future__ import annotations
@@ -7,23 +7,28 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from warpcat.design.spec import DEFAULT_NEWMARK_DT
 from warpcat.dynamics.device_io import DeviceBatch, put_displacements
-from warpcat.dynamics.influence import device_influence
-from warpcat.dynamics.integrator import Integrator
-from warpcat.dynamics.layout import LANES, PAD, interleave
+from warpcat.dynamics.integrators.base import Integrator
+from warpcat.dynamics.integrators.newmark_influence import device_influence
+from warpcat.dynamics.plan import StepPlan
 from warpcat.dynamics.prepare import Prepared
+from warpcat.dynamics.slots import LANES, PAD, interleave
 from warpcat.errors import DesignError
-from warpcat.kernels.newmark import MIXED_ALL, MIXED_FACTOR, newmark_kernel
+from warpcat.kernels.newmark.kernel import MIXED_ALL, MIXED_FACTOR, newmark_kernel
 
 
 class NewmarkIntegrator(Integrator):
     name = "newmark"
+    kernel_factory = staticmethod(newmark_kernel)
+    """kernels/newmark/kernel.py: the kernel and its pack struct for a batch's packing."""
+    default_elements = 30
+    """From the mesh-convergence study (docs/convergence.md)."""
+    default_dt = 1.25e-4
+    """From the time-step convergence study (docs/convergence.md) [s]."""
 
     def choose_dt(self, prep: Prepared, requested: float | None) -> tuple[float, dict[int, str]]:
-        """The requested step, or DEFAULT_NEWMARK_DT (from the time-step convergence study);
-        the scheme is unconditionally stable."""
-        return requested or DEFAULT_NEWMARK_DT, {}
+        """The requested step, or default_dt; the scheme is unconditionally stable."""
+        return requested or self.default_dt, {}
 
     def packing(self, prep: Prepared, run_ok: np.ndarray, lanes: int | None, mixed: bool | None) -> tuple[int, bool]:
         """A batch under 2 LANES variants runs scalar, a variant a thread. Otherwise packs of
@@ -48,10 +53,11 @@ class NewmarkIntegrator(Integrator):
             raise DesignError("mixed", mixed, "mixed packs are for the Newmark integrator with damping.beta = 0")
         return (LANES if lanes is None else lanes), mixed
 
-    def allocate(self, prep: Prepared, batch: DeviceBatch, run_ok: np.ndarray, dt: float) -> None:
+    def allocate(self, prep: Prepared, plan: StepPlan, batch: DeviceBatch) -> None:
         """The factors and dropper responses of every matrix group, and the packs' state;
         mixed packs also hold each lane's own factor (and mass rows unless all groups agree)."""
-        lay, dev, mesh, run = batch.layout, batch.device, prep.mesh, prep.design.run
+        lay, dev, mesh, run = batch.slots, batch.device, prep.mesh, prep.design.run
+        run_ok, dt = plan.run_ok, plan.dt
         npack, lanes, ndof, nslot = lay.npack, lay.lanes, mesh.ndof, lay.nslot
         infl, wmax = device_influence(mesh, prep.group, dt, self.stiffness_damped, dev)
         mode = 0
@@ -86,6 +92,8 @@ class NewmarkIntegrator(Integrator):
         ps.gq = wp.zeros((nslot, npanto * npanto), dtype=wp.float64, device=dev)
         ps.near = wp.zeros((nslot, 2 * npanto), dtype=int, device=dev)
         ps.stale = wp.zeros((nslot, nd), dtype=int, device=dev)
+        ps.max_iter = wp.zeros(nslot, dtype=int, device=dev)
+        ps.bad_step = wp.array(np.full(nslot, -1, dtype=np.int32), dtype=int, device=dev)
         self.infl, self.pack, self.extra = infl, ps, [infl, ps]
         self.scalars = [
             wp.float64(dt),
@@ -102,3 +110,7 @@ class NewmarkIntegrator(Integrator):
             inputs=[batch.model, batch.params, self.infl, batch.state, self.pack, batch.record, pack0, step0, nsteps]
             + self.scalars,
         )
+
+    def counters(self, nslot: int) -> tuple[np.ndarray, np.ndarray]:
+        """Most sweeps of any step and the first unconverged step (-1: none) of every slot."""
+        return self.pack.max_iter.numpy(), self.pack.bad_step.numpy()

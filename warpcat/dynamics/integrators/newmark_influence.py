@@ -19,9 +19,9 @@ import warp as wp
 
 from warpcat.fem.band import row_table, to_band, wire_rows
 from warpcat.fem.mesh import HALF_BANDWIDTH, Mesh
-from warpcat.kernels.banded import ldlt_factor
-from warpcat.kernels.newmark import Influence
-from warpcat.statics.groups import Group
+from warpcat.kernels.common.banded import ldlt_factor
+from warpcat.kernels.newmark.kernel import Influence
+from warpcat.statics.groups import MatrixGroup
 
 TRUNCATION = 1e-17
 """Relative size below which a response is cut off (float64 round-off is 1.1e-16)."""
@@ -41,12 +41,12 @@ class GroupInfluence:
     """G[j, k] = q_(j - reach + k)^T t_j [m/N], shape (ndropper, 2 reach + 1)."""
 
 
-def dropper_loads(group: Group) -> sp.csc_matrix:
+def dropper_loads(group: MatrixGroup) -> sp.csc_matrix:
     """Q with column j = q_j = e_cw - e_mw at dropper j's node (-Bᵀ), shape (ndof, ndropper)."""
     return (-group.B.T).tocsc()
 
 
-def group_influence(mesh: Mesh, group: Group, A: sp.csr_matrix) -> GroupInfluence:
+def group_influence(mesh: Mesh, group: MatrixGroup, A: sp.csr_matrix) -> GroupInfluence:
     """Responses of the droppers to unit load pairs under the group's step matrix A (fixed dofs
     as identity rows and columns)."""
     Q = dropper_loads(group)
@@ -78,7 +78,7 @@ def group_influence(mesh: Mesh, group: Group, A: sp.csr_matrix) -> GroupInfluenc
     return GroupInfluence(window=W, t=t, reach=reach, g=g)
 
 
-def device_influence(mesh: Mesh, groups: list[Group], dt: float, damped: bool, device):
+def device_influence(mesh: Mesh, groups: list[MatrixGroup], dt: float, damped: bool, device):
     """The kernel's Influence struct for the step matrices (time step dt [s]) of the matrix
     groups: the band factor (1/D on the diagonal), the responses (padded to the widest group)
     and the wire rows of M and K (K only when stiffness-proportional damping, `damped`, needs

@@ -1,22 +1,28 @@
 """What every time integrator of step 3 provides (docs/model.md §5.4). One class per scheme,
-its host code beside the call of its kernel (``kernels/explicit.py``, ``kernels/newmark.py``),
-chosen once by name (``warpcat.dynamics.integrators``)."""
+its host code beside the call of its kernel (``kernels/<name>/kernel.py``), chosen once by name
+(``warpcat.dynamics.integrators.SCHEMES``)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from warpcat.dynamics.device_io import DeviceBatch
-from warpcat.dynamics.layout import LANES
 from warpcat.dynamics.prepare import Prepared
+from warpcat.dynamics.slots import LANES
 from warpcat.errors import DesignError
 
 
 class Integrator:
     """Step 3 of a batch with one scheme. The batch run calls, in order: choose_dt, packing,
-    param_tables, allocate, then launch once per chunk of steps."""
+    allocate, then launch once per chunk of steps, then counters."""
 
     name: str = ""
+    """The name in run.integrator."""
+    default_elements: int = 0
+    """Elements between droppers when neither the design nor the run gives them, from the
+    mesh-convergence study (docs/convergence.md)."""
+    default_dt: float | None = None
+    """Time step [s] when none is given (None: the scheme chooses it, e.g. its stable step)."""
 
     def __init__(self, design):
         damping = design.catenary.damping
@@ -39,15 +45,16 @@ class Integrator:
             raise DesignError("mixed", mixed, "mixed packs are for the Newmark integrator with damping.beta = 0")
         return (LANES if lanes is None else lanes), False
 
-    def param_tables(self, prep: Prepared, dt: float) -> dict[str, np.ndarray]:
-        """Per-group rows the scheme reads from Params (stiffness, gain, drop_slot); unused: one
-        zero entry each."""
-        return {"stiffness": np.zeros((1, 1, 6)), "gain": np.zeros((1, 1)), "drop_slot": np.zeros(1, dtype=np.int32)}
-
-    def allocate(self, prep: Prepared, batch: DeviceBatch, run_ok: np.ndarray, dt: float) -> None:
-        """The scheme's pack state and kernel for the batch on its device."""
+    def allocate(self, prep: Prepared, plan, batch: DeviceBatch) -> None:
+        """The scheme's own device arrays (its io: pack state, tables) and kernel for the batch
+        on its device; `plan`: the batch's StepPlan."""
         raise NotImplementedError
 
     def launch(self, batch: DeviceBatch, pack0: int, count: int, step0: int, nsteps: int) -> None:
         """Advance packs pack0 .. pack0 + count - 1 by up to nsteps steps from step0."""
         raise NotImplementedError
+
+    def counters(self, nslot: int) -> tuple[np.ndarray, np.ndarray]:
+        """(most iterations of any step, first unconverged step or -1) of every device slot,
+        shape (nslot,) each; a scheme without iterations: zeros and -1."""
+        return np.zeros(nslot, dtype=np.int32), np.full(nslot, -1, dtype=np.int32)

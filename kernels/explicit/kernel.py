@@ -18,10 +18,10 @@ import functools
 
 import warp as wp
 
-from .elements import chain_apply, contact_force, dropper_tension_change, hermite, irregularity, locate
-from .lanes import lane_add, lane_get, wire_row
-from .recorder import record_contact, record_step
-from .structs import CPU_OPTIONS, STATUS_DIVERGED, Model, Params, Record, State
+from ..common.elements import chain_apply, contact_force, dropper_tension_change, hermite, irregularity, locate
+from ..common.lanes import lane_add, lane_get, wire_row
+from ..common.recorder import record_contact, record_step
+from ..common.structs import CPU_OPTIONS, STATUS_DIVERGED, Model, Params, Record, State
 
 f64 = wp.float64
 
@@ -53,6 +53,15 @@ def explicit_kernel(lanes: int, damped: bool = True):
         fd: wp.array2d(dtype=vec)
         """Work: slot 0 zero, slot d + 1 dropper d's force change of the step [N], shape
         (npack, 1 + ndropper)."""
+        gain: wp.array2d(dtype=f64)
+        """dt / m_i, the step over the HRZ-lumped diagonal mass incl. point masses [s/kg,
+        s/(kg m^2)], 0 on the held dofs, shape (ngroup, ndof)."""
+        stiffness: wp.array3d(dtype=f64)
+        """The nonzero band entries of each row of K (beam and steady arm): on row i of wire c at
+        node n, the entries of the deflection and rotation of c at nodes n - 1, n, n + 1 [N/m, N,
+        N m] (the wires are coupled only by the droppers), shape (ngroup, ndof, 6)."""
+        drop_slot: wp.array(dtype=int)
+        """1 + the dropper at each node, 0 where none, shape (nnode,)."""
 
     @wp.func
     def dropper_change(kd: f64, e0: vec, s: vec) -> vec:
@@ -76,7 +85,7 @@ def explicit_kernel(lanes: int, damped: bool = True):
         vi = ps.v[pk, i]
         if wp.static(damped):
             vi = decay * vi
-        vi = vi + p.gain[grp, i] * f
+        vi = vi + ps.gain[grp, i] * f
         ps.v[pk, i] = vi
         ps.u[pk, i] = ps.u[pk, i] + dt * vi
 
@@ -144,10 +153,10 @@ def explicit_kernel(lanes: int, damped: bool = True):
                 ctc = window(ps, pk, i + 5, beta)
                 mwc = window(ps, pk, i + 6, beta)
                 mtc = window(ps, pk, i + 7, beta)
-                fd = ps.fd[pk, p.drop_slot[node]]
-                advance(p, ps, pk, grp, i, fd - wire_row(p.stiffness, grp, i, cwa, cta, cwb, ctb, cwc, ctc), decay, dt)
+                fd = ps.fd[pk, ps.drop_slot[node]]
+                advance(p, ps, pk, grp, i, fd - wire_row(ps.stiffness, grp, i, cwa, cta, cwb, ctb, cwc, ctc), decay, dt)
                 advance(
-                    p, ps, pk, grp, i + 1, -wire_row(p.stiffness, grp, i + 1, cwa, cta, cwb, ctb, cwc, ctc), decay, dt
+                    p, ps, pk, grp, i + 1, -wire_row(ps.stiffness, grp, i + 1, cwa, cta, cwb, ctb, cwc, ctc), decay, dt
                 )
                 advance(
                     p,
@@ -155,12 +164,12 @@ def explicit_kernel(lanes: int, damped: bool = True):
                     pk,
                     grp,
                     i + 2,
-                    -wire_row(p.stiffness, grp, i + 2, mwa, mta, mwb, mtb, mwc, mtc) - fd,
+                    -wire_row(ps.stiffness, grp, i + 2, mwa, mta, mwb, mtb, mwc, mtc) - fd,
                     decay,
                     dt,
                 )
                 advance(
-                    p, ps, pk, grp, i + 3, -wire_row(p.stiffness, grp, i + 3, mwa, mta, mwb, mtb, mwc, mtc), decay, dt
+                    p, ps, pk, grp, i + 3, -wire_row(ps.stiffness, grp, i + 3, mwa, mta, mwb, mtb, mwc, mtc), decay, dt
                 )
                 cwa = cwb
                 cta = ctb
@@ -185,7 +194,7 @@ def explicit_kernel(lanes: int, damped: bool = True):
                         for j in range(4):
                             i = 4 * e + j + 2 * (j // 2)
                             if m.fixed[i] == 0:
-                                dv = p.gain[grp, i] * fc * n[j]
+                                dv = ps.gain[grp, i] * fc * n[j]
                                 lane_add(ps.v, pk, i, l, dv)
                                 lane_add(ps.u, pk, i, l, dt * dv)
                 if step < s.nsteps[v] and (s.status[v] & STATUS_DIVERGED) == 0:

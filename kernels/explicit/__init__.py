@@ -1,0 +1,1 @@
+"""The explicit central-difference driver's kernel (docs/model.md §5.4)."""

@@ -1,0 +1,1 @@
+"""The Newmark driver's kernel (docs/model.md §5.4)."""
