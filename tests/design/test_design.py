@@ -5,10 +5,12 @@ import tomllib
 
 import pytest
 
-from warpcat.cli.main import main
+from warpcat.cli import main
 from warpcat.design.io import design_from_dict, design_to_toml, load_design
 from warpcat.design.presets import ASSUMED, preset
 from warpcat.design.variants import make_variants
+from warpcat.dynamics.batch import run_batch
+from warpcat.dynamics.integrators import scheme
 from warpcat.errors import DesignError
 
 
@@ -53,7 +55,6 @@ def _data():
         (lambda d: d["pantograph"]["stages"][0].update(mass=0.0), "pantograph.stages[0].mass", "> 0 kg"),
         (lambda d: d["run"].update(speed_kmh=450.0), "run.speed_kmh", "wave speed 438.2 km/h"),
         (lambda d: d["catenary"].update(colour="red"), "catenary.colour", "unknown key"),
-        (lambda d: d["run"].update(integrator="rk4"), "run.integrator", "one of"),
         (lambda d: d["run"].update(tolerance=1e-10), "run.tolerance", "renamed run.displacement_tolerance"),
         (lambda d: d["run"].update(rotation_tolerance=1e-9), "run.rotation_tolerance", "removed"),
     ],
@@ -93,3 +94,15 @@ def test_speed_limit_uses_variant_tension():
     d = copy.deepcopy(preset("en50318-2002"))
     v = make_variants(d, 90, {"cw_tension": [20000.0, 5000.0], "speed_kmh": [250.0, 250.0]})
     assert list(v.invalid) == [1] and "wave speed" in v.invalid[1]
+
+
+def test_unknown_integrator_names_the_field_and_the_choices():
+    data = _data()
+    data["run"]["integrator"] = "rk4"
+    design = design_from_dict(data)  # the names belong to warpcat.dynamics.integrators
+    with pytest.raises(DesignError) as e:
+        scheme(design.run.integrator)
+    assert e.value.field == "run.integrator" and "one of ('newmark', 'explicit')" in str(e.value)
+    with pytest.raises(DesignError) as e:
+        run_batch(design)
+    assert e.value.field == "run.integrator"

@@ -44,7 +44,7 @@ def test_the_mean_dropper_length_behind_its_stiffness_and_mass():
     d = preset("line-55m").validate()
     m = build_mesh(d.catenary, 30)
     vd = variant_data(d, make_variants(d, d.catenary.layout().n_droppers), 0)
-    st = static_state(m, d, vd, d.span_range()[0])
+    st = static_state(m, d.catenary, vd, d.span_range()[0])
     mean = float(np.mean(st.y1[dof(m.dropper_nodes, MW)] - st.y1[dof(m.dropper_nodes, CW)]))
     assert mean == pytest.approx(P.LINE_55M_MEAN_DROPPER_M, abs=5e-5)
     assert d.catenary.droppers.stiffness == pytest.approx(P.DROPPER_EA / mean, rel=1e-4)
@@ -58,18 +58,18 @@ def test_elastic_messenger_supports_carry_the_line_in_equilibrium():
     d = preset("line-55m").validate()
     m = build_mesh(d.catenary, 6)
     vd = variant_data(d, make_variants(d, d.catenary.layout().n_droppers), 0)
-    st = static_state(m, d, vd, d.span_range()[0])
+    st = static_state(m, d.catenary, vd, d.span_range()[0])
     mw = st.y1[dof(m.mast_nodes, MW)]
     assert mw[0] == mw[-1] == 1.2 and np.all(mw[1:-1] < 1.2)
     spring = 5.0e5 * (1.2 - mw[1:-1])
-    K, f = asm.stiffness(m, vd), asm.gravity(m, d, vd)
+    K, f = asm.stiffness(m, vd), asm.gravity(m, d.catenary, vd)
     B = asm.dropper_incidence(m)
     drop = vd.k_d * np.maximum(B @ st.y1 - st.lengths, 0.0)
     r = K @ st.y1 - f + B.T @ drop  # residual: nonzero only at the held dofs (their reactions)
     held = m.fixed_dofs
     free = np.setdiff1d(np.arange(m.ndof), held)
     assert np.max(np.abs(r[free])) < 1e-6
-    weight = -np.sum(asm.gravity(m, d, vd)[dof(np.arange(m.nnode), CW)]) - np.sum(
+    weight = -np.sum(asm.gravity(m, d.catenary, vd)[dof(np.arange(m.nnode), CW)]) - np.sum(
         (f - 5.0e5 * 1.2 * np.isin(np.arange(m.ndof), dof(m.mw_sprung, MW)))[dof(np.arange(m.nnode), MW)]
     )
     registration = 2673.58 * (0.0 - st.y1[dof(m.mast_nodes[1:-1], CW)])  # the CW registration springs

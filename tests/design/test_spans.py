@@ -69,7 +69,7 @@ def test_mesh_statics_and_analysis_follow_the_spans():
     assert dn[20] - dn[19] == 6 and dn[4] - dn[3] == 4
     # the contact wire hangs on each span's own pre-sag parabola at its droppers
     vd = variant_data(d, make_variants(d, lay.n_droppers), 0)
-    st = static_state(mesh, d, vd, d.run.span_range(d.catenary)[0])
+    st = static_state(mesh, d.catenary, vd, d.run.span_range(d.catenary)[0])
     cw = st.y1[dof(mesh.dropper_nodes, CW)]
     short = lay.dropper_span == 2
     s = (np.array(SHORT.dropper_positions) - 4.5) / 36.0

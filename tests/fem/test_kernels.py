@@ -55,7 +55,7 @@ def test_band_rows_reproduce_the_assembled_matrices():
     vd = variant_data(design, make_variants(design, 90), 0)
     x = np.random.default_rng(3).normal(size=mesh.ndof)
     xp = np.concatenate([np.zeros(5), x, np.zeros(5)])
-    for A, keep in ((asm.mass(mesh, design, vd, lumped=False), False), (asm.stiffness(mesh, vd), True)):
+    for A, keep in ((asm.mass(mesh, design.catenary, vd, lumped=False), False), (asm.stiffness(mesh, vd), True)):
         rows = band_rows(mesh, A, keep_fixed=keep)
         prod = np.array([rows[i] @ xp[i : i + 11] for i in range(mesh.ndof)])
         want = A @ x

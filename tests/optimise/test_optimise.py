@@ -75,7 +75,7 @@ def test_presag_variable_is_the_lengths_that_the_statics_give_that_presag():
     x = np.zeros(p.vars.n)
     x[-1] = 37.0  # mm
     vd = variant_data(p.design, make_variants(p.design, p.nd), 0)
-    direct = design_lengths(p.mesh, with_presag(p.design, 0.037), vd)
+    direct = design_lengths(p.mesh, with_presag(p.design, 0.037).catenary, vd)
     assert np.max(np.abs(p.lengths_of(x) - direct)) < 1e-12
     st = p.statics(x)
     assert np.max(np.abs(st["height"] - st["target"])) < 1e-9

@@ -285,7 +285,7 @@ def test_batched_perturbed_lengths_match_the_nonlinear_solve(design, found30):
     nodes = np.arange(mesh.nnode)
     y_lin, y_nl = [], []
     for v in range(len(lengths)):
-        y_host, _ = lin.step1(mesh, design, vd, lengths[v])
+        y_host, _ = lin.step1(mesh, design.catenary, vd, lengths[v])
         assert np.allclose(y1[v], y_host, rtol=0, atol=1e-10)
         q = nl.solve(model, lengths[v], found30.L0, guess=found30.state.q).q
         y_lin.append(y1[v][dof(nodes, CW)])
@@ -313,7 +313,7 @@ def test_non_convergence_names_the_load_step_and_residual(design, monkeypatch):
     mesh = build_mesh(design.catenary, 4)
     vd = variant_data(design, make_variants(design, 90), 0)
     model = nl.make_model(mesh, design, vd)
-    lengths = lin.design_lengths(mesh, design, vd)
+    lengths = lin.design_lengths(mesh, design.catenary, vd)
     monkeypatch.setattr(nl, "MAX_NEWTON", 1)
     with pytest.raises(SolveError) as e:
         nl.solve(model, lengths, load_steps=2, max_cuts=0)
@@ -330,7 +330,7 @@ def test_batched_lengths_in_several_launches_equal_one_launch(design, monkeypatc
     mesh = build_mesh(design.catenary, 8)
     from warpcat.statics.groups import make_group
 
-    grp = make_group(mesh, design, variant_data(design, make_variants(design, 90), 0))
+    grp = make_group(mesh, design.catenary, variant_data(design, make_variants(design, 90), 0), design.span_range()[0])
     lengths = grp.lengths[None] + rng.normal(0.0, 0.005, (7, 90))
     one = bs.static_states(design, lengths, elements=8)
     monkeypatch.setattr(bs, "WORKSPACE_BYTES_CPU", 3 * 8 * mesh.ndof * (bs.HALF_BANDWIDTH + 2))

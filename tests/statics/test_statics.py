@@ -35,9 +35,9 @@ def test_mesh_nodes_at_masts_and_droppers():
 @pytest.mark.parametrize("presag", [0.0, 0.055])
 def test_step1_contact_wire_on_presag_targets(presag):
     d, m, vd = _setup(presag, n=30)
-    ell = statics.design_lengths(m, d, vd)
-    y1, e0 = statics.step1(m, d, vd, ell)
-    target = statics.presag_targets(m, d)
+    ell = statics.design_lengths(m, d.catenary, vd)
+    y1, e0 = statics.step1(m, d.catenary, vd, ell)
+    target = statics.presag_targets(m, d.catenary)
     assert np.max(np.abs(y1[dof(m.dropper_nodes, CW)] - target)) < 1e-9
     assert np.all(e0 > 0)  # every dropper in tension
     assert np.allclose(y1[dof(m.mast_nodes, MW)], d.catenary.encumbrance)
@@ -61,10 +61,10 @@ def test_step1_contact_wire_on_presag_targets(presag):
 
 def test_dropper_offset_can_slacken_a_dropper():
     d, m, vd = _setup()
-    ell = statics.design_lengths(m, d, vd)
+    ell = statics.design_lengths(m, d.catenary, vd)
     ell2 = ell.copy()
     ell2[40] += 0.06  # 60 mm too long: more than the CW sags without it, so slack
-    y1, e0 = statics.step1(m, d, vd, ell2)
+    y1, e0 = statics.step1(m, d.catenary, vd, ell2)
     assert e0[40] < 0
     assert np.all(np.delete(e0, 40) > 0)
 
@@ -85,7 +85,7 @@ def test_step2_contact_force_is_the_series_spring_closed_form(presag, x0, uplift
     (presag 0, x0 = 33.2) and (presag 0.055, x0 = 62). Over all 12 cases the closed form matches
     to 6e-15 relative, the CW displacement at x0 to 7e-15, the pantograph positions to 8e-16 m."""
     d, m, vd = _setup(presag, overrides={"uplift_force": [uplift]})
-    st = statics.static_state(m, d, vd, x0)
+    st = statics.static_state(m, d.catenary, vd, x0)
     k1, k2 = vd.stage_k  # head first: head-frame, frame-roof
     assert len(vd.stage_k) == 2
     B = asm.dropper_incidence(m)
@@ -122,16 +122,16 @@ def test_step2_variants_with_the_same_matrices_share_their_factors():
     At 300 N the dropper by x0 goes slack in every one of these variants: 2 factors for 12
     solves."""
     d, m, vd = _setup(overrides={"uplift_force": [300.0]})
-    ell = statics.design_lengths(m, d, vd)
+    ell = statics.design_lengths(m, d.catenary, vd)
     B = asm.dropper_incidence(m)
     rng = np.random.default_rng(3)
     shared = statics.Factors()
     x0 = 30.0
     met = set()
     for _ in range(6):
-        y1, e0 = statics.step1(m, d, vd, ell + rng.normal(0.0, 0.005, len(ell)))
-        alone = statics.step2(m, d, vd, y1, e0, x0)
-        again = statics.step2(m, d, vd, y1, e0, x0, factors=shared, matrices=("group 0",))
+        y1, e0 = statics.step1(m, d.catenary, vd, ell + rng.normal(0.0, 0.005, len(ell)))
+        alone = statics.step2(m, vd, y1, e0, x0)
+        again = statics.step2(m, vd, y1, e0, x0, factors=shared, matrices=("group 0",))
         for a, b in zip(alone, again):
             assert np.array_equal(a, b)
         met.add(np.concatenate([e0 > 0, [True]]).tobytes())

@@ -17,7 +17,7 @@ def numpy_step(ps, u, v, a):
     from warpcat.fem import assembly as asm
 
     mesh, vd, co, dt = ps.mesh, ps.vd, ps.coeffs, ps.dt
-    M = asm.mass(mesh, ps.design, vd, lumped=False)
+    M = asm.mass(mesh, ps.design.catenary, vd, lumped=False)
     K = asm.stiffness(mesh, vd)
     rhs = M @ (co["cm_u"] * u + co["cm_v"] * v + a) + K @ (co["ck_u"] * u + co["ck_v"] * v)
     rhs[mesh.fixed_dofs] = 0.0

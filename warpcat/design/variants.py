@@ -74,6 +74,8 @@ class Variants:
     """Number of variants in the batch."""
     invalid: dict[int, str]
     """Variant index -> reason, for variants refused by the checks; they are not run."""
+    design_values: dict[str, np.ndarray] | None = None
+    """Every parameter at its design value, shape (1, ...) (before the overrides)."""
 
     def get(self, name: str, v: int) -> np.ndarray | float:
         """Value of parameter `name` for variant v (a float, or an array for vector parameters)."""
@@ -94,6 +96,7 @@ def make_variants(design: Design, ndropper: int, overrides: dict | None = None) 
     of the batch goes on.
     """
     values = nominal(design, ndropper)
+    own = dict(values)
     overrides = overrides or {}
     nv = 1
     for name, raw in overrides.items():
@@ -118,7 +121,7 @@ def make_variants(design: Design, ndropper: int, overrides: dict | None = None) 
                 )
             nv = arr.shape[0]
         values[name] = arr
-    var = Variants(values=values, nvariant=nv, invalid={})
+    var = Variants(values=values, nvariant=nv, invalid={}, design_values=own)
     for v in range(nv):
         reason = _check(design, var, v)
         if reason:
@@ -228,14 +231,17 @@ class VariantData:
         return slice(int(self.first[q]), int(self.first[q + 1]))
 
 
-def stage_first(design: Design) -> np.ndarray:
-    """Index of each pantograph's first stage in the train's stage arrays, and the stage count
-    last, shape (npanto + 1,)."""
-    return np.concatenate([[0], np.cumsum([len(p.stages) for p in design.train])]).astype(int)
+def stage_first(train: list) -> np.ndarray:
+    """Index of each pantograph's first stage in the stage arrays of `train` (Design.train), and
+    the stage count last, shape (npanto + 1,)."""
+    return np.concatenate([[0], np.cumsum([len(p.stages) for p in train])]).astype(int)
 
 
-def variant_data(design: Design, var: Variants, v: int, first: np.ndarray | None = None) -> VariantData:
-    """The scalars of variant v of `var` (`first`: stage_first(design), when already known)."""
+def variant_data(
+    design: Design, var: Variants, v: int, first: np.ndarray | None = None, offsets: np.ndarray | None = None
+) -> VariantData:
+    """The scalars of variant v of `var` (`first`: stage_first(design.train) and `offsets` the
+    pantographs' offsets [m], when already known)."""
     c = design.catenary
     g = var.get
     return VariantData(
@@ -252,8 +258,8 @@ def variant_data(design: Design, var: Variants, v: int, first: np.ndarray | None
         stage_r=np.atleast_1d(g("stage_damping", v)),
         uplift=np.atleast_1d(g("uplift_force", v)),
         k_c=np.atleast_1d(g("contact_stiffness", v)),
-        first=stage_first(design) if first is None else first,
-        offsets=np.array([p.offset for p in design.train]),
+        first=stage_first(design.train) if first is None else first,
+        offsets=np.array([p.offset for p in design.train]) if offsets is None else offsets,
         irregularity=np.atleast_2d(g("irregularity", v)),
         speed=g("speed_kmh", v) / 3.6,
         alpha=c.damping.alpha,

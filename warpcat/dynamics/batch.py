@@ -132,7 +132,7 @@ def _prepare(design: Design, overrides: dict | None, opts: Options, device: str)
     variants = make_variants(design, design.catenary.layout().n_droppers, overrides)
     prep = prepare(design, variants, opts.integrator.name, opts.elements, device)
     if len(prep.runnable()) == 0:
-        why = prep.error(0)
+        why = prep.errors[0]
         raise DesignError("variants", f"<all {variants.nvariant}>", f"no variant can run; first reason: {why}")
     return prep
 

@@ -56,16 +56,16 @@ def make_plan(prep: Prepared, scheme, dt: float | None, masts: str, max_steps: i
     status = np.zeros(nv, dtype=np.int32)
     messages: dict[int, str] = {}
     for v in range(nv):
-        why = prep.error(v) or too_fast.get(v)
+        why = prep.errors[v] or too_fast.get(v)
         if why:
             status[v] |= ks.STATUS_INVALID
             messages[v] = why
     speeds = np.array([variants.get("speed_kmh", v) for v in range(nv)])
     run_ok = status == 0
-    nsteps = np.where(run_ok, run.steps(prep.design.catenary, speeds, dt, prep.design.behind), 0).astype(np.int32)
+    nsteps = np.where(run_ok, run.steps(prep.design.catenary, speeds, dt, prep.behind), 0).astype(np.int32)
     npanto = len(prep.offsets)
     fc_static = np.array(
-        [prep.state(v).contact_force if run_ok[v] else np.full(npanto, np.nan) for v in range(nv)]
+        [prep.statics[prep.step2[v]].contact_force if run_ok[v] else np.full(npanto, np.nan) for v in range(nv)]
     ).reshape(nv, npanto)
     nrec = max(1, int(nsteps.max()) // every)
     if max_steps is not None:

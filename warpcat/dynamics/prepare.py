@@ -48,6 +48,8 @@ class Prepared:
     """Index of each pantograph's first stage, and the stage count last, shape (npanto + 1,)."""
     offsets: np.ndarray
     """Each pantograph's distance behind the first [m], shape (npanto,)."""
+    behind: float
+    """Distance from the first pantograph to the last [m]."""
     x0: float
     """Start position of the first pantograph [m]."""
     analysis: tuple[float, float]
@@ -82,6 +84,8 @@ class Prepared:
     """Static state (steps 1 and 2) of each step-2 row (None: failed)."""
     step2_error: list[str | None]
     """Why a step-2 row failed."""
+    errors: list[str | None]
+    """Why each variant cannot run (None: it can), shape (nv,)."""
     u2: np.ndarray | None = None
     """Step-2 displacements of the rows, shape (nstep2, ndof): each StaticState.u2 is a row of
     it (one block, so that releasing it gives the memory back)."""
@@ -101,19 +105,24 @@ class Prepared:
 
     def error(self, v: int) -> str | None:
         """Why variant v cannot run (None: it can)."""
-        if v in self.variants.invalid:
-            return self.variants.invalid[v]
-        if self.groups[v] < 0 or self.step2[v] < 0:
-            return "invalid"
-        return self.group[self.groups[v]].error or self.step1_error[self.step1[v]] or self.step2_error[self.step2[v]]
+        return self.errors[v]
 
     def runnable(self) -> np.ndarray:
         """Indices of the variants that can run."""
-        return np.array([v for v in range(self.variants.nvariant) if self.error(v) is None], dtype=int)
+        return np.array([v for v, why in enumerate(self.errors) if why is None], dtype=int)
 
     def group_of(self, v: int) -> MatrixGroup:
         """The matrix group of variant v."""
         return self.group[self.groups[v]]
+
+
+def _error(variants: Variants, v: int, groups, step1, step2, group, s1err, s2err) -> str | None:
+    """Why variant v cannot run (None: it can): refused, or a failed table row."""
+    if v in variants.invalid:
+        return variants.invalid[v]
+    if groups[v] < 0 or step2[v] < 0:
+        return "invalid"
+    return group[groups[v]].error or s1err[step1[v]] or s2err[step2[v]]
 
 
 def _table(variants: Variants, names: tuple[str, ...], valid: list[int], parent: np.ndarray | None = None):
@@ -137,14 +146,16 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int, 
     batched static kernel; the variant data once per step-2 row."""
     mesh = build_mesh(design.catenary, elements)
     x0, _ = design.span_range()
-    first = stage_first(design)
+    train = design.train
+    first = stage_first(train)
+    offsets = np.array([p.offset for p in train])
     valid = [v for v in range(variants.nvariant) if v not in variants.invalid]
     groups, greps = _table(variants, MATRIX_KEYS, valid)
     step1, s1reps = _table(variants, STEP1_KEYS, valid, groups)
     step2_rows, s2reps = _table(variants, STEP2_KEYS, valid, step1)
     # a group's first variant starts a step-2 row: its data serves both tables
-    data = {v: variant_data(design, variants, v, first) for v in s2reps}
-    group = [make_group(mesh, design, data[v]) for v in greps]
+    data = {v: variant_data(design, variants, v, first, offsets) for v in s2reps}
+    group = [make_group(mesh, design.catenary, data[v], x0) for v in greps]
     s1g = np.array([groups[v] for v in s1reps], dtype=int)
     nd = len(mesh.dropper_nodes)
     lengths = np.zeros((len(s1reps), nd))
@@ -152,7 +163,7 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int, 
         base = group[s1g[r]].lengths
         if base is not None:
             lengths[r] = base + np.atleast_1d(variants.get("dropper_offset", v))
-    y1, e0, s1err, _ = step1_rows(mesh, design, group, s1g, lengths, device)
+    y1, e0, s1err, _ = step1_rows(mesh, design.catenary, group, s1g, lengths, device)
     statics, s2err = [], []
     factors = Factors()
     u2_rows = np.zeros((len(s2reps), mesh.ndof))
@@ -166,7 +177,6 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int, 
         try:
             u2, yp, fc = step2(
                 mesh,
-                design,
                 vd,
                 y1[r1],
                 e0[r1],
@@ -185,18 +195,23 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int, 
         except (SolveError, DesignError, np.linalg.LinAlgError) as e:  # flagged; the batch goes on
             statics.append(None)
             s2err.append(f"static solve failed: {e}")
-    nominal = make_variants(design, nd)
+    if variants.design_values is None:  # made by hand, not by make_variants
+        nominal = make_variants(design, nd)
+    else:
+        nominal = Variants(values=variants.design_values, nvariant=1, invalid={})
     own = nominal.key(0, MATRIX_KEYS)
+    errors = [_error(variants, v, groups, step1, step2_rows, group, s1err, s2err) for v in range(variants.nvariant)]
     return Prepared(
         design=design,
         mesh=mesh,
         variants=variants,
         integrator=integrator,
         first=first,
-        offsets=np.array([p.offset for p in design.train]),
+        offsets=offsets,
+        behind=float(train[-1].offset),
         x0=x0,
         analysis=design.run.analysis_range(design.catenary),
-        nominal=variant_data(design, nominal, 0, first),
+        nominal=variant_data(design, nominal, 0, first, offsets),
         nominal_group=next((g for g, v in enumerate(greps) if variants.key(v, MATRIX_KEYS) == own), None),
         groups=groups,
         step1=step1,
@@ -211,5 +226,6 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int, 
         row_data=[data[v] for v in s2reps],
         statics=statics,
         step2_error=s2err,
+        errors=errors,
         u2=u2_rows,
     )

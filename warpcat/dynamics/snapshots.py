@@ -1,7 +1,7 @@
 """Snapshots of the logged variants during step 3: what the kernels record beside the traces
 for them (the wire geometry at a frame rate, the dropper elongations at every record sample)
 and how run_batch hands it to a sink, chunk of steps by chunk of steps, so that memory does
-not grow with the length of the run. The recorder side is kernels/recorder.py (snap_frame,
+not grow with the length of the run. The recorder side is kernels/common/recorder.py (snap_frame,
 snap_droppers); the rerun sink is warpcat.viz.geometry."""
 
 from __future__ import annotations
@@ -217,7 +217,7 @@ def snapshot_statics(request: SnapshotRequest | None, prep, plan) -> list:
     for v in dict.fromkeys(int(v) for v in request.variants):
         if not run_ok[v]:
             continue
-        state = prep.state(v)
+        state = prep.statics[prep.step2[v]]
         out.append(
             VariantStatics(
                 variant=v,

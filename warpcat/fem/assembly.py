@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from warpcat.design.spec import GRAVITY, Design
+from warpcat.design.spec import GRAVITY, Catenary
 from warpcat.design.variants import VariantData
 from warpcat.fem import laws
 from warpcat.fem.mesh import CW, MW, Mesh, dof
@@ -71,20 +71,20 @@ def interior_masts(mesh: Mesh) -> np.ndarray:
     return mesh.mast_nodes[1:-1]
 
 
-def dropper_masses(mesh: Mesh, design: Design) -> np.ndarray:
+def dropper_masses(mesh: Mesh, catenary: Catenary) -> np.ndarray:
     """Dropper and clamp masses on vertical dofs [kg], shape (ndof,): each dropper half on each
     of its nodes, the clamps on theirs."""
-    d = design.catenary.droppers
+    d = catenary.droppers
     m = np.zeros(mesh.ndof)
     m[dof(mesh.dropper_nodes, CW)] += d.clamp_mass_contact + d.mass / 2
     m[dof(mesh.dropper_nodes, MW)] += d.clamp_mass_messenger + d.mass / 2
     return m
 
 
-def point_masses(mesh: Mesh, design: Design, vd: VariantData) -> np.ndarray:
+def point_masses(mesh: Mesh, catenary: Catenary, vd: VariantData) -> np.ndarray:
     """Lumped point masses on vertical dofs [kg], shape (ndof,): dropper and clamp masses, and
     the steady arm's inertia (laws.steady_arm_inertia) at the CW of each interior mast."""
-    m = dropper_masses(mesh, design)
+    m = dropper_masses(mesh, catenary)
     m[dof(interior_masts(mesh), CW)] += laws.steady_arm_inertia(vd.m_sa)
     return m
 
@@ -100,28 +100,28 @@ def stiffness(mesh: Mesh, vd: VariantData) -> sp.csr_matrix:
     return (K.tocsr() + sp.diags(sa)).tocsr()
 
 
-def mass(mesh: Mesh, design: Design, vd: VariantData, lumped: bool) -> sp.csr_matrix:
+def mass(mesh: Mesh, catenary: Catenary, vd: VariantData, lumped: bool) -> sp.csr_matrix:
     """Mass matrix: consistent (Newmark) or HRZ-lumped diagonal (explicit), with point masses."""
     if lumped:
         diag = np.zeros(mesh.ndof)
         for w in (CW, MW):
             np.add.at(diag, _element_dofs(mesh, w), beam_mass_hrz(mesh.h, vd.rho[w]))
-        return sp.diags(diag + point_masses(mesh, design, vd)).tocsr()
+        return sp.diags(diag + point_masses(mesh, catenary, vd)).tocsr()
     M = sum(_scatter(mesh, w, beam_mass(mesh.h, vd.rho[w])) for w in (CW, MW))
-    return (M.tocsr() + sp.diags(point_masses(mesh, design, vd))).tocsr()
+    return (M.tocsr() + sp.diags(point_masses(mesh, catenary, vd))).tocsr()
 
 
-def gravity(mesh: Mesh, design: Design, vd: VariantData) -> np.ndarray:
+def gravity(mesh: Mesh, catenary: Catenary, vd: VariantData) -> np.ndarray:
     """Static load vector [N], shape (ndof,): the self-weight of the wires, the point masses and
     the steady arms' share (laws.steady_arm_weight), and on an elastic messenger support
     k_ms times the encumbrance (the spring is unstretched there; K holds k_ms)."""
     f = np.zeros(mesh.ndof)
     if len(mesh.mw_sprung):
-        f[dof(mesh.mw_sprung, MW)] += vd.k_ms * design.catenary.encumbrance
+        f[dof(mesh.mw_sprung, MW)] += vd.k_ms * catenary.encumbrance
     for w in (CW, MW):
         np.add.at(f, _element_dofs(mesh, w), beam_gravity(mesh.h, vd.rho[w]))
     f[dof(interior_masts(mesh), CW)] -= laws.steady_arm_weight(vd.m_sa)
-    return f - GRAVITY * dropper_masses(mesh, design)
+    return f - GRAVITY * dropper_masses(mesh, catenary)
 
 
 def dropper_incidence(mesh: Mesh) -> sp.csr_matrix:

@@ -150,8 +150,8 @@ class Problem:
 
         vd = variant_data(self.design, make_variants(self.design, self.nd), 0)
         delta = 0.01
-        a = design_lengths(self.mesh, self.design, vd)
-        b = design_lengths(self.mesh, with_presag(self.design, delta), vd)
+        a = design_lengths(self.mesh, self.design.catenary, vd)
+        b = design_lengths(self.mesh, with_presag(self.design, delta).catenary, vd)
         return (b - a) / (1e3 * delta)
 
     def _draws(self) -> np.ndarray:
@@ -195,7 +195,7 @@ class Problem:
         from warpcat.statics.groups import make_group
 
         vd = self._variant(x)
-        g = make_group(self.mesh, self.design, vd)
+        g = make_group(self.mesh, self.design.catenary, vd, self.design.span_range()[0])
         if g.lengths is None:
             raise SolveError(f"design point {list(x)}: {g.error}")
         return g.lengths + vd.offset
@@ -207,7 +207,7 @@ class Problem:
 
         vd = self._variant(x)
         lengths = self.lengths_of(x)
-        y1, e0 = step1(self.mesh, self.design, vd, lengths)
+        y1, e0 = step1(self.mesh, self.design.catenary, vd, lengths)
         dp = 0.0
         if self.spec.presag:
             dp = 1e-3 * x[self.vars.names.index("pre-sag change")]

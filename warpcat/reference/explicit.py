@@ -72,7 +72,7 @@ def _system(prep: mdl.Prepared, variant: int) -> _System:
         st=prep.state(variant),
         K=asm.stiffness(mesh, vd),
         B=asm.dropper_incidence(mesh),
-        m=asm.mass(mesh, prep.design, vd, lumped=True).diagonal(),
+        m=asm.mass(mesh, prep.design.catenary, vd, lumped=True).diagonal(),
         free=np.setdiff1d(np.arange(mesh.ndof), mesh.fixed_dofs),
         Kp=_train(vd.stage_k, vd.first),
         Cp=_train(vd.stage_r, vd.first),

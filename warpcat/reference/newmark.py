@@ -74,11 +74,11 @@ def reference_run(
     vd = variant_data(design, var, variant)
     x0, x1 = design.span_range()
     a_start, a_end = run.analysis_range(cat)
-    st = static_state(mesh, design, vd, x0)
+    st = static_state(mesh, design.catenary, vd, x0)
 
     free = np.setdiff1d(np.arange(mesh.ndof), mesh.fixed_dofs)
     K = asm.stiffness(mesh, vd)[free][:, free]
-    M = asm.mass(mesh, design, vd, lumped=False)[free][:, free]
+    M = asm.mass(mesh, design.catenary, vd, lumped=False)[free][:, free]
     B = asm.dropper_incidence(mesh)[:, free]
     C = vd.alpha * M + vd.beta * K
     a0, a1, a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt

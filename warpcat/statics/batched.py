@@ -1,4 +1,4 @@
-"""Step-1 states of many variants at once (``kernels/statics.py``): each row its own
+"""Step-1 states of many variants at once (``kernels/common/statics.py``): each row its own
 unstressed dropper lengths (Monte Carlo tolerance studies) on its matrix group's stiffness,
 all rows in one Warp launch."""
 
@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from warpcat.design.spec import Design
+from warpcat.design.spec import Catenary, Design
 from warpcat.design.variants import make_variants, variant_data
 from warpcat.device import get_device
 from warpcat.fem.band import hold_fixed, to_band
@@ -25,7 +25,7 @@ WORKSPACE_BYTES_CUDA = 4 * 2**30
 
 def step1_rows(
     mesh: Mesh,
-    design: Design,
+    catenary: Catenary,
     groups: list[MatrixGroup],
     row_group: np.ndarray,
     lengths: np.ndarray,
@@ -41,7 +41,7 @@ def step1_rows(
     errors: list[str | None] = [None] * nrow
     passes = np.zeros(nrow, dtype=int)
     dev = get_device(device)
-    fixed, fvals = mesh.fixed_dofs, lin._fixed_values(mesh, design)
+    fixed, fvals = mesh.fixed_dofs, lin._fixed_values(mesh, catenary)
     # each row factors its own band: launches of a bounded number of rows bound that workspace
     budget = WORKSPACE_BYTES_CUDA if dev.is_cuda else WORKSPACE_BYTES_CPU
     rows_per_launch = max(1, budget // (8 * mesh.ndof * (HALF_BANDWIDTH + 2)))
@@ -107,6 +107,6 @@ def static_states(
     nv, nd = lengths.shape
     if nd != len(mesh.dropper_nodes):
         raise ValueError(f"lengths has {nd} droppers per variant, the line has {len(mesh.dropper_nodes)}")
-    grp = make_group(mesh, design, variant_data(design, make_variants(design, nd), 0))
-    y1, e0, _, passes = step1_rows(mesh, design, [grp], np.zeros(nv, dtype=int), lengths, device)
+    grp = make_group(mesh, design.catenary, variant_data(design, make_variants(design, nd), 0), design.span_range()[0])
+    y1, e0, _, passes = step1_rows(mesh, design.catenary, [grp], np.zeros(nv, dtype=int), lengths, device)
     return y1, e0, passes

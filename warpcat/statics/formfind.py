@@ -342,7 +342,7 @@ def linear_check(design: Design, result: FormFindResult, elements: int = 8) -> d
     largest CW height difference over all nodes [mm] and largest dropper-force difference [%]."""
     mesh = build_mesh(design.catenary, elements)
     vd = variant_data(design, make_variants(design, len(mesh.dropper_nodes)), 0)
-    y1, e0 = lin.step1(mesh, design, vd, result.lengths)
+    y1, e0 = lin.step1(mesh, design.catenary, vd, result.lengths)
     model = nl.make_model(mesh, design, vd)
     q = result.state.q
     ycw_nl = q[nl.ndof(np.arange(mesh.nnode), CW, 1)]

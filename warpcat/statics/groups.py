@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from warpcat.design.spec import Design
+from warpcat.design.spec import Catenary
 from warpcat.design.variants import VariantData
 from warpcat.errors import DesignError, SolveError
 from warpcat.fem import assembly as asm
@@ -66,25 +66,25 @@ def step_matrix(
     return hold_fixed(mesh, A)
 
 
-def make_group(mesh: Mesh, design: Design, vd: VariantData) -> MatrixGroup:
+def make_group(mesh: Mesh, catenary: Catenary, vd: VariantData, x0: float) -> MatrixGroup:
     """Assemble a matrix group's matrices and loads, and its dropper lengths (a failed
-    dropper-length solve is kept in MatrixGroup.error: the batch goes on)."""
+    dropper-length solve is kept in MatrixGroup.error: the batch goes on); `x0`: the first
+    pantograph's start [m], where the contact vectors are taken."""
     K = asm.stiffness(mesh, vd)
-    grav = asm.gravity(mesh, design, vd)
-    x0, _ = design.span_range()
+    grav = asm.gravity(mesh, catenary, vd)
     g = MatrixGroup(
         data=vd,
         K=K,
-        M=asm.mass(mesh, design, vd, lumped=False),
-        lumped=asm.mass(mesh, design, vd, lumped=True).diagonal(),
+        M=asm.mass(mesh, catenary, vd, lumped=False),
+        lumped=asm.mass(mesh, catenary, vd, lumped=True).diagonal(),
         gravity=grav,
         B=asm.dropper_incidence(mesh),
-        contact0=[asm.contact_vector(mesh, x0 - p.offset) for p in design.train],
+        contact0=[asm.contact_vector(mesh, x0 - o) for o in vd.offsets],
         lengths=None,
     )
-    given = design.catenary.droppers.unstressed_lengths
+    given = catenary.droppers.unstressed_lengths
     try:
-        g.lengths = np.asarray(given, float) if given is not None else design_lengths(mesh, design, vd, K, grav)
+        g.lengths = np.asarray(given, float) if given is not None else design_lengths(mesh, catenary, vd, K, grav)
     except (SolveError, DesignError, np.linalg.LinAlgError) as e:  # flagged; the batch goes on
         g.error = f"static solve failed: {e}"
     return g

@@ -24,7 +24,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from warpcat.design.irregularity import profile
-from warpcat.design.spec import Design
+from warpcat.design.spec import Catenary
 from warpcat.design.variants import VariantData
 from warpcat.errors import DesignError, SolveError
 from warpcat.fem import assembly as asm
@@ -59,10 +59,10 @@ class StaticState:
         return laws.dropper_tension(k_d, self.e0)
 
 
-def presag_targets(mesh: Mesh, design: Design) -> np.ndarray:
+def presag_targets(mesh: Mesh, catenary: Catenary) -> np.ndarray:
     """Target CW height at each dropper node [m]: -presag on a parabola through zero at
     the first and last dropper of every span (docs/model.md §5)."""
-    return design.catenary.layout().presag_targets()
+    return catenary.layout().presag_targets()
 
 
 def _solve_fixed(K: sp.csr_matrix, b: np.ndarray, fixed: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -113,21 +113,21 @@ class Factors:
         return f
 
 
-def _fixed_values(mesh: Mesh, design: Design) -> np.ndarray:
+def _fixed_values(mesh: Mesh, catenary: Catenary) -> np.ndarray:
     """Step-1 heights of the fixed dofs: CW ends at 0, MW masts at the encumbrance."""
     fixed = mesh.fixed_dofs
     mw = np.isin(fixed, dof(mesh.mast_nodes, MW))
-    return np.where(mw, design.catenary.encumbrance, 0.0)
+    return np.where(mw, catenary.encumbrance, 0.0)
 
 
 def design_lengths(
-    mesh: Mesh, design: Design, vd: VariantData, K: sp.csr_matrix | None = None, f: np.ndarray | None = None
+    mesh: Mesh, catenary: Catenary, vd: VariantData, K: sp.csr_matrix | None = None, f: np.ndarray | None = None
 ) -> np.ndarray:
     """Unstressed dropper lengths [m] that put the CW on the pre-sag targets at step 1 (K and
     f: the variant's asm.stiffness and asm.gravity, when already assembled)."""
     K = asm.stiffness(mesh, vd) if K is None else K
-    f = asm.gravity(mesh, design, vd) if f is None else f
-    fixed, fvals = mesh.fixed_dofs, _fixed_values(mesh, design)
+    f = asm.gravity(mesh, catenary, vd) if f is None else f
+    fixed, fvals = mesh.fixed_dofs, _fixed_values(mesh, catenary)
     nd = len(mesh.dropper_nodes)
     cw_drop = dof(mesh.dropper_nodes, CW)
     # y = y_g + G F with G = K^-1 [unit upward loads at the CW dropper nodes], fixed dofs held
@@ -141,7 +141,7 @@ def design_lengths(
     unit = np.zeros((len(free), nd))
     unit[pos, np.arange(nd)] = 1.0
     G = lu.solve(unit)[pos, :]
-    target = presag_targets(mesh, design)
+    target = presag_targets(mesh, catenary)
     F = np.linalg.solve(G, target - y_g[cw_drop])
     if np.any(F <= 0):
         i = int(np.argmin(F))
@@ -172,14 +172,14 @@ def _active_set(solve, active0: np.ndarray, what: str) -> tuple[np.ndarray, np.n
 
 
 def step1(
-    mesh: Mesh, design: Design, vd: VariantData, lengths: np.ndarray, gravity_scale: float = 1.0
+    mesh: Mesh, catenary: Catenary, vd: VariantData, lengths: np.ndarray, gravity_scale: float = 1.0
 ) -> tuple[np.ndarray, np.ndarray]:
     """Step-1 equilibrium with given unstressed lengths: returns (y1, e0). `gravity_scale`
     scales the self-weight (load steps of the nonlinear statics)."""
     K = asm.stiffness(mesh, vd)
-    f = gravity_scale * asm.gravity(mesh, design, vd)
+    f = gravity_scale * asm.gravity(mesh, catenary, vd)
     B = asm.dropper_incidence(mesh)
-    fixed, fvals = mesh.fixed_dofs, _fixed_values(mesh, design)
+    fixed, fvals = mesh.fixed_dofs, _fixed_values(mesh, catenary)
 
     def solve(active):
         Ka = K + vd.k_d * B.T @ sp.diags(active.astype(float)) @ B
@@ -193,7 +193,6 @@ def step1(
 
 def step2(
     mesh: Mesh,
-    design: Design,
     vd: VariantData,
     y1: np.ndarray,
     e0: np.ndarray,
@@ -265,11 +264,11 @@ def contact_vectors(mesh: Mesh, vd: VariantData, x0: float) -> list[np.ndarray]:
     return [asm.contact_vector(mesh, x0 - o) for o in vd.offsets]
 
 
-def static_state(mesh: Mesh, design: Design, vd: VariantData, x0: float) -> StaticState:
+def static_state(mesh: Mesh, catenary: Catenary, vd: VariantData, x0: float) -> StaticState:
     """Steps 1 and 2 for one variant."""
-    given = design.catenary.droppers.unstressed_lengths
-    base = np.asarray(given, float) if given is not None else design_lengths(mesh, design, vd)
+    given = catenary.droppers.unstressed_lengths
+    base = np.asarray(given, float) if given is not None else design_lengths(mesh, catenary, vd)
     lengths = base + vd.offset
-    y1, e0 = step1(mesh, design, vd, lengths)
-    u2, yp, fc = step2(mesh, design, vd, y1, e0, x0)
+    y1, e0 = step1(mesh, catenary, vd, lengths)
+    u2, yp, fc = step2(mesh, vd, y1, e0, x0)
     return StaticState(y1=y1, lengths=lengths, e0=e0, u2=u2, y_panto=yp, contact_force=fc)

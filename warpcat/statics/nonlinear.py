@@ -79,7 +79,7 @@ class NonlinearModel:
         end moments; half the steady-arm weight at interior CW masts; point masses."""
         m, vd = self.mesh, self.vd
         f = np.zeros(self.n)
-        lin_g = asm.gravity(m, self.design, vd)  # moments and point masses of the linear model
+        lin_g = asm.gravity(m, self.design.catenary, vd)  # moments and point masses of the linear model
         nodes = np.arange(m.nnode)
         for w in (CW, MW):
             f[ndof(nodes, w, 2)] = lin_g[dof(nodes, w, True)]
@@ -241,7 +241,7 @@ def _linear_guess(model: NonlinearModel, lengths: np.ndarray, L0, lam: float) ->
     """Configuration from the linearised vertical model at gravity fraction lam; x from the
     straight stretched wire."""
     m, vd, design = model.mesh, model.vd, model.design
-    y_lin, _ = lin.step1(m, design, vd, lengths, gravity_scale=lam)
+    y_lin, _ = lin.step1(m, design.catenary, vd, lengths, gravity_scale=lam)
     q = np.zeros(model.n)
     for w in (CW, MW):
         stretched = np.concatenate([[0.0], np.cumsum(L0[w] * (1.0 + vd.T[w] / model.EA[w]))])

@@ -208,7 +208,7 @@ def build_system(
     if alpha is not None or beta is not None:
         vd = dataclasses.replace(vd, alpha=vd.alpha if alpha is None else alpha, beta=vd.beta if beta is None else beta)
     A = step_matrix(
-        mesh, asm.stiffness(mesh, vd), asm.mass(mesh, d, vd, lumped=False), asm.dropper_incidence(mesh), vd, dt
+        mesh, asm.stiffness(mesh, vd), asm.mass(mesh, d.catenary, vd, lumped=False), asm.dropper_incidence(mesh), vd, dt
     )
     n = mesh.ndof
     band = np.ascontiguousarray(to_band(A, NB - 1))
@@ -235,7 +235,7 @@ def build_system(
     freem[mesh.fixed_dofs] = 0.0
     arrays = dict(
         fac=fac,
-        pm=np.ascontiguousarray(asm.point_masses(mesh, d, vd)),
+        pm=np.ascontiguousarray(asm.point_masses(mesh, d.catenary, vd)),
         ksa=ksa,
         freem=freem,
         emass=emass,

@@ -105,7 +105,7 @@ def _batch_statics(design: Design, found, elements: int, nvar: int = 4, offset_m
     nodes = np.arange(mesh.nnode)
     host, nonlin = 0.0, 0.0
     for v in range(nvar):
-        y_host, _ = lin.step1(mesh, design, vd, lengths[v])
+        y_host, _ = lin.step1(mesh, design.catenary, vd, lengths[v])
         host = max(host, float(np.max(np.abs(y1[v] - y_host))))
         q = nl.solve(model, lengths[v], found.L0, guess=found.state.q).q
         nonlin = max(nonlin, float(np.max(np.abs(y1[v][dof(nodes, CW)] - q[nl.ndof(nodes, CW, 1)]))))

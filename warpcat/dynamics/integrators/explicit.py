@@ -116,11 +116,11 @@ def choose_dt(prep: Prepared, requested: float | None) -> tuple[float, dict[int,
         dt = run.safety_factor * limit
         dt = run.record_dt / math.ceil(run.record_dt / dt)
     flagged, limits = {}, {}
-    for v in prep.runnable():
+    for v in (v for v, why in enumerate(prep.errors) if why is None):
         # a variant's limit depends on its matrix group and its pantograph: once per pair
-        key = (int(prep.groups[v]), prep.variants.key(int(v), OWN_LIMIT_KEYS))
+        key = (int(prep.groups[v]), prep.variants.key(v, OWN_LIMIT_KEYS))
         if key not in limits:
-            limits[key] = stable_dt(prep, int(v))
+            limits[key] = stable_dt(prep, v)
         own = limits[key]
         if own < dt:
             flagged[int(v)] = (
@@ -138,10 +138,10 @@ def stable_dt(prep: Prepared, v: int | None = None) -> float:
     mesh = prep.mesh
     if v is None:
         vd, g = prep.nominal, prep.nominal_group
-        grp = prep.group[g] if g is not None else make_group(mesh, prep.design, vd)
+        grp = prep.group[g] if g is not None else make_group(mesh, prep.design.catenary, vd, prep.x0)
     else:
-        vd = variant_data(prep.design, prep.variants, v, prep.first)
-        grp = prep.group_of(v)
+        vd = variant_data(prep.design, prep.variants, v, prep.first, prep.offsets)
+        grp = prep.group[prep.groups[v]]
     lam_cat, worst = _catenary_bound(mesh, grp)
     ms = vd.stage_m
     # pantograph chain: Gershgorin bound of its M^-1 K
