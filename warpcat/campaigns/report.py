@@ -18,24 +18,22 @@ import numpy as np
 from scipy import stats
 
 from warpcat.campaigns.runner import LOG, read_manifest, read_table
+from warpcat.campaigns.sobol import indices
+from warpcat.design.io import design_from_dict
 from warpcat.design.paths import LENGTH_ERROR
 from warpcat.errors import DesignError
 from warpcat.post import en50318 as en
 from warpcat.post.row import FIELDS as ROW_FIELDS
 from warpcat.post.row import STATISTICS
 from warpcat.post.spectrum import GRID_HZ, on_grid
+from warpcat.post.statistics import CRITERIA, EN50318, ONE_SIDED
+from warpcat.post.statistics import STATISTICS as STAT
 from warpcat.publish.results import renders, save
 from warpcat.publish.tables import markdown_table
 
-LABELS = {key: f"{label} [{unit}]" for key, label, unit in en.QUANTITIES}
-LABELS["sigma_over_fm"] = "sigma / Fm [-]"
+LABELS = {key: s.titled for key, s in STAT.items()}
+"""Each statistic's label with its unit (warpcat.post.statistics)."""
 QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
-CRITERIA = (
-    ("sigma_over_fm", "sigma / Fm < 0.3", lambda r: r["sigma_over_fm"] < 0.3),
-    ("stat_min_N", "Fm - 3 sigma > 0 N", lambda r: r["stat_min_N"] > 0.0),
-    ("contact_loss_pct", "no contact loss", lambda r: r["contact_loss_pct"] == 0.0),
-)
-"""The usual quality criteria of a contact-force record: key, wording, test on the columns."""
 TARGETS = ("sigma_over_fm", "stat_min_N", "max_N", "uplift_mm")
 """Statistics whose rank correlation with every input is reported."""
 FIXED = {"campaign", "variant", "grid_point", "sample", "chunk", *ROW_FIELDS, *STATISTICS}
@@ -98,8 +96,6 @@ def _dropper_label(name: str, manifest: dict) -> str:
     """'catenary.droppers.length_error[42]' -> with its span and position, from the design."""
     if not name.startswith(LENGTH_ERROR + "["):
         return name
-    from warpcat.design.io import design_from_dict
-
     j = int(name[len(LENGTH_ERROR) + 1 : -1])
     lay = design_from_dict(tomllib.loads(manifest["design_toml"])).catenary.layout()
     return f"dropper {j} (span {lay.dropper_span[j] + 1}, x = {lay.dropper_x[j]:g} m)"
@@ -160,10 +156,11 @@ def summarize(out: str | Path) -> tuple[dict, dict | None, dict]:
     sub = {k: cols[k][has] for k in STATISTICS}
     fails_any = np.zeros(ns, dtype=bool)
     data["criteria"] = []
-    for _key, wording, test in CRITERIA:
-        fail = ~test(sub)
+    for key in CRITERIA:
+        c = STAT[key].criterion
+        fail = ~c.passes(sub[key])
         fails_any |= fail
-        data["criteria"].append([wording, int(fail.sum())])
+        data["criteria"].append([c.wording, int(fail.sum())])
     data["criteria"].append(["any of them", int(fails_any.sum())])
 
     speed = cols.get("run.speed_kmh")
@@ -176,7 +173,7 @@ def summarize(out: str | Path) -> tuple[dict, dict | None, dict]:
             continue
         inside_all = np.ones(int(m.sum()), dtype=bool)
         shares = {}
-        for key, _, _ in en.QUANTITIES:
+        for key in EN50318:
             lo, hi = en.RANGES_2002[s_tab][key]
             inside = (cols[key][m] >= lo - 1e-9) & (cols[key][m] <= hi + 1e-9)
             inside_all &= inside
@@ -196,7 +193,7 @@ def summarize(out: str | Path) -> tuple[dict, dict | None, dict]:
     if len(grid) >= 2 and ns:
         ax_y, ax_x = sorted(sorted(range(len(grid)), key=lambda i: -len(grid[i]["values"]))[:2])
         gy, gx = grid[ax_y], grid[ax_x]
-        for key in ("sigma_over_fm", "stat_min_N"):
+        for key in ONE_SIDED:
             z = np.full((len(gy["values"]), len(gx["values"])), math.nan)
             yv, xv = cols[gy["path"]], cols[gx["path"]]
             for i, a in enumerate(gy["values"]):
@@ -225,6 +222,8 @@ def summarize(out: str | Path) -> tuple[dict, dict | None, dict]:
 
 SOBOL_OUTPUTS = ("std_N", "sigma_over_fm", "stat_min_N", "min_N", "uplift_mm")
 """The statistics whose Sobol indices a Saltelli campaign's report gives."""
+SOBOL_PLOTTED = "sigma_over_fm"
+"""The statistic whose Sobol indices the report plots (at the first grid point)."""
 SOBOL_POINTS = 4
 """Grid points whose indices the report gives (the first ones)."""
 
@@ -232,8 +231,6 @@ SOBOL_POINTS = 4
 def _sobol(cols: dict, manifest: dict) -> dict | None:
     """First-order and total indices of each group at each of the first SOBOL_POINTS grid
     points (warpcat.campaigns.sobol); None unless the campaign is a finished Saltelli plan."""
-    from warpcat.campaigns.sobol import indices
-
     spec = manifest.get("sobol")
     if not spec:
         return None
@@ -308,7 +305,7 @@ def render(data: dict, top: int = 12) -> str:
     qrows = []
     for key in STATISTICS:
         q = data["quantiles"][key] or [math.nan] * len(QUANTILES)
-        qrows.append([LABELS[key], str(ns)] + [_f(v, 3 if key == "sigma_over_fm" else 2) for v in q])
+        qrows.append([LABELS[key], str(ns)] + [_f(v, STAT[key].digits) for v in q])
     md += [
         "**Statistics over the variants**\n",
         markdown_table(["statistic", "n", "min", "5 %", "25 %", "median", "75 %", "95 %", "max"], qrows),
@@ -326,11 +323,11 @@ def render(data: dict, top: int = 12) -> str:
         for s_tab, e in data["en50318"].items():
             rows = [
                 [
-                    f"{label} [{unit}]",
+                    LABELS[key],
                     "{:g} – {:g}".format(*en.RANGES_2002[int(s_tab)][key]),
                     f"{100 * e['inside'][key] / e['variants']:.1f} %",
                 ]
-                for key, label, unit in en.QUANTITIES
+                for key in EN50318
             ]
             rows.append(["all eight", "", f"{100 * e['inside']['all'] / e['variants']:.1f} %"])
             md += [
@@ -380,8 +377,8 @@ def render(data: dict, top: int = 12) -> str:
     if t:
         head = [f"`{p}`" for p in t["inputs"]]
         for q in range(t["npanto"]):
-            head += [f"P{q + 1} {TRAIN_LABELS[k]}" for k in t["keys"]]
-        head.append("uplift [mm]")
+            head += [f"P{q + 1} {STAT[k].column}" for k in t["keys"]]
+        head.append(STAT["uplift_mm"].column)
         md += [
             "**Each pantograph** (P1 the first; statistics over the analysis section while each is in it; uplift "
             "at the section's masts from the whole train)"
@@ -394,7 +391,7 @@ def render(data: dict, top: int = 12) -> str:
             "",
         ]
     for m in data["maps"]:
-        digits = 3 if m["key"] == "sigma_over_fm" else 1
+        digits = STAT[m["key"]].map_digits
         rows = [[f"{a:g}"] + [_f(z, digits) for z in zrow] for a, zrow in zip(m["row_values"], m["median"])]
         md += [
             f"**{LABELS[m['key']]}** over the grid, rows `{m['rows']}`, columns `{m['columns']}`"
@@ -454,7 +451,7 @@ def summary_text(data: dict, out: Path) -> str:
     lines += ["", f"{'statistic':34s} {'5 %':>9s} {'median':>9s} {'95 %':>9s}"]
     for key in STATISTICS:
         q = data["quantiles"][key] or [math.nan] * len(QUANTILES)
-        nd = 3 if key == "sigma_over_fm" else 2
+        nd = STAT[key].digits
         lines.append(f"{LABELS[key]:34s} {_f(q[1], nd):>9s} {_f(q[3], nd):>9s} {_f(q[5], nd):>9s}")
     ns = data["with_statistics"]
     lines.append("")
@@ -463,7 +460,7 @@ def summary_text(data: dict, out: Path) -> str:
         lines.append(
             f"EN 50318:2002 at {s_tab} km/h: {e['inside']['all']} of {e['variants']} variants inside all eight ranges"
         )
-    for key in ("sigma_over_fm", "stat_min_N"):
+    for key in ONE_SIDED:
         if key in data["spearman"]:
             lines.append(
                 f"inputs that matter most for {LABELS[key]}: "
@@ -475,10 +472,10 @@ def summary_text(data: dict, out: Path) -> str:
 
 def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
     """The PNG plots of the report: tornado charts, histograms, maps or curves over the grid."""
-    import matplotlib
+    import matplotlib  # lazy: matplotlib only for the plots, not for the figures or warpcat report --check
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy, as above
 
     plots = out / "plots"
     plots.mkdir(exist_ok=True)
@@ -492,7 +489,7 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
         plt.close(fig)
         written.append(plots / fname)
 
-    for key in ("sigma_over_fm", "stat_min_N"):
+    for key in ONE_SIDED:
         top = data["spearman"].get(key)
         if not top:
             continue
@@ -513,18 +510,17 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
         for ax, key in zip(axes.flat, STATISTICS):
             ax.hist(cols[key][has], bins=min(40, max(5, ns // 10)), color="#5d6d7e")
             ax.set_xlabel(LABELS[key], fontsize=8)
-            ref = {"sigma_over_fm": 0.3, "stat_min_N": 0.0}.get(key)
-            if ref is not None:
-                ax.axvline(ref, color="#c0392b", lw=1)
+            if key in ONE_SIDED:
+                ax.axvline(STAT[key].criterion.limit, color="#c0392b", lw=1)
         fig.suptitle(f"{name}: {ns} variants")
         save(fig, "histograms.png")
     for m in data["maps"]:
         key = m["key"]
+        crit, digits = STAT[key].criterion, STAT[key].map_digits - 1
         z = np.array(m["median"], dtype=float)
-        bad = (lambda v: v >= 0.3) if key == "sigma_over_fm" else (lambda v: v <= 0.0)
         nx, ny = len(m["column_values"]), len(m["row_values"])
         fig, ax = plt.subplots(figsize=(max(6.5, 2.0 + 0.5 * nx), max(3.8, 1.8 + 0.42 * ny)))
-        im = ax.imshow(z, origin="lower", aspect="auto", cmap="viridis_r" if key == "sigma_over_fm" else "viridis")
+        im = ax.imshow(z, origin="lower", aspect="auto", cmap="viridis_r" if crit.upper else "viridis")
         ax.set_xticks(range(nx), [f"{v:g}" for v in m["column_values"]], rotation=90, fontsize=7)
         ax.set_yticks(range(ny), [f"{v:g}" for v in m["row_values"]], fontsize=7)
         ax.set_xlabel(m["columns"])
@@ -534,24 +530,24 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
             for j in range(nx):
                 if np.isfinite(z[i, j]):
                     shade = (z[i, j] - lo) / max(hi - lo, 1e-300)
-                    dark = shade > 0.5 if key == "sigma_over_fm" else shade < 0.5
-                    label = f"{z[i, j]:.2f}" if key == "sigma_over_fm" else f"{z[i, j]:.0f}"
+                    dark = shade > 0.5 if crit.upper else shade < 0.5
+                    bad = not crit.passes(z[i, j])
                     ax.text(
                         j,
                         i,
-                        label + ("*" if bad(z[i, j]) else ""),
+                        f"{z[i, j]:.{digits}f}" + ("*" if bad else ""),
                         ha="center",
                         va="center",
                         fontsize=6,
                         color="w" if dark else "k",
-                        fontweight="bold" if bad(z[i, j]) else "normal",
+                        fontweight="bold" if bad else "normal",
                     )
         fig.colorbar(im, ax=ax, label=LABELS[key])
         ax.set_title(f"{name}: {LABELS[key]}\n* criterion failed; blank: not run yet", fontsize=9)
         save(fig, f"map_{key}.png")
-    sob = data.get("sobol")
-    if sob and sob["points"] and sob["points"][0]["indices"].get("sigma_over_fm"):
-        ix = sob["points"][0]["indices"]["sigma_over_fm"]
+    sob, key = data.get("sobol"), SOBOL_PLOTTED
+    if sob and sob["points"] and sob["points"][0]["indices"].get(key):
+        ix = sob["points"][0]["indices"][key]
         k = np.arange(len(sob["groups"]))
         fig, ax = plt.subplots(figsize=(9, 0.45 * len(k) + 1.6))
         for shift, what, color in ((-0.2, "first", "#2471a3"), (0.2, "total", "#c0392b")):
@@ -561,10 +557,10 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
             ax.errorbar(v, k + shift, xerr=[v - ci[:, 0], ci[:, 1] - v], fmt="none", ecolor="k", lw=0.8)
         ax.set_yticks(k, sob["groups"], fontsize=7)
         ax.axvline(0, color="k", lw=0.8)
-        ax.set_xlabel(f"Sobol index of {LABELS['sigma_over_fm']} (95 % bootstrap intervals)")
+        ax.set_xlabel(f"Sobol index of {LABELS[key]} (95 % bootstrap intervals)")
         ax.legend(fontsize=8)
-        ax.set_title(f"{name}: variance of sigma / Fm by input", fontsize=10)
-        save(fig, "sobol_sigma_over_fm.png")
+        ax.set_title(f"{name}: variance of {STAT[key].label} by input", fontsize=10)
+        save(fig, f"sobol_{key}.png")
     spectra = _spectra(cols, manifest)
     if spectra is not None:
         axis, curves = spectra
@@ -585,14 +581,14 @@ def plot(out: Path, data: dict, cols: dict, manifest: dict) -> list[Path]:
     if len(grid) == 1 and ns and cols[grid[0]["path"]].dtype != object:
         g, xv = grid[0], cols[grid[0]["path"]]
         fig, axs = plt.subplots(1, 2, figsize=(10, 3.6))
-        for a, (key, ref) in zip(axs, (("sigma_over_fm", 0.3), ("stat_min_N", 0.0))):
+        for a, key in zip(axs, ONE_SIDED):
             vals = [v for v in g["values"] if np.any(has & (xv == v))]
             y = [cols[key][has & (xv == v)] for v in vals]
             a.fill_between(
                 vals, [np.quantile(q, 0.05) for q in y], [np.quantile(q, 0.95) for q in y], alpha=0.3, label="5-95 %"
             )
             a.plot(vals, [np.median(q) for q in y], "o-", label="median")
-            a.axhline(ref, color="#c0392b", lw=1)
+            a.axhline(STAT[key].criterion.limit, color="#c0392b", lw=1)
             a.set_xlabel(g["path"])
             a.set_ylabel(LABELS[key])
         axs[0].legend()
@@ -634,8 +630,6 @@ def _render_block(data: dict) -> str:
         f"\n\n" + render(data, top=5)
     )
 
-
-TRAIN_LABELS = {"mean_N": "Fm", "std_N": "σ", "min_N": "min", "max_N": "max", "contact_loss_pct": "loss %"}
 
 SHIPPED = ("speed_tension", "dropper_tolerance_mc", "line_55m_train", "sobol_tolerances")
 """The campaigns of sweeps/ whose figures docs/campaigns.md shows (results/campaign-NAME.json, block

@@ -29,6 +29,9 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+from tqdm import tqdm
 
 from warpcat import __version__
 from warpcat.campaigns import files as cp
@@ -44,6 +47,7 @@ from warpcat.errors import DesignError, OutputError, describe_os_error, remedy
 from warpcat.post.row import FIELDS as ROW_FIELDS
 from warpcat.post.row import STATISTICS, row, train_columns, train_row
 from warpcat.post.row import STATUSES as ROW_STATUSES
+from warpcat.post.spectrum import run_spectrum
 
 FORMAT = 1
 MANIFEST = "manifest.json"
@@ -110,8 +114,6 @@ frequencies (warpcat.post.spectrum.run_spectrum; the frequencies depend on the r
 
 
 def _spectrum(r, k: int) -> dict:
-    from warpcat.post.spectrum import run_spectrum
-
     a1 = r.design.run.analysis_range(r.design.catenary)[1]
     if not r.ran(k) or r.nrec(k) == 0 or r.sample_x(k)[-1] < a1:
         return dict.fromkeys(SPECTRUM)
@@ -154,8 +156,6 @@ ARROW = {"number": "float64", "integer": "int64", "string": "string", "boolean":
 def schema(camp: cp.Campaign):
     """The Parquet schema of a campaign's table (the same for every chunk): where each row is,
     the inputs, then the row's fields (warpcat.post.row.FIELDS)."""
-    import pyarrow as pa
-
     fields = [
         ("campaign", pa.string()),
         ("variant", pa.int64()),
@@ -180,8 +180,6 @@ RENAMED = {"elements": "elements_between_droppers", "max_iterations": "newmark_m
 
 def _current(t):
     """A chunk table in today's column names (older chunk files renamed, new fields null)."""
-    import pyarrow as pa
-
     if any(k in t.column_names for k in RENAMED):
         t = t.rename_columns([RENAMED.get(k, k) for k in t.column_names])
     for key, (tp, _, _) in ROW_FIELDS.items():
@@ -208,9 +206,6 @@ def _atomic_write(path: Path, write) -> None:
 
 
 def write_chunk(out: Path, camp: cp.Campaign, index: int, cols: dict) -> None:
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     table = pa.table(cols, schema=schema(camp))
     _atomic_write(chunk_path(out, index), lambda p: pq.write_table(table, p))
 
@@ -301,8 +296,6 @@ def open_dir(out: Path, camp: cp.Campaign, chunks: list[cp.Chunk], source: str, 
 
 def finished(out: Path, chunks: list[cp.Chunk]) -> dict[int, str]:
     """Chunk index -> 'done' or 'failed' for the chunks whose file is complete."""
-    import pyarrow.parquet as pq
-
     out_ = {}
     for c in chunks:
         p = chunk_path(out, c.index)
@@ -321,9 +314,6 @@ def finished(out: Path, chunks: list[cp.Chunk]) -> dict[int, str]:
 def read_table(out: Path, chunks_only: bool = False):
     """Every finished row of a campaign directory in variant order (a pyarrow Table; None when
     no chunk is finished): table.parquet when the campaign is complete, else the chunk files."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     out = Path(out)
     if (out / TABLE).exists() and not chunks_only:
         return _current(pq.read_table(out / TABLE))
@@ -421,8 +411,6 @@ def sweep(
         state = finished(out, chunks)
         todo = [c for c in chunks if c.index not in state or (retry_failed and state[c.index] == "failed")]
         skipped = len(chunks) - len(todo)
-        from tqdm import tqdm
-
         bar = tqdm(
             total=camp.nvariant,
             initial=camp.nvariant - sum(len(c.variants) for c in todo),
@@ -485,8 +473,6 @@ def sweep(
             bar.close()
         complete = len(finished(out, chunks)) == len(chunks)
         if complete:
-            import pyarrow.parquet as pq
-
             t = read_table(out, chunks_only=True)
             try:
                 _atomic_write(out / TABLE, lambda p: pq.write_table(t, p))
@@ -524,7 +510,7 @@ def sweep(
 
 def _run_dask(camp, table, todo, workers, scheduler, device, finish) -> None:
     try:
-        from dask.distributed import Client, LocalCluster, as_completed
+        from dask.distributed import Client, LocalCluster, as_completed  # lazy: Dask is the optional cluster extra
     except ImportError:
         raise DesignError(
             "--workers" if workers else "--scheduler",

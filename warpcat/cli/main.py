@@ -193,7 +193,7 @@ def cmd_validate(args) -> int:
         paper = en.PAPER_250 if row["speed_kmh"] == 250 and source == "en50318-2002" else None
         stats = {k: row[k] for k, _, _ in en.QUANTITIES}
         tables.append(en.format_table(row["speed_kmh"], stats, paper))
-        shown[v] = en.markdown_table(row["speed_kmh"], stats, paper)
+        shown[v] = en.statistics_table(row["speed_kmh"], stats, paper)
     if args.json:
         print(json.dumps(data["rows"], indent=2))
     else:

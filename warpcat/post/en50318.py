@@ -7,17 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
-QUANTITIES: list[tuple[str, str, str]] = [
-    ("mean_N", "Mean contact force Fm", "N"),
-    ("std_N", "Standard deviation", "N"),
-    ("stat_max_N", "Statistical maximum Fm+3s", "N"),
-    ("stat_min_N", "Statistical minimum Fm-3s", "N"),
-    ("max_N", "Actual maximum", "N"),
-    ("min_N", "Actual minimum", "N"),
-    ("uplift_mm", "Maximum uplift at support", "mm"),
-    ("contact_loss_pct", "Percentage of contact loss", "%"),
-]
-"""Result keys, labels and units in the order of the standard's table."""
+from warpcat.post.statistics import EN50318, STATISTICS
+from warpcat.publish.tables import markdown_table
+
+QUANTITIES: list[tuple[str, str, str]] = [(k, STATISTICS[k].label, STATISTICS[k].unit) for k in EN50318]
+"""Result keys, labels and units in the order of the standard's table (warpcat.post.statistics)."""
 
 RANGES_2002: dict[int, dict[str, tuple[float, float]]] = {
     250: {
@@ -126,45 +120,35 @@ def check_ranges(stats: dict[str, float], speed_kmh: float) -> list[Check] | Non
     speed = tabulated_speed(speed_kmh)
     if speed is None:
         return None
-    return [Check(k, stats[k], *RANGES_2002[speed][k]) for k, _, _ in QUANTITIES]
+    return [Check(k, stats[k], *RANGES_2002[speed][k]) for k in EN50318]
 
 
 def no_range_note(speed_kmh: float) -> str:
     return f"no EN 50318:2002 range at {speed_kmh:g} km/h (ranges exist at 250 and 300 km/h only)"
 
 
-SHORT_LABELS: dict[str, str] = {
-    "mean_N": "mean Fm [N]",
-    "std_N": "σ [N]",
-    "stat_max_N": "Fm + 3σ [N]",
-    "stat_min_N": "Fm − 3σ [N]",
-    "max_N": "actual max [N]",
-    "min_N": "actual min [N]",
-    "uplift_mm": "uplift at support [mm]",
-    "contact_loss_pct": "contact loss [%]",
-}
-"""Short names of the quantities, for narrow tables."""
+SHORT_LABELS: dict[str, str] = {k: STATISTICS[k].short_label for k in EN50318}
+"""Short names of the quantities, for narrow tables (warpcat.post.statistics)."""
 
 
-def markdown_table(speed_kmh: float, stats: dict[str, float], paper: dict[str, float] | None = None) -> str:
+def statistics_table(speed_kmh: float, stats: dict[str, float], paper: dict[str, float] | None = None) -> str:
     """The statistics as a short Markdown table: quantity, EN 50318:2002 range, value, verdict
     and the paper's value when given (the values alone at a speed without ranges)."""
     checks = check_ranges(stats, speed_kmh)
     if checks is None:
-        head = [f"**{speed_kmh:g} km/h**: {no_range_note(speed_kmh)}", "", "| quantity | value |", "|---|---:|"]
-        return "\n".join(head + [f"| {SHORT_LABELS[k]} | {stats[k]:.2f} |" for k, _, _ in QUANTITIES])
-    npass = sum(c.passed for c in checks)
-    lines = [
-        f"**EN 50318:2002 Validation 1, {speed_kmh:g} km/h**: {npass} of {len(checks)} inside",
-        "",
-        "| quantity | range | value | |" + (" paper |" if paper else ""),
-        "|---|---:|---:|---|" + ("---:|" if paper else ""),
-    ]
+        rows = [[SHORT_LABELS[k], STATISTICS[k].format(stats[k])] for k in EN50318]
+        title = f"**{speed_kmh:g} km/h**: {no_range_note(speed_kmh)}"
+        return "\n".join([title, "", markdown_table(["quantity", "value"], rows, align="lr")])
+    rows = []
     for c in checks:
         rng = f"{c.low:g}–{c.high:g}" if c.low != c.high else f"{c.low:g}"
-        line = f"| {SHORT_LABELS[c.key]} | {rng} | {c.value:.2f} | {'pass' if c.passed else '**FAIL**'} |"
-        lines.append(line + (f" {paper[c.key]:.2f} |" if paper else ""))
-    return "\n".join(lines)
+        row = [SHORT_LABELS[c.key], rng, STATISTICS[c.key].format(c.value), "pass" if c.passed else "**FAIL**"]
+        rows.append(row + ([STATISTICS[c.key].format(paper[c.key])] if paper else []))
+    head = ["quantity", "range", "value", ""] + (["paper"] if paper else [])
+    npass = sum(c.passed for c in checks)
+    title = f"**EN 50318:2002 Validation 1, {speed_kmh:g} km/h**: {npass} of {len(checks)} inside"
+    table = markdown_table(head, rows, align="lrrl" + ("r" if paper else ""), empty=" ")
+    return "\n".join([title, "", table])
 
 
 def format_table(speed_kmh: float, stats: dict[str, float], paper: dict[str, float] | None = None) -> str:
@@ -173,16 +157,16 @@ def format_table(speed_kmh: float, stats: dict[str, float], paper: dict[str, flo
     checks = check_ranges(stats, speed_kmh)
     if checks is None:
         lines = [f"EN 50318 statistics, {speed_kmh:g} km/h", f"{'quantity':34s} {'warpcat':>10s}", "-" * 45]
-        lines += [f"{label + ' [' + unit + ']':34s} {stats[key]:10.2f}" for key, label, unit in QUANTITIES]
+        lines += [f"{STATISTICS[key].titled:34s} {stats[key]:10.2f}" for key in EN50318]
         lines.append(no_range_note(speed_kmh))
         return "\n".join(lines)
     head = f"{'quantity':34s} {'range':>14s} {'warpcat':>10s} {'':4s}"
     if paper:
         head += f" {'paper':>8s}"
     lines = [f"EN 50318:2002 Validation 1, {speed_kmh:g} km/h", head, "-" * len(head)]
-    for (key, label, unit), c in zip(QUANTITIES, checks):
+    for key, c in zip(EN50318, checks):
         rng = f"{c.low:g} - {c.high:g}" if c.low != c.high else f"{c.low:g}"
-        line = f"{label + ' [' + unit + ']':34s} {rng:>14s} {c.value:10.2f} {'pass' if c.passed else 'FAIL':4s}"
+        line = f"{STATISTICS[key].titled:34s} {rng:>14s} {c.value:10.2f} {'pass' if c.passed else 'FAIL':4s}"
         if paper:
             line += f" {paper[key]:8.2f}"
         lines.append(line)

@@ -5,17 +5,17 @@ JSON Schema); row() builds a row from a BatchResult."""
 
 from __future__ import annotations
 
-import numpy as np
-
 from warpcat.kernels import structs as ks
 from warpcat.post import en50318 as en
+from warpcat.post import statistics as st
+from warpcat.publish.tables import markdown_table
 
 STATUSES = ("ok", "not_converged", "diverged", "invalid", "failed")
 """ok; not_converged (statistics given, a Newmark step missed its tolerances); diverged;
 invalid (refused input or a failed static solve); failed (a campaign chunk raised twice)."""
 
-STATISTICS = tuple(k for k, _, _ in en.QUANTITIES) + ("sigma_over_fm",)
-"""The statistic fields: the eight EN 50318 quantities and sigma / Fm."""
+STATISTICS = tuple(st.STATISTICS)
+"""The statistic fields (warpcat.post.statistics): the eight EN 50318 quantities and sigma / Fm."""
 
 FIELDS: dict[str, tuple[str, str, str]] = {
     "speed_kmh": ("number", "km/h", "pantograph speed"),
@@ -28,15 +28,7 @@ FIELDS: dict[str, tuple[str, str, str]] = {
     "status": ("string", "", "one of " + ", ".join(STATUSES)),
     "status_bits": ("integer", "", "the kernels' status flags (0: none)"),
     "message": ("string|null", "", "why the run is flagged, or null"),
-    "mean_N": ("number|null", "N", "mean contact force Fm over the analysis section"),
-    "std_N": ("number|null", "N", "standard deviation σ"),
-    "stat_max_N": ("number|null", "N", "statistical maximum Fm + 3σ"),
-    "stat_min_N": ("number|null", "N", "statistical minimum Fm − 3σ"),
-    "max_N": ("number|null", "N", "actual maximum of the filtered force"),
-    "min_N": ("number|null", "N", "actual minimum of the filtered force"),
-    "uplift_mm": ("number|null", "mm", "maximum uplift at a support of the analysis section"),
-    "contact_loss_pct": ("number|null", "%", "share of the analysis section out of contact"),
-    "sigma_over_fm": ("number|null", "", "σ / Fm"),
+    **{k: ("number|null", s.unit, s.meaning) for k, s in st.STATISTICS.items()},
     "en50318_pass": ("boolean|null", "", "all eight quantities inside the EN 50318:2002 ranges (null: no range)"),
 }
 """Every field of a row: JSON type, unit, meaning. null where the run gave no statistics."""
@@ -86,8 +78,7 @@ def statistics(stats: dict | None) -> dict:
     """The statistics fields of a row from run_statistics (None: all null)."""
     if stats is None:
         return dict.fromkeys(STATISTICS)
-    fm = stats["mean_N"]
-    return {k: stats[k] for k in STATISTICS[:-1]} | {"sigma_over_fm": stats["std_N"] / fm if fm else None}
+    return {k: stats[k] for k in st.EN50318} | {"sigma_over_fm": st.sigma_over_fm(stats)}
 
 
 def row(result, v: int, stats: dict | None = None) -> dict:
@@ -164,8 +155,6 @@ def schema() -> dict:
 
 def markdown() -> str:
     """FIELDS and EXTRA as the tables of docs/results.md."""
-    from warpcat.publish.tables import markdown_table
-
     lines = [
         markdown_table(
             ["field", "type", "unit", "meaning"],
@@ -184,8 +173,3 @@ def markdown() -> str:
         ),
     ]
     return "\n".join(lines)
-
-
-def nan_to_none(x):
-    """A campaign table's NaN as the row's null."""
-    return None if isinstance(x, float) and np.isnan(x) else x

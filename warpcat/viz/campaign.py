@@ -2,7 +2,8 @@
 actual minimum force, the best one (lowest sigma / Fm) and the nominal one are run again with
 full traces and geometry; every variant appears as one point in a scatter of each statistic
 against each varied input (per-dropper draws as their rms over the line). Never every trace:
-a 1 000-variant campaign gives at most 2 K + 2 traced variants."""
+a 1 000-variant campaign gives at most 2 K + 2 traced variants. The module is imported only
+when a campaign is recorded, so it imports rerun at its top."""
 
 from __future__ import annotations
 
@@ -11,25 +12,23 @@ import re
 from pathlib import Path
 
 import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
 
 from warpcat.campaigns import files as cp
 from warpcat.campaigns.report import _columns, inputs_of
 from warpcat.campaigns.runner import read_table
 from warpcat.dynamics.batch import run_batch
+from warpcat.post.statistics import STATISTICS
 from warpcat.viz.frame import bounds, log_frame, scale
 from warpcat.viz.geometry import GeometrySettings
 from warpcat.viz.recording import Recording, blueprint_of, label_path, variant_views
 
 SCATTER_STATS = {
-    "std_N": "σ [N]",
-    "sigma_over_fm": "σ / Fm",
-    "stat_min_N": "Fm − 3σ [N]",
-    "min_N": "actual min [N]",
-    "max_N": "actual max [N]",
-    "uplift_mm": "uplift at support [mm]",
-    "contact_loss_pct": "contact loss [%]",
+    k: STATISTICS[k].short_label
+    for k in ("std_N", "sigma_over_fm", "stat_min_N", "min_N", "max_N", "uplift_mm", "contact_loss_pct")
 }
-"""Statistics drawn against the inputs, with their axis titles."""
+"""Statistics drawn against the inputs, with their axis titles (warpcat.post.statistics)."""
 PLOT_W, PLOT_H = 100.0, 70.0
 """Scatter plots are drawn in a PLOT_W x PLOT_H box, each axis scaled to its data, with tick
 labels in the data's units (rerun's 2D views keep one aspect ratio); y is drawn upward."""
@@ -68,8 +67,6 @@ def log_scatter(
 ) -> None:
     """One scatter plot: a point per variant (picked ones red, labelled on hover), a frame with
     three ticks on each axis labelled in data units, and the axis titles."""
-    import rerun as rr
-
     m = np.isfinite(x) & np.isfinite(y)
     if not m.any():
         return
@@ -118,9 +115,6 @@ def log_campaign(
 ) -> Path | None:
     """Scatter plots of the finished variants of campaign directory `out` and the traces of the
     picked ones into the recording `path` (and/or a spawned viewer); returns the path."""
-
-    import rerun.blueprint as rrb
-
     out = Path(out)
     table = read_table(out)
     if table is None:
@@ -145,8 +139,6 @@ def log_campaign(
         for i in inputs
     ]
     rec = Recording({}, path=path, spawn=spawn, settings=settings, design=camp.design)
-    import rerun as rr
-
     names = [label_path(n) for n in picked.values()]
     rec.rec.log(
         "campaign/summary",

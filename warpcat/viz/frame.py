@@ -21,7 +21,7 @@ def scale(lo: float, hi: float, size: float, up: bool = False):
 def log_frame(rec, path: str, w: float, h: float, xticks, yticks, xtitle: str, ytitle: str) -> None:
     """Under path: the frame with its tick marks (path/frame) and the tick labels and titles
     (path/axes). xticks, yticks: (drawn position, label) pairs."""
-    import rerun as rr
+    import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
 
     frame = [[[0, 0], [w, 0], [w, -h], [0, -h], [0, 0]]]
     frame += [[[x, 0], [x, 2.0]] for x, _ in xticks] + [[[0, y], [-2.0, y]] for y, _ in yticks]
@@ -37,6 +37,6 @@ def log_frame(rec, path: str, w: float, h: float, xticks, yticks, xtitle: str, y
 
 def bounds(w: float, h: float):
     """The visual bounds of a framed plot of w x h with its labels."""
-    import rerun.blueprint as rrb
+    import rerun.blueprint as rrb  # lazy: rerun only for a recording (warpcat report imports this module)
 
     return rrb.VisualBounds2D(x_range=[-26.0, w + 14.0], y_range=[-h - 16.0, 22.0])

@@ -52,7 +52,7 @@ POSITION = "position_mm"
 def time_columns(t: np.ndarray, x: np.ndarray) -> list:
     """The two timelines of every logged row: `time` [s] and `position_mm`, the pantograph's
     position x [m] in whole millimetres."""
-    import rerun as rr
+    import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
 
     return [
         rr.TimeColumn("time", duration=t),
@@ -169,7 +169,7 @@ class WireSink(SnapshotSink):
         self.dropper_max: dict[int, float] = {}
 
     def start(self, mesh, dt, record_dt, statics: list[VariantStatics]) -> None:
-        import rerun as rr
+        import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
 
         self.mesh, self.dt, self.record_dt = mesh, dt, record_dt
         self.statics = {s.variant: s for s in statics}
@@ -199,7 +199,7 @@ class WireSink(SnapshotSink):
 
     def _log_scale(self, name: str) -> None:
         """A length scale along the bottom and a height scale on the left, both static."""
-        import rerun as rr
+        import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
 
         fr, sc = self.frame, self.frame.vscale
         y_ruler = drawn_y(sc, -0.45)
@@ -237,7 +237,7 @@ class WireSink(SnapshotSink):
         return xp, time_columns(t, xp)
 
     def frames(self, f: Frames) -> None:
-        import rerun as rr
+        import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
 
         st = self.statics[f.variant]
         name = self.labels[f.variant]
@@ -355,7 +355,7 @@ class WireSink(SnapshotSink):
                 self._send_dropper(*key)
 
     def _send_dropper(self, v: int, j: int) -> None:
-        import rerun as rr
+        import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
 
         parts = self.pending.pop((v, j))
         t = np.concatenate([p[0] for p in parts])

@@ -84,7 +84,7 @@ class VariantView:
     """Entity names of the masts whose uplift the statistics take."""
 
     def log(self, rec) -> None:
-        import rerun as rr
+        import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
 
         rec.log(f"{self.name}/view", rr.AnyValues(**{k: [v] for k, v in asdict(self).items()}), static=True)
 
@@ -121,7 +121,7 @@ class Recording:
         application_id: str = "warpcat",
         layout=None,
     ):
-        import rerun as rr
+        import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
 
         self.settings = settings or GeometrySettings()
         self.settings.check()
@@ -189,8 +189,8 @@ class Recording:
     def close(self) -> None:
         """Send the blueprint and write the file: the blueprint goes first, so that a viewer
         lays the views out while the data are still loading."""
-        import rerun as rr
-        from rerun.chunk import RrdReader
+        import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
+        from rerun.chunk import RrdReader  # lazy: rerun only for a recording (warpcat report imports this module)
 
         self.closed = True
         if self.path is not None:
@@ -225,7 +225,7 @@ def log_traces(
 ) -> VariantView | None:
     """Variant v's contact force (raw, filtered, EN ranges of the extremes), pantograph stages,
     uplift at the masts and statistics, under `name`; returns what its blueprint needs."""
-    import rerun as rr
+    import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
 
     design = result.design
     run, cat = design.run, design.catenary
@@ -314,11 +314,11 @@ def log_traces(
                 f"section ({a0:g}..{a1:g} m)"
             )
         else:
-            table = en.markdown_table(float(result.speed_kmh[v]), en.run_statistics(result, v))
+            table = en.statistics_table(float(result.speed_kmh[v]), en.run_statistics(result, v))
             for q in range(1, result.npanto):
                 stats = en.run_statistics(result.pantograph(q), v)
                 table += f"\n\n**Pantograph {q + 1}**, {design.train[q].offset:g} m behind the first:\n\n"
-                table += en.markdown_table(float(result.speed_kmh[v]), stats)
+                table += en.statistics_table(float(result.speed_kmh[v]), stats)
     if x_mid[-1] >= a1:
         log_spectrum(rec, name, run_spectrum(result, v), 2.0 * run.filter_hz)
     rec.log(f"{name}/statistics", rr.TextDocument(table, media_type=rr.MediaType.MARKDOWN), static=True)
@@ -349,7 +349,7 @@ def log_traces(
 
 def cursor_window(half_mm: int):
     """A plot's x axis from half_mm before the time cursor to half_mm after it."""
-    import rerun.blueprint as rrb
+    import rerun.blueprint as rrb  # lazy: rerun only for a recording (warpcat report imports this module)
 
     return rrb.TimeAxis(
         view_range=rrb.TimeRange(
@@ -360,7 +360,7 @@ def cursor_window(half_mm: int):
 
 
 def _plot(origin: str, name: str, x_axis, y: tuple[float, float], contents=None, legend: bool = True):
-    import rerun.blueprint as rrb
+    import rerun.blueprint as rrb  # lazy: rerun only for a recording (warpcat report imports this module)
 
     return rrb.TimeSeriesView(
         origin=origin,
@@ -374,7 +374,7 @@ def _plot(origin: str, name: str, x_axis, y: tuple[float, float], contents=None,
 
 def wire_view(view: VariantView):
     """The 2D view of a variant's wires, bounded to the drawing."""
-    import rerun.blueprint as rrb
+    import rerun.blueprint as rrb  # lazy: rerun only for a recording (warpcat report imports this module)
 
     return rrb.Spatial2DView(
         origin=f"{view.name}/wires",
@@ -397,7 +397,7 @@ def force_near(view: VariantView, contents=None, name: str | None = None):
 
 def force_overview(view: VariantView):
     """The filtered force over the whole run, the analysis section marked."""
-    import rerun.blueprint as rrb
+    import rerun.blueprint as rrb  # lazy: rerun only for a recording (warpcat report imports this module)
 
     v = view.name
     a0, a1 = view.analysis_mm
@@ -420,7 +420,7 @@ def force_overview(view: VariantView):
 def variant_views(view: VariantView):
     """The views of one variant: wires on top; the force near the pantograph and over the whole
     run; the statistics, the nearest droppers' forces, and the uplift and pantograph below."""
-    import rerun.blueprint as rrb
+    import rerun.blueprint as rrb  # lazy: rerun only for a recording (warpcat report imports this module)
 
     v = view.name
     stats = rrb.TextDocumentView(origin=f"{v}/statistics", name="EN 50318 statistics (analysis section)")
@@ -456,7 +456,7 @@ def variant_views(view: VariantView):
 def time_panel(view: VariantView):
     """The time panel on the position timeline: paused at the start, the analysis section
     selected and looped by Play at PLAY_MM_PER_S."""
-    import rerun.blueprint as rrb
+    import rerun.blueprint as rrb  # lazy: rerun only for a recording (warpcat report imports this module)
 
     return rrb.TimePanel(
         timeline=POSITION,
@@ -470,7 +470,7 @@ def time_panel(view: VariantView):
 
 def blueprint_of(layout, first: VariantView):
     """A Blueprint: `layout` in the viewport, side panels collapsed, the time panel set."""
-    import rerun.blueprint as rrb
+    import rerun.blueprint as rrb  # lazy: rerun only for a recording (warpcat report imports this module)
 
     return rrb.Blueprint(
         layout,
@@ -484,7 +484,7 @@ def blueprint_of(layout, first: VariantView):
 
 def blueprint(views: list[VariantView]):
     """One tab per variant."""
-    import rerun.blueprint as rrb
+    import rerun.blueprint as rrb  # lazy: rerun only for a recording (warpcat report imports this module)
 
     tabs = [variant_views(w) for w in views]
     return blueprint_of(tabs[0] if len(tabs) == 1 else rrb.Tabs(*tabs), views[0])

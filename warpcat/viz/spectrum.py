@@ -16,7 +16,7 @@ LINE, SPAN, DROPPER = (70, 130, 200), (60, 190, 90), (220, 50, 50)
 
 def log_spectrum(rec, name: str, spectrum: dict, f_max: float) -> None:
     """Under name/spectrum: the PSD line, the frame with ticks and labels, the passing lines."""
-    import rerun as rr
+    import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
 
     f = np.asarray(spectrum["frequency_hz"])
     p = np.asarray(spectrum["psd_N2_per_hz"])

@@ -1,7 +1,8 @@
 """`warpcat view`: open recordings in the rerun viewer; several recordings (or chosen variants
 of them) are merged into one, each under its own name, with a blueprint that compares them on
 the `position_mm` timeline: the wire views side by side, the filtered contact forces on one
-plot near the pantograph and one over the whole run, the heads, and each variant's own tab."""
+plot near the pantograph and one over the whole run, the heads, and each variant's own tab.
+The module is imported only to read or write recordings, so it imports rerun at its top."""
 
 from __future__ import annotations
 
@@ -9,6 +10,10 @@ import subprocess
 import sys
 from dataclasses import replace
 from pathlib import Path
+
+import rerun as rr
+import rerun.blueprint as rrb
+from rerun.chunk import RrdReader
 
 from warpcat.errors import DesignError
 from warpcat.viz.recording import (
@@ -40,9 +45,6 @@ COMPARE_COLORS = ((230, 90, 30), (40, 120, 220), (40, 170, 90), (170, 60, 200), 
 def compare_blueprint(views: list[VariantView]):
     """The comparison tab first (the wire views, the filtered forces overlaid near the
     pantograph and over the whole run, a colour each), then one tab per variant."""
-    import rerun as rr
-    import rerun.blueprint as rrb
-
     first = views[0]
     span = max(v.span_mm for v in views)
     colors = {v.name: COMPARE_COLORS[k % len(COMPARE_COLORS)] for k, v in enumerate(views)}
@@ -87,9 +89,6 @@ def compare_blueprint(views: list[VariantView]):
 def merge(files: list[str | Path], out: str | Path, variants: list[str] | None = None) -> list[str]:
     """Write the chosen variants of `files` into one recording `out` (entity paths prefixed by
     the file's name when there are several files); returns the names in it."""
-    import rerun as rr
-    from rerun.chunk import RrdReader
-
     files = [Path(f) for f in files]
     for f in files:
         if not f.is_file():
