@@ -36,6 +36,27 @@ def check_positive(field: str, value, unit: str) -> float:
     return value
 
 
+def check_between(field: str, value, unit: str = "", *, above=None, at_least=None, below=None, at_most=None) -> float:
+    """A finite number [unit] within the bounds given: > above or >= at_least, < below or <= at_most
+    (none given: any finite number)."""
+    low = above if above is not None else at_least
+    high = below if below is not None else at_most
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ok = ok and (above is None or value > above) and (at_least is None or value >= at_least)
+    ok = ok and (below is None or value < below) and (at_most is None or value <= at_most)
+    if not ok:
+        if low is not None and high is not None:
+            rng = f"in {'(' if above is not None else '['}{low:g}, {high:g}{')' if below is not None else ']'}"
+        elif low is not None:
+            rng = f"{'>' if above is not None else '>='} {low:g}"
+        elif high is not None:
+            rng = f"{'<' if below is not None else '<='} {high:g}"
+        else:
+            rng = ""
+        raise DesignError(field, value, " ".join(w for w in ("must be a finite number", rng, unit) if w))
+    return value
+
+
 def check_choice(field: str, value, choices: tuple) -> str:
     """One of `choices`."""
     if value not in choices:

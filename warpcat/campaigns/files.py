@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import difflib
 import hashlib
 import json
 import math
@@ -34,10 +33,10 @@ from pathlib import Path
 import numpy as np
 
 from warpcat.campaigns.sampling import SAMPLINGS, check_distribution_name, make_distribution, parameter_keys, uniforms
-from warpcat.checks import check_int_range
+from warpcat.campaigns.sobol import GROUPINGS, groups, plan
 from warpcat.design import paths as fl
-from warpcat.design.io import design_to_toml, load_design, read_toml
-from warpcat.design.presets import PRESETS, preset
+from warpcat.design import toml_table as tt
+from warpcat.design.io import base_design, design_to_toml, read_toml
 from warpcat.design.spec import Design, Run
 from warpcat.design.variants import MATRIX_KEYS, nominal
 from warpcat.errors import DesignError
@@ -49,21 +48,6 @@ VARY_KEYS = ("path", "distribution", "per", "apply", "group")
 APPLY = ("value", "add", "relative")
 MAX_VARIANTS = 10_000_000
 MAX_CHUNK = 100_000
-
-
-def _refuse_unknown(table: dict, allowed, where: str) -> None:
-    for key in table:
-        if key not in allowed:
-            near = difflib.get_close_matches(key, list(allowed), n=1, cutoff=0.0)
-            raise DesignError(
-                f"{where}.{key}" if where else key,
-                table[key],
-                f"unknown key; allowed: {list(allowed)}" + (f"; did you mean '{near[0]}'?" if near else ""),
-            )
-
-
-def _int(where: str, value, low: int, high: int) -> int:
-    return check_int_range(where, value, low, high)
 
 
 @dataclass
@@ -143,8 +127,6 @@ class Campaign:
     @property
     def sobol_groups(self) -> list:
         """The groups of the Saltelli plan (warpcat.campaigns.sobol.groups)."""
-        from warpcat.campaigns.sobol import groups
-
         return groups(self.vary, self.design.catenary.layout().dropper_span)
 
     @property
@@ -180,8 +162,6 @@ class Campaign:
         if self.vary:
             dims = [self.ndropper if v.per == "dropper" else 1 for v in self.vary]
             if self.sampling == "saltelli":
-                from warpcat.campaigns.sobol import plan
-
                 us = plan(self.seed, self.samples, dims, self.sobol_groups)
             else:
                 us = uniforms(self.sampling, self.seed, self.samples, dims)
@@ -430,17 +410,16 @@ def _grid_values(entry: dict, where: str, tp) -> list:
     for k in ("start", "stop"):
         if k not in entry:
             raise DesignError(f"{where}.{k}", None, "is required with a range (start, stop and step or num)")
-        if isinstance(entry[k], bool) or not isinstance(entry[k], (int, float)) or not math.isfinite(entry[k]):
-            raise DesignError(f"{where}.{k}", entry[k], "must be a finite number")
+        tt.number(f"{where}.{k}", entry[k])
     a, b = float(entry["start"]), float(entry["stop"])
     if ("step" in entry) == ("num" in entry):
         raise DesignError(where, entry, "a range needs exactly one of step and num")
     if "num" in entry:
-        n = _int(f"{where}.num", entry["num"], 1, MAX_VARIANTS)
+        n = tt.integer(f"{where}.num", entry["num"], 1, MAX_VARIANTS)
         vals = list(np.linspace(a, b, n)) if n > 1 else [a]
     else:
         step = entry["step"]
-        if isinstance(step, bool) or not isinstance(step, (int, float)) or not step > 0 or b < a:
+        if not tt.number(f"{where}.step", step, finite=False) > 0 or b < a:
             raise DesignError(f"{where}.step", step, "must be a number > 0, with start <= stop")
         n = int(math.floor((b - a) / step + 1e-9)) + 1
         if n > MAX_VARIANTS:
@@ -454,39 +433,26 @@ def _grid_values(entry: dict, where: str, tp) -> list:
     return vals
 
 
-def _base_design(spec, where: str, folder: Path) -> tuple[Design, str]:
-    if not isinstance(spec, str) or not spec:
-        raise DesignError(where, spec, f"must be a preset name {sorted(PRESETS)} or a design file")
-    if spec in PRESETS:
-        return preset(spec), spec
-    path = (folder / spec) if not Path(spec).is_absolute() else Path(spec)
-    if not path.exists():
-        raise DesignError(where, spec, f"is neither a preset {sorted(PRESETS)} nor a design file ({path} not found)")
-    return load_design(path), str(path)
-
-
 def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> Campaign:
     """Check a campaign read from TOML; every refusal is a DesignError naming the key."""
     folder = Path(folder)
     if not isinstance(data, dict):
         raise DesignError(source, data, "must be a TOML table")
-    _refuse_unknown(data, TOP_KEYS, "")
-    head = data.get("campaign")
-    if not isinstance(head, dict):
-        raise DesignError("campaign", head, "a [campaign] table with at least name and design is required")
-    _refuse_unknown(head, CAMPAIGN_KEYS, "campaign")
+    tt.refuse_unknown(data, TOP_KEYS, "")
+    head = tt.Table(
+        data.get("campaign"),
+        "campaign",
+        CAMPAIGN_KEYS,
+        "a [campaign] table with at least name and design is required",
+    )
     name = head.get("name")
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}", name):
         raise DesignError("campaign.name", name, "must be 1-100 letters, digits, '_', '-' or '.'")
-    description = head.get("description", "")
-    if not isinstance(description, str):
-        raise DesignError("campaign.description", description, "must be a string")
-    base, design_source = _base_design(head.get("design"), "campaign.design", folder)
+    description = head.string("description", "")
+    base, design_source = base_design(head.get("design"), "campaign.design", folder)
 
-    run = data.get("run", {})
-    if not isinstance(run, dict):
-        raise DesignError("run", run, "must be a table of run settings")
-    _refuse_unknown(run, [f.name for f in dataclasses.fields(Run)], "run")
+    run_keys = [f.name for f in dataclasses.fields(Run)]
+    run = tt.Table(data.get("run", {}), "run", run_keys, "must be a table of run settings").data
     fixed = {f"run.{k}": v for k, v in run.items()}
     sets = data.get("set", {})
     if not isinstance(sets, dict):
@@ -496,10 +462,9 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
         if p == fl.LENGTH_ERROR:
             raise DesignError(f"set.{p}", v, "is a campaign input: vary it with [[grid]] or [[vary]]")
         fixed[p] = v
+    types_ = fl.field_types(base)
     for p, v in fixed.items():
-        tp = fl.field_types(base).get(p, float)
-        if tp is float and isinstance(v, int) and not isinstance(v, bool):
-            fixed[p] = float(v)
+        fixed[p] = _typed(_file_key(p, run, sets), v, types_.get(p, float))
     try:
         design = fl.with_values(base, fixed).validate()
     except DesignError as e:
@@ -519,7 +484,7 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
             if kind == "vary":
                 check_distribution_name(entry.get("distribution"), f"{where}.distribution")
             extra = parameter_keys(entry.get("distribution", "")) if kind == "vary" else ()
-            _refuse_unknown(entry, keys + extra, where)
+            tt.refuse_unknown(entry, keys + extra, where)
             path = entry.get("path")
             if path is None:
                 raise DesignError(f"{where}.path", None, "is required: the dotted field path to vary")
@@ -533,9 +498,7 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
             if path in fixed:
                 raise DesignError(f"{where}.path", path, "is also fixed by [run] or [set]")
             seen[path] = where
-            apply = entry.get("apply", "value")
-            if apply not in APPLY:
-                raise DesignError(f"{where}.apply", apply, f"must be one of {APPLY}")
+            apply = tt.string(f"{where}.apply", entry.get("apply", "value"), APPLY)
             base_value = fl.get_value(design, path)
             if apply != "value" and (tp is not float or base_value is None):
                 raise DesignError(
@@ -549,9 +512,9 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
                 inp.values = _grid_values(entry, where, tp)
                 for j, x in enumerate(inp.values):
                     if tp in (float, int) and (isinstance(x, bool) or not isinstance(x, (int, float))):
-                        raise DesignError(f"{where}.values[{j}]", x, f"must be a number: {path} is a number field")
+                        raise tt.type_error(f"{where}.values[{j}]", x, f"a number: {path} is a number field")
                     if tp is str and not isinstance(x, str):
-                        raise DesignError(f"{where}.values[{j}]", x, f"must be a string: {path} is a text field")
+                        raise tt.type_error(f"{where}.values[{j}]", x, f"a string: {path} is a text field")
                 if tp is float:
                     inp.values = [float(x) for x in inp.values]
                 grid.append(inp)
@@ -575,8 +538,6 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
                 inp.per = per
                 grouping = entry.get("group")
                 if grouping is not None:
-                    from warpcat.campaigns.sobol import GROUPINGS
-
                     if per != "dropper" or grouping not in GROUPINGS:
                         raise DesignError(
                             f"{where}.group", grouping, f'must be one of {GROUPINGS}, on a per = "dropper" input'
@@ -588,16 +549,14 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
     if any(v.per == "dropper" for v in vary):
         _check_dropper_count(design, grid)
 
-    sampling = head.get("sampling", "random")
-    if sampling not in SAMPLINGS:
-        raise DesignError("campaign.sampling", sampling, f"must be one of {SAMPLINGS}")
+    sampling = head.string("sampling", "random", SAMPLINGS)
     if vary:
         if "samples" not in head:
             raise DesignError("campaign.samples", None, "is required with [[vary]] inputs")
-        samples = _int("campaign.samples", head["samples"], 1, MAX_VARIANTS)
+        samples = head.integer("samples", None, 1, MAX_VARIANTS)
         if "seed" not in head:
             raise DesignError("campaign.seed", None, "is required with [[vary]] inputs (the draws are keyed by it)")
-        seed = _int("campaign.seed", head["seed"], 0, 2**63 - 1)
+        seed = head.integer("seed", None, 0, 2**63 - 1)
         if sampling in ("sobol", "saltelli") and samples & (samples - 1):
             raise DesignError(
                 "campaign.samples",
@@ -605,20 +564,18 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
                 f"Sobol sampling needs a power of 2 to keep its balance, e.g. {1 << samples.bit_length()}",
             )
     else:
-        samples = head.get("samples", 1)
+        samples = head.integer("samples", 1, 1)
         if samples != 1:
             raise DesignError("campaign.samples", samples, "must be 1 (or left out) without [[vary]] inputs")
-        seed = _int("campaign.seed", head.get("seed", 0), 0, 2**63 - 1)
-    nominal_flag = head.get("nominal", False)
-    if not isinstance(nominal_flag, bool):
-        raise DesignError("campaign.nominal", nominal_flag, "must be true or false")
+        seed = head.integer("seed", 0, 0, 2**63 - 1)
+    nominal_flag = head.boolean("nominal", False)
     if nominal_flag and not vary:
         raise DesignError("campaign.nominal", nominal_flag, "needs [[vary]] inputs: it adds their unperturbed sample")
     if nominal_flag and sampling == "saltelli":
         raise DesignError("campaign.nominal", nominal_flag, "a Saltelli plan has no nominal sample: leave it out")
     if sampling == "saltelli" and not vary:
         raise DesignError("campaign.sampling", sampling, "needs [[vary]] inputs: their Sobol indices are what it gives")
-    chunk = _int("campaign.chunk", head.get("chunk", 64), 1, MAX_CHUNK)
+    chunk = head.integer("chunk", 64, 1, MAX_CHUNK)
 
     spec = copy.deepcopy(data)
     spec["campaign"] = {**spec["campaign"], "design": design_source}
@@ -640,6 +597,18 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
     if camp.nvariant > MAX_VARIANTS:
         raise DesignError("campaign.samples", samples, f"gives {camp.nvariant} variants; at most {MAX_VARIANTS}")
     return camp
+
+
+def _typed(field_: str, value, tp):
+    """A [run] or [set] value of its field's type (a float from an integer); its range is the
+    design's own check."""
+    if tp is float:
+        return tt.number(field_, value, finite=False)
+    if tp is int:
+        return tt.integer(field_, value)
+    if tp is str:
+        return tt.string(field_, value)
+    return value
 
 
 def _file_key(field_: str, run: dict, sets: dict) -> str:

@@ -8,6 +8,9 @@ import types
 import typing
 from pathlib import Path
 
+from warpcat.design import toml_table as tt
+from warpcat.design.pantographs import expand
+from warpcat.design.presets import PRESETS, preset
 from warpcat.design.spec import Design
 from warpcat.errors import DesignError
 
@@ -37,15 +40,7 @@ def _build(cls, data: dict, path: str):
     if not isinstance(data, dict):
         raise DesignError(path, data, f"must be a table of {cls.__name__} fields")
     hints = _hints(cls)
-    names = {f.name for f in dataclasses.fields(cls)}
-    for key in data:
-        where = f"{path}.{key}" if path else key
-        if where in RETIRED:
-            raise DesignError(where, data[key], RETIRED[where])
-        if key not in names:
-            raise DesignError(
-                f"{path}.{key}" if path else key, data[key], f"unknown key; allowed keys here: {sorted(names)}"
-            )
+    tt.refuse_unknown(data, [f.name for f in dataclasses.fields(cls)], path, RETIRED)
     kwargs = {}
     for f in dataclasses.fields(cls):
         if f.name not in data:
@@ -70,20 +65,20 @@ def _convert(tp, value, path: str):
     if typing.get_origin(tp) is list:
         (item,) = typing.get_args(tp)
         if not isinstance(value, list):
-            raise DesignError(path, value, "must be a list")
+            raise tt.type_error(path, value, "a list")
         return [_convert(item, v, f"{path}[{i}]") for i, v in enumerate(value)]
-    if tp is float and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
-    if tp in (float, int, str) and not isinstance(value, tp):
-        raise DesignError(path, value, f"must be of type {tp.__name__}")
+    if tp is float:  # its range is the design's own check (Design.validate)
+        return tt.number(path, value, finite=False)
+    if tp is int:
+        return tt.integer(path, value)
+    if tp is str:
+        return tt.string(path, value)
     return value
 
 
 def design_from_dict(data: dict) -> Design:
     """Build and validate a design from nested dicts (as read from TOML); a pantograph may name
     a model of the library (warpcat.design.pantographs)."""
-    from warpcat.design.pantographs import expand
-
     if isinstance(data, dict) and "pantograph" in data:
         data = dict(data, pantograph=expand(data["pantograph"]))
     if isinstance(data, dict) and isinstance(data.get("pantographs"), list):
@@ -105,6 +100,20 @@ def read_toml(path: str | Path, field: str, what: str = "file") -> dict:
 def load_design(path: str | Path) -> Design:
     """Read and validate a design TOML file."""
     return design_from_dict(read_toml(path, "--design"))
+
+
+def base_design(spec, field: str, folder: Path | str = ".") -> tuple[Design, str]:
+    """The design an input file names under `field`: a preset name, or a design file (relative to
+    `folder`, the naming file's folder), read and validated now; with its source (the preset's
+    name or the file's path)."""
+    if not isinstance(spec, str) or not spec:
+        raise DesignError(field, spec, f"must be a preset name {sorted(PRESETS)} or a design file")
+    if spec in PRESETS:
+        return preset(spec), spec
+    path = (Path(folder) / spec) if not Path(spec).is_absolute() else Path(spec)
+    if not path.exists():
+        raise DesignError(field, spec, f"is neither a preset {sorted(PRESETS)} nor a design file ({path} not found)")
+    return design_from_dict(read_toml(path, field, "design file")), str(path)
 
 
 def _fmt(value) -> str:

@@ -15,6 +15,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import minimize
+from tqdm import tqdm
 
 from warpcat.errors import DesignError
 from warpcat.optimise.problem import Problem
@@ -110,9 +112,6 @@ class Optimisation:
 
     def run(self) -> dict:
         """Optimise; returns the summary (the optimum, the history, the cost)."""
-        from scipy.optimize import minimize
-        from tqdm import tqdm
-
         self._open()
         p, s = self.problem, self.spec
         x0 = np.zeros(p.vars.n)

@@ -10,11 +10,18 @@ from pathlib import Path
 
 import numpy as np
 
+from warpcat.campaigns.files import Chunk
+from warpcat.design.io import design_to_toml
 from warpcat.errors import SolveError
 from warpcat.optimise.problem import Problem, with_presag
+from warpcat.optimise.spec import robustness_campaign
 from warpcat.post import en50318 as en
 from warpcat.post.row import statistics
+from warpcat.post.spectrum import run_spectrum
+from warpcat.publish.results import renders
 from warpcat.publish.tables import markdown_table
+from warpcat.viz.recording import Recording
+from warpcat.viz.view import compare_blueprint
 
 STATS = (
     ("std_N", "σ [N]", ".2f"),
@@ -76,8 +83,6 @@ def write_outputs(problem: Problem, summary: dict, out: Path, log=print, rrd: bo
     p, s = problem, problem.spec
     x = np.asarray(summary["x"])
     x0 = np.zeros_like(x)
-    from warpcat.design.io import design_to_toml
-
     runs0 = p.runs
     design = optimised_design(p, x)
     header = (
@@ -176,21 +181,9 @@ def _tension(design, key: str) -> float:
 
 
 def _campaign_runs(p: Problem, x: np.ndarray, n: int):
-    """The campaign's first n variants for the nominal design, then with x's changes, in one batch."""
-    import dataclasses
-
-    from warpcat.campaigns.files import Chunk, load
-    from warpcat.errors import DesignError
-
-    path = p.spec.robustness.campaign
-    camp = load(path)
-    if camp.grid_points != 1:
-        raise DesignError("robustness.campaign", path, "must be a Monte Carlo study without a grid")
-    same = dataclasses.asdict(camp.design.catenary) == dataclasses.asdict(p.design.catenary) and [
-        dataclasses.asdict(q) for q in camp.design.train
-    ] == [dataclasses.asdict(q) for q in p.design.train]
-    if not same:
-        raise DesignError("robustness.campaign", path, "must study the optimised design's line")
+    """The campaign's first n variants for the nominal design, then with x's changes, in one batch
+    (the campaign read again and checked as the file's parser checked it)."""
+    camp = robustness_campaign(p.spec.robustness.campaign, p.design)
     n = min(n, camp.nvariant)
     job = camp.job(Chunk(index=0, variants=np.arange(n)), camp.table())
     opt = p.overrides(x[None, :], np.zeros((1, p.nd)), [job.design.run.speed_kmh])
@@ -222,8 +215,6 @@ def _campaign_runs(p: Problem, x: np.ndarray, n: int):
 
 
 def _recording(p: Problem, x0, x, speed: float, path: Path, log) -> None:
-    from warpcat.viz.recording import Recording
-
     rec = Recording({0: "nominal", 1: "optimised"}, path=path, design=p.design)
     ov = p.overrides(np.stack([x0, x]), np.zeros((1, p.nd)), [speed])
     x_start, _ = p.design.span_range()
@@ -238,15 +229,13 @@ def _comparison_tab(rec, r) -> None:
     """The blueprint of `warpcat view` for several recordings: a comparison tab first (both wire
     views, both filtered forces overlaid near the pantograph and over the whole run), then each
     design's own tab."""
-    from warpcat.viz.view import compare_blueprint
-
     views = [rec.views[k] for k in ("nominal", "optimised") if k in rec.views]
     if views:
         rec.layout = compare_blueprint(views)
 
 
 def _plt():
-    import matplotlib
+    import matplotlib  # lazy: matplotlib only where a plot is drawn
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -255,8 +244,6 @@ def _plt():
 
 
 def _plot_traces(res, v0: int, v1: int, path: Path, speed: float) -> None:
-    from warpcat.post.spectrum import run_spectrum
-
     plt = _plt()
     d = res.design
     a0, a1 = d.run.analysis_range(d.catenary)
@@ -431,8 +418,6 @@ SHIPPED = ("en50318-250", "en50318-200-300")
 
 
 def _register() -> None:
-    from warpcat.publish.results import renders
-
     for name in SHIPPED:
         renders(f"optimise-{name}", f"optimise-{name}")(tables)
     renders("gradient-check-en50318-250", "gradient-check-en50318-250")(render_gradient_check)

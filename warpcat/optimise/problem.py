@@ -25,10 +25,13 @@ import numpy as np
 
 from warpcat.design.spec import DEFAULT_ELEMENTS, Design
 from warpcat.design.variants import make_variants, variant_data
-from warpcat.errors import DesignError, SolveError
+from warpcat.dynamics.batch import run_batch
+from warpcat.errors import SolveError
 from warpcat.fem.mesh import CW, build_mesh, dof
-from warpcat.optimise.spec import OptimiseSpec
+from warpcat.optimise.spec import OptimiseSpec, check_presag_bounds
 from warpcat.post import en50318 as en
+from warpcat.statics.groups import make_group
+from warpcat.statics.linear import design_lengths, step1
 
 
 @dataclass
@@ -108,14 +111,7 @@ class Problem:
                 cols.append(col)
         if s.presag:
             presags = 1e3 * lay.presags
-            lo_p, hi_p = s.presag_mm[0] - float(presags.min()), s.presag_mm[1] - float(presags.max())
-            if not (lo_p <= 0.0 <= hi_p):
-                raise DesignError(
-                    "bounds.presag_mm",
-                    list(s.presag_mm),
-                    f"must hold every span's nominal pre-sag ({presags.min():g}–{presags.max():g} mm) "
-                    "with room for one change shared by all spans",
-                )
+            check_presag_bounds(self.design, s.presag_mm)
             names.append("pre-sag change")
             units.append("mm")
             lo.append(s.presag_mm[0] - float(presags.min()))
@@ -145,8 +141,6 @@ class Problem:
 
     def _presag_pattern(self) -> np.ndarray:
         """Dropper-length change per mm of pre-sag [m/mm] at the nominal tensions."""
-        from warpcat.statics.linear import design_lengths
-
         vd = variant_data(self.design, make_variants(self.design, self.nd), 0)
         delta = 0.01
         a = design_lengths(self.mesh, self.design, vd)
@@ -191,8 +185,6 @@ class Problem:
     def lengths_of(self, x: np.ndarray) -> np.ndarray:
         """Unstressed dropper lengths of design point x [m], as the batch computes them: its
         tension's design lengths plus the offset of x."""
-        from warpcat.statics.groups import make_group
-
         vd = self._variant(x)
         g = make_group(self.mesh, self.design, vd)
         if g.lengths is None:
@@ -202,8 +194,6 @@ class Problem:
     def statics(self, x: np.ndarray) -> dict:
         """Static state of design point x at rest (step 1): CW height at every dropper and its
         pre-sag target [m], dropper forces [N], lengths [m]."""
-        from warpcat.statics.linear import step1
-
         vd = self._variant(x)
         lengths = self.lengths_of(x)
         y1, e0 = step1(self.mesh, self.design, vd, lengths)
@@ -259,8 +249,6 @@ class Problem:
     def batch(self, design: Design, ov: dict, **options):
         """run_batch of these overrides with the file's integrator, mesh, step and packing
         (`options`: more run_batch options), counted in `runs` and `wall_s`."""
-        from warpcat.dynamics.batch import run_batch
-
         t = time.perf_counter()
         r = run_batch(
             design,

@@ -4,11 +4,17 @@ and what is allowed (DesignError)."""
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from warpcat.campaigns.files import Campaign
+from warpcat.campaigns.files import load as load_campaign
+from warpcat.checks import check_choice
+from warpcat.design import toml_table as tt
+from warpcat.design.io import base_design, design_to_toml, read_toml
 from warpcat.design.spec import Design
 from warpcat.errors import DesignError
 
@@ -118,164 +124,98 @@ class OptimiseSpec:
 
 
 def _design_text(design: Design) -> str:
-    from warpcat.design.io import design_to_toml
-
     return design_to_toml(design)
 
 
-def _take(table: dict, key: str, where: str, kind, default, check=None, allowed: str = ""):
-    if key not in table:
-        return default
-    v = table[key]
-    ok = isinstance(v, kind) and not (kind in (int, float, (int, float)) and isinstance(v, bool))
-    if ok and check is not None:
-        ok = check(v)
-    if not ok:
-        raise DesignError(f"{where}.{key}", v, allowed)
-    return float(v) if kind == (int, float) else v
-
-
-def _refuse_unknown(table, allowed, where: str) -> None:
-    if not isinstance(table, dict):
-        raise DesignError(where, table, "must be a TOML table")
-    for k in table:
-        if k not in allowed:
-            raise DesignError(f"{where}.{k}" if where else k, table[k], f"unknown key; allowed: {', '.join(allowed)}")
-
-
-NUM = (int, float)
+OPTIMISE_KEYS = ("name", "design", "method", "max_iterations", "tolerance", "first_step")
 
 
 def parse(data: dict, folder: Path | str = ".") -> OptimiseSpec:
-    """Check an optimisation file read from TOML."""
-    from warpcat.campaigns.files import _base_design
-
-    _refuse_unknown(data, TOP_KEYS, "")
-    head = data.get("optimise", {})
-    _refuse_unknown(head, ("name", "design", "method", "max_iterations", "tolerance", "first_step"), "optimise")
+    """Check an optimisation file read from TOML, with the design and the robustness campaign it
+    names (`folder`: the file's folder, where the names they are given by start)."""
+    folder = Path(folder)
+    top = tt.Table(data, "", TOP_KEYS)
+    head = top.table("optimise", OPTIMISE_KEYS)
     if "design" not in head:
         raise DesignError("optimise.design", None, "is required: a preset name or a design file")
-    design, source = _base_design(head["design"], "optimise.design", Path(folder))
-    name = _take(head, "name", "optimise", str, "optimise", lambda s: bool(s), "must be a non-empty string")
+    design, source = base_design(head.get("design"), "optimise.design", folder)
+    name = head.string("name", "optimise")
+    if not name:
+        raise DesignError("optimise.name", name, "must be a non-empty string")
 
-    sp = data.get("speeds", {})
-    _refuse_unknown(sp, ("kmh", "weights"), "speeds")
+    sp = top.table("speeds", ("kmh", "weights"))
     if "kmh" not in sp:
         raise DesignError("speeds.kmh", None, "is required: one speed or a list [km/h]")
-    kmh = sp["kmh"] if isinstance(sp["kmh"], list) else [sp["kmh"]]
-    for i, s in enumerate(kmh):
-        if not (isinstance(s, NUM) and not isinstance(s, bool) and 0 < s <= 500):
-            raise DesignError(f"speeds.kmh[{i}]", s, "must be a speed in (0, 500] km/h")
+    kmh = sp.get("kmh") if isinstance(sp.get("kmh"), list) else [sp.get("kmh")]
+    kmh = [tt.number(f"speeds.kmh[{i}]", s, "km/h", above=0, at_most=500) for i, s in enumerate(kmh)]
     weights = sp.get("weights", [1.0] * len(kmh))
     if not (isinstance(weights, list) and len(weights) == len(kmh)):
         raise DesignError("speeds.weights", weights, f"must be a list of {len(kmh)} weights, one per speed")
-    for i, w in enumerate(weights):
-        if not (isinstance(w, NUM) and not isinstance(w, bool) and w >= 0):
-            raise DesignError(f"speeds.weights[{i}]", w, "must be a number >= 0")
+    weights = [tt.number(f"speeds.weights[{i}]", w, at_least=0) for i, w in enumerate(weights)]
     if sum(weights) <= 0:
         raise DesignError("speeds.weights", weights, "must not all be 0")
 
-    ob = data.get("objective", {})
-    _refuse_unknown(ob, ("kind",), "objective")
-    objective = _take(
-        ob,
-        "kind",
-        "objective",
-        str,
-        "sigma_over_fm",
-        lambda s: s in OBJECTIVES,
-        f"must be one of {', '.join(OBJECTIVES)}",
-    )
+    objective = top.table("objective", ("kind",)).string("kind", "sigma_over_fm", tuple(OBJECTIVES))
 
-    va = data.get("variables", {})
-    _refuse_unknown(va, ("droppers", "symmetric", "presag", "tensions"), "variables")
-    droppers = _take(
-        va,
-        "droppers",
-        "variables",
-        str,
-        "position",
-        lambda s: s in DROPPER_MODES,
-        f"must be one of {', '.join(DROPPER_MODES)}",
-    )
-    symmetric = _take(va, "symmetric", "variables", bool, True, allowed="must be true or false")
-    presag = _take(va, "presag", "variables", bool, True, allowed="must be true or false")
-    tensions = _take(va, "tensions", "variables", bool, False, allowed="must be true or false")
+    va = top.table("variables", ("droppers", "symmetric", "presag", "tensions"))
+    droppers = va.string("droppers", "position", DROPPER_MODES)
+    symmetric = va.boolean("symmetric", True)
+    presag = va.boolean("presag", True)
+    tensions = va.boolean("tensions", False)
     if droppers == "none" and not presag and not tensions:
-        raise DesignError("variables", va, "must name at least one design variable (droppers, presag, tensions)")
+        raise DesignError("variables", va.data, "must name at least one design variable (droppers, presag, tensions)")
 
-    bo = data.get("bounds", {})
-    _refuse_unknown(bo, ("dropper_mm", "presag_mm", "tension_pct"), "bounds")
-    dropper_mm = _take(bo, "dropper_mm", "bounds", NUM, 20.0, lambda x: 0 < x <= 200, "must be in (0, 200] mm")
-    lo_hi = bo.get("presag_mm", [0.0, 150.0])
-    if not (
-        isinstance(lo_hi, list)
-        and len(lo_hi) == 2
-        and all(isinstance(x, NUM) for x in lo_hi)
-        and 0 <= lo_hi[0] < lo_hi[1] <= 1000
-    ):
-        raise DesignError("bounds.presag_mm", lo_hi, "must be [low, high] with 0 <= low < high <= 1000 mm")
-    tension_pct = _take(bo, "tension_pct", "bounds", NUM, 10.0, lambda x: 0 < x <= 50, "must be in (0, 50] %")
+    bo = top.table("bounds", ("dropper_mm", "presag_mm", "tension_pct"))
+    dropper_mm = bo.number("dropper_mm", 20.0, "mm", above=0, at_most=200)
+    presag_mm = _presag_bounds(bo.get("presag_mm", [0.0, 150.0]))
+    tension_pct = bo.number("tension_pct", 10.0, "%", above=0, at_most=50)
 
-    co = data.get("constraints", {})
-    _refuse_unknown(co, ("cw_height_mm", "min_dropper_force"), "constraints")
-    cw_height = _take(co, "cw_height_mm", "constraints", NUM, 20.0, lambda x: x > 0, "must be > 0 mm")
-    min_force = _take(co, "min_dropper_force", "constraints", NUM, 10.0, lambda x: x >= 0, "must be >= 0 N")
+    co = top.table("constraints", ("cw_height_mm", "min_dropper_force"))
+    cw_height = co.number("cw_height_mm", 20.0, "mm", above=0)
+    min_force = co.number("min_dropper_force", 10.0, "N", at_least=0)
 
-    method = _take(
-        head, "method", "optimise", str, "SLSQP", lambda s: s in METHODS, f"must be one of {', '.join(METHODS)}"
-    )
+    method = head.string("method", "SLSQP", METHODS)
     if method == "L-BFGS-B" and co:
         raise DesignError(
             "optimise.method", method, "L-BFGS-B takes bounds only; the [constraints] need SLSQP (or remove them)"
         )
     if method == "L-BFGS-B":
         cw_height = min_force = None
-    max_it = _take(head, "max_iterations", "optimise", int, 15, lambda n: 1 <= n <= 1000, "must be in 1..1000")
-    tol = _take(head, "tolerance", "optimise", NUM, 1e-4, lambda x: 0 < x < 1, "must be in (0, 1)")
-    first = _take(head, "first_step", "optimise", NUM, 2.0, lambda x: 0 < x <= 50, "must be in (0, 50] (mm or %)")
+    max_it = head.integer("max_iterations", 15, 1, 1000)
+    tol = head.number("tolerance", 1e-4, above=0, below=1)
+    first = head.number("first_step", 2.0, "mm or %", above=0, at_most=50)
 
-    gr = data.get("gradient", {})
-    _refuse_unknown(gr, ("kind", "step_mm", "step_pct"), "gradient")
-    gradient = _take(
-        gr, "kind", "gradient", str, "central", lambda s: s in GRADIENTS, f"must be one of {', '.join(GRADIENTS)}"
-    )
-    step_mm = _take(gr, "step_mm", "gradient", NUM, 0.5, lambda x: 0 < x <= 10, "must be in (0, 10] mm")
-    step_pct = _take(gr, "step_pct", "gradient", NUM, 0.1, lambda x: 0 < x <= 5, "must be in (0, 5] %")
+    gr = top.table("gradient", ("kind", "step_mm", "step_pct"))
+    gradient = gr.string("kind", "central", GRADIENTS)
+    step_mm = gr.number("step_mm", 0.5, "mm", above=0, at_most=10)
+    step_pct = gr.number("step_pct", 0.1, "%", above=0, at_most=5)
 
-    rb = data.get("robust", {})
-    _refuse_unknown(rb, ("draws", "std_mm", "seed", "statistic", "quantile"), "robust")
+    rb = top.table("robust", ("draws", "std_mm", "seed", "statistic", "quantile"))
     robust = Robust(
-        draws=_take(rb, "draws", "robust", int, 0, lambda n: 0 <= n <= 4096, "must be in 0..4096"),
-        std_mm=_take(rb, "std_mm", "robust", NUM, 5.0, lambda x: x > 0, "must be > 0 mm"),
-        seed=_take(rb, "seed", "robust", int, 1, allowed="must be an integer"),
-        statistic=_take(
-            rb, "statistic", "robust", str, "mean", lambda s: s in STATISTICS, f"must be one of {', '.join(STATISTICS)}"
-        ),
-        quantile=_take(rb, "quantile", "robust", NUM, 0.9, lambda q: 0 < q < 1, "must be in (0, 1)"),
+        draws=rb.integer("draws", 0, 0, 4096),
+        std_mm=rb.number("std_mm", 5.0, "mm", above=0),
+        seed=rb.integer("seed", 1, 0),
+        statistic=rb.string("statistic", "mean", STATISTICS),
+        quantile=rb.number("quantile", 0.9, above=0, below=1),
     )
-    rs = data.get("robustness", {})
-    _refuse_unknown(rs, ("samples", "std_mm", "seed", "campaign"), "robustness")
+    rs = top.table("robustness", ("samples", "std_mm", "seed", "campaign"))
     robustness = Robustness(
-        samples=_take(rs, "samples", "robustness", int, 64, lambda n: 0 <= n <= 4096, "must be in 0..4096"),
-        std_mm=_take(rs, "std_mm", "robustness", NUM, 5.0, lambda x: x > 0, "must be > 0 mm"),
-        seed=_take(rs, "seed", "robustness", int, 50318, allowed="must be an integer"),
-        campaign=_campaign_path(rs, Path(folder)),
+        samples=rs.integer("samples", 64, 0, 4096),
+        std_mm=rs.number("std_mm", 5.0, "mm", above=0),
+        seed=rs.integer("seed", 50318, 0),
+        campaign=_campaign_path(rs, folder),
     )
-    ru = data.get("run", {})
-    _refuse_unknown(ru, ("integrator", "elements", "dt", "lanes"), "run")
-    integrator = _take(
-        ru,
+    ru = top.table("run", ("integrator", "elements", "dt", "lanes"))
+    integrator = ru.string(
         "integrator",
-        "run",
-        str,
         design.run.integrator,
-        lambda s: s in ("newmark", "explicit"),
-        "must be newmark or explicit",
+        ("newmark", "explicit"),
     )
-    elements = _take(ru, "elements", "run", int, None, lambda n: 1 <= n <= 200, "must be in 1..200")
-    dt = _take(ru, "dt", "run", NUM, None, lambda x: 0 < x <= 1e-2, "must be in (0, 0.01] s")
-    lanes = _take(ru, "lanes", "run", int, 8, lambda n: n in (1, 2, 4, 8, 16), "must be 1, 2, 4, 8 or 16")
+    elements = ru.integer("elements", None, 1, 200)
+    dt = ru.number("dt", None, "s", above=0, at_most=1e-2)
+    lanes = ru.integer("lanes", 8)
+    if "lanes" in ru:
+        check_choice("run.lanes", lanes, (1, 2, 4, 8, 16))
     if presag and design.catenary.droppers.unstressed_lengths is not None:
         raise DesignError(
             "variables.presag",
@@ -283,19 +223,23 @@ def parse(data: dict, folder: Path | str = ".") -> OptimiseSpec:
             "the design gives its dropper lengths (catenary.droppers.unstressed_lengths): "
             "pre-sag no longer sets them; optimise the dropper lengths instead",
         )
+    if presag:
+        check_presag_bounds(design, presag_mm)
+    if robustness.campaign is not None:
+        robustness_campaign(robustness.campaign, design, rs.get("campaign"))
     return OptimiseSpec(
         name=name,
         design=design,
         design_source=source,
-        speeds=[float(s) for s in kmh],
-        weights=[float(w) for w in weights],
+        speeds=kmh,
+        weights=weights,
         objective=objective,
         droppers=droppers,
         symmetric=symmetric,
         presag=presag,
         tensions=tensions,
         dropper_mm=dropper_mm,
-        presag_mm=(float(lo_hi[0]), float(lo_hi[1])),
+        presag_mm=presag_mm,
         tension_pct=tension_pct,
         cw_height_mm=cw_height,
         min_dropper_force=min_force,
@@ -315,18 +259,109 @@ def parse(data: dict, folder: Path | str = ".") -> OptimiseSpec:
     )
 
 
-def _campaign_path(table: dict, folder: Path) -> str | None:
-    if "campaign" not in table:
+def _presag_bounds(lo_hi) -> tuple[float, float]:
+    """[low, high] of the pre-sag [mm], 0 <= low < high <= 1000."""
+    allowed = "must be [low, high] with 0 <= low < high <= 1000 mm"
+    if not (isinstance(lo_hi, list) and len(lo_hi) == 2):
+        raise DesignError("bounds.presag_mm", lo_hi, allowed)
+    lo, hi = (tt.number(f"bounds.presag_mm[{i}]", x, "mm", at_least=0, at_most=1000) for i, x in enumerate(lo_hi))
+    if not lo < hi:
+        raise DesignError("bounds.presag_mm", lo_hi, allowed)
+    return lo, hi
+
+
+def check_presag_bounds(design: Design, presag_mm: tuple[float, float]) -> None:
+    """The pre-sag bounds [mm] hold every span's nominal pre-sag: the optimisation starts there,
+    and its one pre-sag change is shared by all spans."""
+    presags = 1e3 * design.catenary.layout().presags
+    low, high = float(presags.min()), float(presags.max())
+    if not (presag_mm[0] - low <= 0.0 <= presag_mm[1] - high):
+        nominal = f"{low:g} mm in every span" if low == high else f"{low:g} mm to {high:g} mm over the spans"
+        raise DesignError(
+            "bounds.presag_mm",
+            list(presag_mm),
+            f"must hold the design's nominal pre-sag ({nominal}): low <= {low:g} mm and high >= {high:g} mm, "
+            "as the optimisation starts there and one pre-sag change is shared by all spans",
+        )
+
+
+def _campaign_path(rs: tt.Table, folder: Path) -> str | None:
+    if "campaign" not in rs:
         return None
-    c = table["campaign"]
-    path = folder / c if isinstance(c, str) and not Path(c).is_absolute() else Path(str(c))
-    if not (isinstance(c, str) and path.is_file()):
+    c = tt.string("robustness.campaign", rs.get("campaign"))
+    path = folder / c if not Path(c).is_absolute() else Path(c)
+    if not path.is_file():
         raise DesignError("robustness.campaign", c, f"must be a campaign file ({path} not found)")
     return str(path)
 
 
-def load(path: str | Path) -> OptimiseSpec:
-    from warpcat.design.io import read_toml
+def robustness_campaign(path: str | Path, design: Design, given=None) -> Campaign:
+    """The Monte Carlo campaign of the robustness check (its first draws applied to the nominal
+    and the optimised design, in one batch), read and checked: it is a valid campaign file; it
+    draws ([[vary]]) on no grid; it studies the design's line (the same catenary and
+    pantographs: spans, droppers, wires, pantographs); and each input it draws is one the
+    kernels vary inside one batch (one mesh for every draw). `given`: the name as the file
+    gives it (the refusals' value; default `path`)."""
+    field_, given = "robustness.campaign", str(path) if given is None else given
+    try:
+        camp = load_campaign(path)
+    except DesignError as e:
+        raise DesignError(field_, given, f"is not a valid campaign file: {e}") from None
+    if camp.grid_points != 1:
+        axes = ", ".join(f"{g.where} ({g.path})" for g in camp.grid)
+        raise DesignError(
+            field_, given, f"has a grid ({axes}): must be a Monte Carlo study without a grid ([[vary]] inputs only)"
+        )
+    if not camp.vary:
+        raise DesignError(field_, given, "draws nothing: must be a Monte Carlo study ([[vary]] inputs)")
+    diff = _first_difference(
+        {"catenary": dataclasses.asdict(camp.design.catenary), "pantographs": _train(camp.design)},
+        {"catenary": dataclasses.asdict(design.catenary), "pantographs": _train(design)},
+    )
+    if diff is not None:
+        where, theirs, ours = diff
+        raise DesignError(
+            field_,
+            given,
+            f"must study the optimised design's line: its design has {where} = {theirs!r}, the optimisation's "
+            f"{ours!r} (the same catenary and pantographs are needed: its draws are applied to this line)",
+        )
+    for inp in camp.inputs:
+        if inp.kernel is None:
+            raise DesignError(
+                field_,
+                given,
+                f"draws {inp.path} ({inp.where}), which changes the mesh or the matrices: the check runs "
+                "every draw in one batch of one mesh; draw only inputs the kernels vary (tensions, densities, "
+                "dropper-length errors, pantograph parameters, speed, irregularity)",
+            )
+    return camp
 
+
+def _train(design: Design) -> list[dict]:
+    return [dataclasses.asdict(q) for q in design.train]
+
+
+def _first_difference(a, b, where: str = ""):
+    """The first dotted path where nested dicts and lists a and b differ, with both values (None: equal)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in list(a) + [k for k in b if k not in a]:
+            d = _first_difference(a.get(k), b.get(k), f"{where}.{k}" if where else k)
+            if d is not None:
+                return d
+        return None
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b)):
+            d = _first_difference(x, y, f"{where}[{i}]")
+            if d is not None:
+                return d
+        return None
+    if isinstance(a, list) and isinstance(b, list):
+        return f"{where} (length)", len(a), len(b)
+    return None if a == b else (where, a, b)
+
+
+def load(path: str | Path) -> OptimiseSpec:
+    """Read and check an optimisation file, with the files it names."""
     path = Path(path)
     return parse(read_toml(path, "FILE", "optimisation file"), path.parent)
