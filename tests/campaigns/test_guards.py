@@ -6,6 +6,7 @@ import errno
 import json
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -184,3 +185,47 @@ def test_a_bad_combination_of_mesh_changing_inputs_is_refused_before_any_work(tm
     )
     with pytest.raises(DesignError, match=r"catenary.presag = 0.5: .*encumbrance 0.3 m \(variant 3, from grid\[1\]\)"):
         cp.load(f)
+
+
+@pytest.mark.parametrize(
+    "extra, field, words",
+    [
+        ('[run]\nspeed_kmh = "20"\n', "run.speed_kmh", '"20" is a string; must be a number'),
+        ("[run]\nspeed_kmh = true\n", "run.speed_kmh", "true is a boolean; must be a number"),
+        ('[set]\n"catenary.contact_wire.tension" = "20"\n', "set.catenary.contact_wire.tension", "is a string"),
+        ('[set]\n"catenary.n_spans" = true\n', "set.catenary.n_spans", "true is a boolean; must be an integer"),
+        (
+            '[[grid]]\npath = "run.speed_kmh"\nvalues = ["20"]\n',
+            "grid[0].values[0]",
+            '"20" is a string; must be a number: run.speed_kmh is a number field',
+        ),
+        ('[[grid]]\npath = "run.speed_kmh"\nstart = 20.0\nstop = 30.0\nstep = "5"\n', "grid[0].step", "is a string"),
+        ('[[grid]]\npath = "run.speed_kmh"\nstart = 20.0\nstop = 30.0\nnum = true\n', "grid[0].num", "a boolean"),
+        ("[run]\nspeed_kmhh = 200.0\n", "run.speed_kmhh", "did you mean 'speed_kmh'?"),
+    ],
+)
+def test_campaign_values_are_refused_by_type_before_range(tmp_path, extra, field, words):
+    """A string or a boolean where a number belongs is told as such, not as a number out of range."""
+    from warpcat.campaigns import files as cp
+    from warpcat.errors import DesignError
+
+    f = tmp_path / "c.toml"
+    f.write_text('[campaign]\nname = "c"\ndesign = "en50318-2002"\n' + extra)
+    with pytest.raises(DesignError) as e:
+        cp.load(f)
+    assert e.value.field == field and words in e.value.allowed, str(e.value)
+
+
+def test_campaign_header_values_are_typed(tmp_path):
+    from warpcat.campaigns import files as cp
+    from warpcat.errors import DesignError
+
+    for head, field, words in (
+        ("samples = true", "campaign.samples", "true is a boolean; must be an integer"),
+        ("chunk = true", "campaign.chunk", "true is a boolean; must be an integer"),
+        ('nominal = "yes"', "campaign.nominal", '"yes" is a string; must be true or false'),
+        ("chunck = 3", "campaign.chunck", "did you mean 'chunk'?"),
+    ):
+        with pytest.raises(DesignError) as e:
+            cp.parse(tomllib.loads(f'[campaign]\nname = "c"\ndesign = "en50318-2002"\n{head}\n'))
+        assert e.value.field == field and words in e.value.allowed, str(e.value)
