@@ -202,6 +202,12 @@ def test_a_bad_combination_of_mesh_changing_inputs_is_refused_before_any_work(tm
         ('[[grid]]\npath = "run.speed_kmh"\nstart = 20.0\nstop = 30.0\nstep = "5"\n', "grid[0].step", "is a string"),
         ('[[grid]]\npath = "run.speed_kmh"\nstart = 20.0\nstop = 30.0\nnum = true\n', "grid[0].num", "a boolean"),
         ("[run]\nspeed_kmhh = 200.0\n", "run.speed_kmhh", "did you mean 'speed_kmh'?"),
+        (
+            'samples = 2\nseed = 1\n[[vary]]\npath = "run.speed_kmh"\n'
+            'distribution = "uniform"\nlow = "200"\nhigh = 300.0\n',
+            "vary[0].low",
+            '"200" is a string; must be a number',
+        ),
     ],
 )
 def test_campaign_values_are_refused_by_type_before_range(tmp_path, extra, field, words):

@@ -11,12 +11,12 @@ campaign from the seed (a Sobol plan of n points is the first n of the seed's se
 from __future__ import annotations
 
 import difflib
-import math
 
 import numpy as np
 from scipy import stats
 from scipy.stats import qmc
 
+from warpcat.design.toml_table import number
 from warpcat.errors import DesignError
 
 DISTRIBUTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...], str]] = {
@@ -36,9 +36,7 @@ SAMPLINGS = ("random", "lhs", "sobol", "saltelli")
 
 
 def _number(where: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise DesignError(where, value, "must be a finite number")
-    return float(value)
+    return number(where, value)  # a boolean or a string refused by its type, then "must be a finite number"
 
 
 def check_distribution_name(name, where: str) -> None:
