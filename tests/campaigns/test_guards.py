@@ -13,9 +13,10 @@ import pytest
 from test_sweep import log_entries, start_sweep, table, write
 
 from warpcat.campaigns import runner as sw
+from warpcat.campaigns.files import parse
 from warpcat.campaigns.lock import HOLDER
 from warpcat.cli.main import main
-from warpcat.errors import OutputError
+from warpcat.errors import DesignError, OutputError
 
 BIG = """
 [campaign]
@@ -235,3 +236,11 @@ def test_campaign_header_values_are_typed(tmp_path):
         with pytest.raises(DesignError) as e:
             cp.parse(tomllib.loads(f'[campaign]\nname = "c"\ndesign = "en50318-2002"\n{head}\n'))
         assert e.value.field == field and words in e.value.allowed, str(e.value)
+
+
+def test_a_campaign_with_an_unknown_integrator_is_refused_at_parse_time(tmp_path):
+    data = tomllib.loads(BIG)
+    data["run"] = {"integrator": "rk4"}
+    with pytest.raises(DesignError) as e:
+        parse(data, tmp_path)
+    assert e.value.field == "run.integrator" and "one of ('newmark', 'explicit')" in str(e.value)

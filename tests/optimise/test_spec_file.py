@@ -8,6 +8,8 @@ from pathlib import Path
 import pytest
 
 from warpcat.cli import main
+from warpcat.design.io import design_to_toml
+from warpcat.design.presets import preset
 from warpcat.errors import DesignError
 from warpcat.optimise import spec as ospec
 
@@ -167,3 +169,11 @@ def test_a_shipped_robustness_campaign_passes_the_checks():
     spec = ospec.parse(small(robustness={"samples": 2, "campaign": "sweeps/dropper_tolerance_mc.toml"}), ROOT)
     camp = ospec.robustness_campaign(spec.robustness.campaign, spec.design)
     assert camp.name == "dropper_tolerance_mc" and camp.grid_points == 1 and camp.vary
+
+
+def test_a_design_file_with_an_unknown_integrator_is_refused_at_parse_time(tmp_path):
+    text = design_to_toml(preset("en50318-2002")).replace('integrator = "newmark"', 'integrator = "rk4"')
+    assert 'integrator = "rk4"' in text
+    (tmp_path / "d.toml").write_text(text)
+    e = refused(small(optimise={"design": "d.toml"}), tmp_path)
+    assert e.field == "optimise.design: run.integrator" and "one of ('newmark', 'explicit')" in e.allowed

@@ -39,6 +39,7 @@ from warpcat.design import toml_table as tt
 from warpcat.design.io import base_design, design_to_toml, read_toml
 from warpcat.design.spec import Design, Run
 from warpcat.design.variants import MATRIX_KEYS, nominal
+from warpcat.dynamics.integrators import scheme
 from warpcat.errors import DesignError
 
 TOP_KEYS = ("campaign", "run", "set", "grid", "vary")
@@ -467,6 +468,7 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
         fixed[p] = _typed(_file_key(p, run, sets), v, types_.get(p, float))
     try:
         design = fl.with_values(base, fixed).validate()
+        scheme(design.run.integrator)
     except DesignError as e:
         raise DesignError(_file_key(e.field, run, sets), e.value, e.allowed) from None
 

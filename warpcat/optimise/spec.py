@@ -16,7 +16,7 @@ from warpcat.checks import check_choice
 from warpcat.design import toml_table as tt
 from warpcat.design.io import base_design, design_to_toml, read_toml
 from warpcat.design.spec import Design
-from warpcat.dynamics.integrators import NAMES
+from warpcat.dynamics.integrators import NAMES, scheme
 from warpcat.errors import DesignError
 
 OBJECTIVES = {
@@ -140,6 +140,7 @@ def parse(data: dict, folder: Path | str = ".") -> OptimiseSpec:
     if "design" not in head:
         raise DesignError("optimise.design", None, "is required: a preset name or a design file")
     design, source = base_design(head.get("design"), "optimise.design", folder)
+    scheme(design.run.integrator, "optimise.design: run.integrator")
     name = head.string("name", "optimise")
     if not name:
         raise DesignError("optimise.name", name, "must be a non-empty string")
