@@ -21,7 +21,7 @@ from warpcat.dynamics.device_io import DeviceBatch, put_batch
 from warpcat.dynamics.integrators import SCHEMES, Integrator, scheme
 from warpcat.dynamics.plan import StepPlan, make_plan
 from warpcat.dynamics.prepare import Prepared, prepare
-from warpcat.dynamics.result import BatchResult, not_converged_message
+from warpcat.dynamics.result import BatchResult, not_converged_message, train_result
 from warpcat.dynamics.slots import PAD
 from warpcat.dynamics.snapshots import attach_snapshots, snapshot_statics
 from warpcat.errors import DesignError
@@ -216,12 +216,11 @@ def _collect(prep: Prepared, step: Integrator, batch: DeviceBatch, plan: StepPla
         messages.setdefault(int(v), f"diverged (NaN or displacement above {ks.DIVERGENCE_LIMIT} m)")
     for v in np.flatnonzero(status & ks.STATUS_NOT_CONVERGED):
         messages.setdefault(int(v), not_converged_message(run, int(bad_step[v]), plan.dt, prep.x0, plan.speeds[v]))
-    fc = gather(rec.fc.numpy())
-    n_analysis, n_loss = gather(st.n_analysis.numpy()), gather(st.n_loss.numpy())
-    train = None
-    if fc.shape[1] > 1:
-        train = {"fc": fc, "n_analysis": n_analysis, "n_loss": n_loss, "static_contact_force": plan.fc_static}
-    return BatchResult(
+    return train_result(
+        fc=gather(rec.fc.numpy()),
+        n_analysis=gather(st.n_analysis.numpy()),
+        n_loss=gather(st.n_loss.numpy()),
+        static_contact_force=plan.fc_static,
         design=prep.design,
         mesh=prep.mesh,
         integrator=step.name,
@@ -229,16 +228,11 @@ def _collect(prep: Prepared, step: Integrator, batch: DeviceBatch, plan: StepPla
         record_dt=plan.every * plan.dt,
         speed_kmh=plan.speeds,
         nsteps=plan.nsteps,
-        fc=fc[:, 0],
         panto=gather(rec.panto.numpy()),
         mast=gather(rec.mast.numpy()),
-        n_analysis=n_analysis[:, 0],
-        n_loss=n_loss[:, 0],
         max_iterations=gather(max_iter),
         status=status,
         messages=messages,
-        static_contact_force=plan.fc_static[:, 0],
-        train=train,
         bad_step=bad_step,
         packing=lay.packing,
         u_end=u_end,

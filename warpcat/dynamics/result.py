@@ -3,7 +3,7 @@ variant (docs/model.md §5.4 on the flags)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -84,8 +84,6 @@ class BatchResult:
         static force and position; `panto` and the masts stay the whole train's."""
         if q == 0 and self.train is None:
             return self
-        from dataclasses import replace
-
         t = self.train
         return replace(
             self,
@@ -132,6 +130,26 @@ class BatchResult:
         if bad:
             v, why = next(iter(bad.items()))
             raise SolveError(f"{what}: variant {v} ({self.speed_kmh[v]:g} km/h) is flagged: {why}")
+
+
+def train_result(
+    *, fc: np.ndarray, n_analysis: np.ndarray, n_loss: np.ndarray, static_contact_force: np.ndarray, **fields
+) -> BatchResult:
+    """A BatchResult from records of every pantograph: `fc` (nv, npanto, nrec), `n_analysis`,
+    `n_loss` and `static_contact_force` (nv, npanto); the top-level fields are the first
+    pantograph's, and a train of several keeps them all in BatchResult.train. `fields`: the
+    other BatchResult fields. The batch run and both references assemble their results here."""
+    train = None
+    if fc.shape[1] > 1:
+        train = {"fc": fc, "n_analysis": n_analysis, "n_loss": n_loss, "static_contact_force": static_contact_force}
+    return BatchResult(
+        fc=fc[:, 0],
+        n_analysis=n_analysis[:, 0],
+        n_loss=n_loss[:, 0],
+        static_contact_force=static_contact_force[:, 0],
+        train=train,
+        **fields,
+    )
 
 
 def not_converged_message(run, step: int, dt: float, x0: float, speed_kmh: float) -> str:

@@ -17,7 +17,6 @@ chain (no Rayleigh damping there). F_c of step n is the one recorded and counted
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
@@ -26,15 +25,12 @@ import scipy.sparse as sp
 
 from warpcat.design.irregularity import profile
 from warpcat.design.spec import Design
-from warpcat.design.variants import VariantData, make_variants, variant_data
-from warpcat.dynamics import prepare as mdl
-from warpcat.dynamics.integrators.explicit import ExplicitIntegrator, choose_dt
-from warpcat.dynamics.result import BatchResult
-from warpcat.errors import DesignError
+from warpcat.design.variants import VariantData
+from warpcat.dynamics.result import BatchResult, train_result
 from warpcat.fem import assembly as asm
 from warpcat.fem.mesh import CW, Mesh, dof
 from warpcat.kernels.common import structs as ks
-from warpcat.reference.newmark import _train
+from warpcat.reference.case import Case, empty_records, reference_case, train_matrix
 from warpcat.statics.linear import StaticState
 
 
@@ -59,23 +55,19 @@ class _System:
     """Pantograph chain damping [N s/m], (nstage, nstage)."""
 
 
-def _system(prep: mdl.Prepared, variant: int) -> _System:
-    """Assemble the matrices of `variant` and look up its static state (steps 1 and 2)."""
-    why = prep.error(variant)
-    if why:
-        raise DesignError(f"variants[{variant}]", "<variant>", why)
-    mesh = prep.mesh
-    vd = variant_data(prep.design, prep.variants, variant)
+def _system(case: Case) -> _System:
+    """Assemble the matrices of the case's variant beside its static state (steps 1 and 2)."""
+    mesh, vd = case.mesh, case.vd
     return _System(
         mesh=mesh,
         vd=vd,
-        st=prep.state(variant),
+        st=case.st,
         K=asm.stiffness(mesh, vd),
         B=asm.dropper_incidence(mesh),
-        m=asm.mass(mesh, prep.design.catenary, vd, lumped=True).diagonal(),
+        m=asm.mass(mesh, case.prep.design.catenary, vd, lumped=True).diagonal(),
         free=np.setdiff1d(np.arange(mesh.ndof), mesh.fixed_dofs),
-        Kp=_train(vd.stage_k, vd.first),
-        Cp=_train(vd.stage_r, vd.first),
+        Kp=train_matrix(vd.stage_k, vd.first),
+        Cp=train_matrix(vd.stage_r, vd.first),
     )
 
 
@@ -116,38 +108,29 @@ def reference_explicit_run(
     the design). Mesh: `elements` between droppers (default ExplicitIntegrator.default_elements);
     dt [s]: as warpcat.dynamics.batch.run_batch chooses it for that batch (requested steps above the
     stability limit are refused); `max_steps` caps the steps."""
-    t_prep = time.perf_counter()
-    design.validate()
-    run, cat = design.run, design.catenary
-    ov = dict(overrides or {})
-    if speed_kmh is not None:
-        ov["speed_kmh"] = [speed_kmh]
-    var = make_variants(design, cat.layout().n_droppers, ov)
-    n = next(x for x in (elements, run.elements_between_droppers, ExplicitIntegrator.default_elements) if x is not None)
-    prep = mdl.prepare(design, var, "explicit", n)
-    dt, too_fast = choose_dt(prep, dt if dt is not None else run.dt)
-    if variant in too_fast:
-        raise DesignError(f"variants[{variant}]", "<variant>", too_fast[variant])
-    s = _system(prep, variant)
-    mesh, vd, st = s.mesh, s.vd, s.st
-    x0, x1 = design.span_range()
-    a_start, a_end = run.analysis_range(cat)
+    case = reference_case(
+        design,
+        "explicit",
+        speed_kmh=speed_kmh,
+        elements=elements,
+        dt=dt,
+        max_steps=max_steps,
+        overrides=overrides,
+        variant=variant,
+    )
+    s = _system(case)
+    mesh, vd, st, dt = s.mesh, s.vd, s.st, case.dt
+    x0, (a_start, a_end) = case.prep.x0, case.prep.analysis
     heads, offsets, npanto = vd.first[:-1], vd.offsets, vd.npanto
-    every = max(1, int(round(run.record_dt / dt)))
-    nsteps = int(math.ceil((x1 - x0) / (vd.speed * dt)))
-    if max_steps is not None:
-        nsteps = min(nsteps, max_steps)
-    nrec = max(1, nsteps // every)
+    every, nsteps = case.every, case.nsteps
     ns = len(vd.stage_m)
     mast_cw = dof(mesh.mast_nodes, CW)
-    fc_rec = np.zeros((1, npanto, nrec))
-    pan_rec = np.zeros((1, nrec, ns), dtype=np.float32)
-    mast_rec = np.zeros((1, nrec, len(mast_cw)), dtype=np.float32)
+    fc_rec, pan_rec, mast_rec = empty_records(case, len(mast_cw))
     free = s.free
     u, v = st.u2.copy(), np.zeros(mesh.ndof)
     y, yv = st.y_panto.copy(), np.zeros(ns)
     fsum, n_an, n_loss, status = np.zeros(npanto), np.zeros(npanto, int), np.zeros(npanto, int), 0
-    prepare_s = time.perf_counter() - t_prep
+    prepare_s = time.perf_counter() - case.t_start
     t0 = time.perf_counter()
     for step in range(nsteps):
         xp = x0 + vd.speed * step * dt
@@ -174,30 +157,22 @@ def reference_explicit_run(
                 status |= ks.STATUS_DIVERGED
                 break
     wall = time.perf_counter() - t0
-    return BatchResult(
+    return train_result(
+        fc=fc_rec,
+        n_analysis=n_an[None],
+        n_loss=n_loss[None],
+        static_contact_force=np.atleast_1d(st.contact_force)[None],
         design=design,
         mesh=mesh,
         integrator="reference-explicit",
         dt=dt,
         record_dt=every * dt,
-        speed_kmh=np.array([var.get("speed_kmh", variant)]),
+        speed_kmh=np.array([case.prep.variants.get("speed_kmh", variant)]),
         nsteps=np.array([nsteps]),
-        fc=fc_rec[:, 0],
         panto=pan_rec,
         mast=mast_rec,
-        n_analysis=n_an[:1],
-        n_loss=n_loss[:1],
         max_iterations=np.array([0]),
         status=np.array([status]),
-        static_contact_force=np.atleast_1d(st.contact_force)[:1],
-        train=None
-        if npanto == 1
-        else {
-            "fc": fc_rec,
-            "n_analysis": n_an[None],
-            "n_loss": n_loss[None],
-            "static_contact_force": np.atleast_1d(st.contact_force)[None],
-        },
         wall_s=wall,
         prepare_s=prepare_s,
     )

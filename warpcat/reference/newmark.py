@@ -6,12 +6,13 @@ complement with full solves for each of them; the guess is the set the last solu
 
 Slow and plain on purpose: it shares with the Warp drivers only the model (the element
 matrices of ``warpcat.fem.assembly`` and the statics), not the kernels, the band solver or the
-element-by-element loops, so tests can compare the two. It is also the benchmark baseline.
+element-by-element loops, so tests can compare the two; its set-up (variants, mesh, statics,
+step) and its result are the batch run's own (``warpcat.reference.case``,
+``warpcat.dynamics.result.train_result``). It is also the benchmark baseline.
 """
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
@@ -19,35 +20,12 @@ import scipy.linalg as sla
 
 from warpcat.design.irregularity import profile
 from warpcat.design.spec import Design
-from warpcat.design.variants import make_variants, variant_data
-from warpcat.dynamics.integrators import NewmarkIntegrator
-from warpcat.dynamics.result import BatchResult
+from warpcat.dynamics.result import BatchResult, train_result
 from warpcat.fem import assembly as asm
 from warpcat.fem import laws
-from warpcat.fem.mesh import CW, build_mesh, dof
+from warpcat.fem.mesh import CW, dof
 from warpcat.kernels.common import structs as ks
-from warpcat.statics.linear import static_state
-
-
-def _chain(values: np.ndarray) -> np.ndarray:
-    """Matrix of springs (or dampers) in a chain, head first, the last one to the roof."""
-    n = len(values)
-    A = np.zeros((n, n))
-    for i, c in enumerate(values):
-        A[i, i] += c
-        if i + 1 < n:
-            A[i + 1, i + 1] += c
-            A[i, i + 1] -= c
-            A[i + 1, i] -= c
-    return A
-
-
-def _train(values: np.ndarray, first: np.ndarray) -> np.ndarray:
-    """The chains of a train's pantographs, block by block (pantograph q: first[q]:first[q + 1])."""
-    A = np.zeros((len(values), len(values)))
-    for a, b in zip(first[:-1], first[1:]):
-        A[a:b, a:b] = _chain(values[a:b])
-    return A
+from warpcat.reference.case import empty_records, reference_case, train_matrix
 
 
 def reference_run(
@@ -60,21 +38,20 @@ def reference_run(
     overrides: dict | None = None,
     variant: int = 0,
 ) -> BatchResult:
-    """One run of variant `variant` of the batch described by `overrides` (default: the design)."""
-    t_start = time.perf_counter()
-    design.validate()
-    run, cat = design.run, design.catenary
-    n = next(x for x in (elements, run.elements_between_droppers, NewmarkIntegrator.default_elements) if x is not None)
-    dt = next(x for x in (dt, run.dt, NewmarkIntegrator.default_dt) if x is not None)
-    mesh = build_mesh(cat, n)
-    ov = dict(overrides or {})
-    if speed_kmh is not None:
-        ov["speed_kmh"] = [speed_kmh]
-    var = make_variants(design, len(mesh.dropper_nodes), ov)
-    vd = variant_data(design, var, variant)
-    x0, x1 = design.span_range()
-    a_start, a_end = run.analysis_range(cat)
-    st = static_state(mesh, design.catenary, vd, x0)
+    """One run of variant `variant` of the batch described by `overrides` (default: the design),
+    set up as the batch run sets it up (warpcat.reference.case: mesh, statics, step)."""
+    case = reference_case(
+        design,
+        "newmark",
+        speed_kmh=speed_kmh,
+        elements=elements,
+        dt=dt,
+        max_steps=max_steps,
+        overrides=overrides,
+        variant=variant,
+    )
+    run, mesh, vd, st, dt = design.run, case.mesh, case.vd, case.st, case.dt
+    x0, (a_start, a_end) = case.prep.x0, case.prep.analysis
 
     free = np.setdiff1d(np.arange(mesh.ndof), mesh.fixed_dofs)
     K = asm.stiffness(mesh, vd)[free][:, free]
@@ -84,7 +61,7 @@ def reference_run(
     a0, a1, a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
     chol = _cholesky_banded(K + vd.k_d * (B.T @ B) + a0 * M + a1 * C)
     npanto, heads, offsets = vd.npanto, vd.first[:-1], vd.offsets
-    Kp, Cp, Mp = _train(vd.stage_k, vd.first), _train(vd.stage_r, vd.first), np.diag(vd.stage_m)
+    Kp, Cp, Mp = train_matrix(vd.stage_k, vd.first), train_matrix(vd.stage_r, vd.first), np.diag(vd.stage_m)
     ns = len(vd.stage_m)
     Ap = Kp + a0 * Mp + a1 * Cp
     # stage positions per unit downward force on each head (column q: pantograph q's head)
@@ -141,15 +118,8 @@ def reference_run(
 
     u, v, a = st.u2[free].copy(), np.zeros(len(free)), np.zeros(len(free))
     y, yv, ya = st.y_panto.copy(), np.zeros(ns), np.zeros(ns)
-    speed = vd.speed
-    nsteps = int(math.ceil((x1 - x0) / (speed * dt)))
-    if max_steps is not None:
-        nsteps = min(nsteps, max_steps)
-    every = max(1, int(round(run.record_dt / dt)))
-    nrec = max(1, nsteps // every)
-    fc_rec = np.zeros((1, npanto, nrec))
-    pan_rec = np.zeros((1, nrec, ns), dtype=np.float32)
-    mast_rec = np.zeros((1, nrec, len(mesh.mast_nodes)), dtype=np.float32)
+    speed, nsteps, every, nrec = vd.speed, case.nsteps, case.every, case.nrec
+    fc_rec, pan_rec, mast_rec = empty_records(case, len(mesh.mast_nodes))
     fsum, n_an, n_loss = np.zeros(npanto), np.zeros(npanto, int), np.zeros(npanto, int)
     worst_iter, status, bad_step = 0, 0, -1
     slack = ~laws.dropper_is_taut(e0 + B @ u)
@@ -196,16 +166,11 @@ def reference_run(
                 status |= ks.STATUS_DIVERGED
                 break
     wall = time.perf_counter() - t_loop
-    fc_static = np.atleast_1d(st.contact_force)
-    train = None
-    if npanto > 1:
-        train = {
-            "fc": fc_rec,
-            "n_analysis": n_an[None],
-            "n_loss": n_loss[None],
-            "static_contact_force": fc_static[None],
-        }
-    return BatchResult(
+    return train_result(
+        fc=fc_rec,
+        n_analysis=n_an[None],
+        n_loss=n_loss[None],
+        static_contact_force=np.atleast_1d(st.contact_force)[None],
         design=design,
         mesh=mesh,
         integrator="reference",
@@ -213,17 +178,12 @@ def reference_run(
         record_dt=every * dt,
         speed_kmh=np.array([speed * 3.6]),
         nsteps=np.array([nsteps]),
-        fc=fc_rec[:, 0],
         panto=pan_rec,
         mast=mast_rec,
-        n_analysis=n_an[:1],
-        n_loss=n_loss[:1],
         max_iterations=np.array([worst_iter]),
         status=np.array([status]),
-        static_contact_force=fc_static[:1],
-        train=train,
         wall_s=wall,
-        prepare_s=t_loop - t_start,
+        prepare_s=t_loop - case.t_start,
         bad_step=np.array([bad_step]),
     )
 

@@ -1,0 +1,125 @@
+"""What both float64 references set up before their time loop, the same way the batch run does:
+the variants of the batch, its Prepared tables (mesh, matrix groups, statics), the step the
+integrator chooses, and the steps and record samples of the one variant they follow."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from warpcat.design.spec import Design
+from warpcat.design.variants import VariantData, make_variants, variant_data
+from warpcat.dynamics.integrators import scheme
+from warpcat.dynamics.prepare import Prepared, prepare
+from warpcat.errors import DesignError
+from warpcat.statics.linear import StaticState
+
+
+@dataclass
+class Case:
+    """One variant of a batch, prepared for a reference run."""
+
+    prep: Prepared
+    variant: int
+    vd: VariantData
+    """The variant's data."""
+    st: StaticState
+    """Its statics (steps 1 and 2)."""
+    dt: float
+    """Time step [s]."""
+    every: int
+    """Steps per record sample."""
+    nsteps: int
+    """Steps to run (max_steps applied)."""
+    nrec: int
+    """Record samples."""
+    t_start: float
+    """perf_counter() when the set-up began [s]."""
+
+    @property
+    def mesh(self):
+        return self.prep.mesh
+
+
+def reference_case(
+    design: Design,
+    integrator: str,
+    *,
+    speed_kmh: float | None = None,
+    elements: int | None = None,
+    dt: float | None = None,
+    max_steps: int | None = None,
+    overrides: dict | None = None,
+    variant: int = 0,
+) -> Case:
+    """Variant `variant` of the batch `overrides` (default: the design; `speed_kmh` sets its
+    speed) prepared as run_batch prepares it for `integrator`: mesh `elements` between droppers
+    (the run's, the design's, else the integrator's default), the step the integrator chooses
+    from `dt` (refused or flagged as in a batch), the steps capped at `max_steps`."""
+    t_start = time.perf_counter()
+    design.validate()
+    run, cls = design.run, scheme(integrator)
+    ov = dict(overrides or {})
+    if speed_kmh is not None:
+        ov["speed_kmh"] = [speed_kmh]
+    var = make_variants(design, design.catenary.layout().n_droppers, ov)
+    n = next(x for x in (elements, run.elements_between_droppers, cls.default_elements) if x is not None)
+    prep = prepare(design, var, integrator, n)
+    why = prep.errors[variant]
+    if why:
+        raise DesignError(f"variants[{variant}]", "<variant>", why)
+    dt, too_fast = cls(design).choose_dt(prep, dt if dt is not None else run.dt)
+    if variant in too_fast:
+        raise DesignError(f"variants[{variant}]", "<variant>", too_fast[variant])
+    vd = variant_data(design, var, variant, prep.first, prep.offsets)
+    x0, x1 = design.span_range()
+    nsteps = int(math.ceil((x1 - x0) / (vd.speed * dt)))
+    if max_steps is not None:
+        nsteps = min(nsteps, max_steps)
+    every = max(1, int(round(run.record_dt / dt)))
+    return Case(
+        prep=prep,
+        variant=variant,
+        vd=vd,
+        st=prep.statics[prep.step2[variant]],
+        dt=dt,
+        every=every,
+        nsteps=nsteps,
+        nrec=max(1, nsteps // every),
+        t_start=t_start,
+    )
+
+
+def chain_matrix(values: np.ndarray) -> np.ndarray:
+    """Matrix of springs (or dampers) in a chain, head first, the last one to the roof."""
+    n = len(values)
+    A = np.zeros((n, n))
+    for i, c in enumerate(values):
+        A[i, i] += c
+        if i + 1 < n:
+            A[i + 1, i + 1] += c
+            A[i, i + 1] -= c
+            A[i + 1, i] -= c
+    return A
+
+
+def train_matrix(values: np.ndarray, first: np.ndarray) -> np.ndarray:
+    """The chains of a train's pantographs, block by block (pantograph q: first[q]:first[q + 1])."""
+    A = np.zeros((len(values), len(values)))
+    for a, b in zip(first[:-1], first[1:]):
+        A[a:b, a:b] = chain_matrix(values[a:b])
+    return A
+
+
+def empty_records(case: Case, nmast: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The contact-force, stage and mast records of one variant: shapes (1, npanto, nrec),
+    (1, nrec, nstage) and (1, nrec, nmast)."""
+    ns = len(case.vd.stage_m)
+    return (
+        np.zeros((1, case.vd.npanto, case.nrec)),
+        np.zeros((1, case.nrec, ns), dtype=np.float32),
+        np.zeros((1, case.nrec, nmast), dtype=np.float32),
+    )
