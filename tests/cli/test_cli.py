@@ -4,6 +4,7 @@ import json
 
 import pytest
 
+from warpcat.cli import blocks
 from warpcat.cli.main import main
 
 FAST = ["--elements", "4", "--dt", "1e-3"]
@@ -131,10 +132,8 @@ def test_one_span_design_is_refused_by_its_span_count(tmp_path, capsys):
 
 def test_readme_tables_match_their_results_files(capsys):
     """Every generated table of README.md and docs/ is what its results file renders (warpcat
-    report --check); `warpcat report` rewrites them after a study has written new results."""
-    from warpcat.publish import docs
-
-    names = [n for page in docs.pages() for n in docs.blocks(page.read_text())]
+    docs --check); `warpcat docs` rewrites them after a study has written new results."""
+    names = [n for page in blocks.pages() for n in blocks.block_names(page.read_text())]
     assert {
         "validation-newmark",
         "validation-explicit",
@@ -149,7 +148,7 @@ def test_readme_tables_match_their_results_files(capsys):
         "formfind-gradient",
         "formfind-linear",
     } <= set(names)
-    assert main(["report", "--check"]) == 0, capsys.readouterr().err
+    assert main(["docs", "--check"]) == 0, capsys.readouterr().err
 
 
 def test_convergence_rederive_reproduces_the_stored_uncertainty(tmp_path, capsys):

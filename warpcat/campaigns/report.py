@@ -24,7 +24,7 @@ from warpcat.post import en50318 as en
 from warpcat.post.row import FIELDS as ROW_FIELDS
 from warpcat.post.row import STATISTICS
 from warpcat.post.spectrum import GRID_HZ, on_grid
-from warpcat.publish.results import renders, save
+from warpcat.publish.results import save
 from warpcat.publish.tables import markdown_table
 
 LABELS = {key: f"{label} [{unit}]" for key, label, unit in en.QUANTITIES}
@@ -430,7 +430,8 @@ def report_dir(out: str | Path, results: str | Path | None = None) -> str:
     (out / "report.md").write_text("\n".join(md) + "\n")
     if results is not None:
         data = {k: v for k, v in data.items() if k != "flagged"} | {"flagged_count": len(data.get("flagged", []))}
-        for p in save(results, f"campaign-{name}", data):
+        blocks = {f"campaign-{name}": render_block} if name in SHIPPED else None
+        for p in save(results, f"campaign-{name}", data, blocks=blocks):
             print(f"wrote {p}", file=sys.stderr)
     return summary_text(data, out)
 
@@ -628,7 +629,8 @@ def _spectra(cols: dict, manifest: dict, most: int = 6):
     return g["path"], curves
 
 
-def _render_block(data: dict) -> str:
+def render_block(data: dict) -> str:
+    """Block campaign-NAME of the docs: the campaign's name, file and version above its tables."""
     return (
         f"Campaign `{data['campaign']}` (`sweeps/{Path(data['source']).name}`), warpcat {data['warpcat']}."
         f"\n\n" + render(data, top=5)
@@ -640,5 +642,3 @@ TRAIN_LABELS = {"mean_N": "Fm", "std_N": "σ", "min_N": "min", "max_N": "max", "
 SHIPPED = ("speed_tension", "dropper_tolerance_mc", "line_55m_train", "sobol_tolerances")
 """The campaigns of sweeps/ whose figures docs/campaigns.md shows (results/campaign-NAME.json, block
 campaign-NAME)."""
-for _name in SHIPPED:
-    renders(f"campaign-{_name}", f"campaign-{_name}")(_render_block)

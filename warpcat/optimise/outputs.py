@@ -430,14 +430,6 @@ SHIPPED = ("en50318-250", "en50318-200-300")
 """The optimisations whose summaries the docs show (sweeps/optimise_*.toml)."""
 
 
-def _register() -> None:
-    from warpcat.publish.results import renders
-
-    for name in SHIPPED:
-        renders(f"optimise-{name}", f"optimise-{name}")(tables)
-    renders("gradient-check-en50318-250", "gradient-check-en50318-250")(render_gradient_check)
-
-
 def render_gradient_check(data: dict) -> str:
     """The gradient check: the optimiser's gradient beside central differences at h/2 and 2h."""
     rows = [
@@ -459,6 +451,3 @@ def render_gradient_check(data: dict) -> str:
             f"{data['max_rel_diff_half']:.3f}, at 2h {data['max_rel_diff_double']:.3f}.",
         ]
     )
-
-
-_register()

@@ -2,10 +2,10 @@
 
 A study command (``warpcat validate``, ``convergence``, ``sensitivity``, ``bench``,
 ``formfind-study``) given ``--results DIR`` writes ``DIR/NAME.json`` (the figures and how they
-were obtained) and one Markdown file per table, ``DIR/BLOCK.md``, rendered by the functions
-that the module producing the data registers with ``@renders`` (a study module imports every
-module that renders from its file). ``warpcat report`` (warpcat.publish.docs) copies the tables
-into README.md and docs/*.md.
+were obtained) and one Markdown file per table, ``DIR/BLOCK.md``, rendered by the functions it
+is given: the table of blocks, their results files and their render functions is the command
+layer's (warpcat.cli.blocks), and ``warpcat docs`` copies the tables into README.md and
+docs/*.md. This module imports nothing of warpcat above it.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import os
 import platform
 import subprocess
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from warpcat import __version__
@@ -25,18 +25,8 @@ from warpcat.errors import DesignError
 RESULTS_DIR = Path(__file__).resolve().parents[2] / "results"
 """The results files of the README (a checkout's top-level results/ folder)."""
 
-RENDERERS: dict[str, tuple[str, Callable[[dict], str]]] = {}
-"""Block name -> (results file name, function rendering the block from that file's data)."""
-
-
-def renders(block: str, name: str):
-    """Register `fn(data) -> markdown` as the renderer of README block `block` from NAME.json."""
-
-    def deco(fn):
-        RENDERERS[block] = (name, fn)
-        return fn
-
-    return deco
+Render = Callable[[dict], str]
+"""A block's render function: the data of its results file -> the block's Markdown."""
 
 
 def git_commit() -> str | None:
@@ -88,20 +78,26 @@ def command_line() -> str:
     return "warpcat " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("warpcat") else " ".join(sys.argv)
 
 
-def save(directory: str | Path, name: str, data: dict, command: str | None = None) -> list[Path]:
-    """Write NAME.json and every Markdown block rendered from it into `directory`; returns the
-    paths written."""
+def save(
+    directory: str | Path,
+    name: str,
+    data: dict,
+    *,
+    blocks: Mapping[str, Render] | None = None,
+    command: str | None = None,
+) -> list[Path]:
+    """Write NAME.json and the Markdown blocks rendered from it into `directory`, BLOCK.md for
+    each `blocks` entry BLOCK -> render function (in that order); returns the paths written."""
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     data = {"provenance": provenance(command or command_line()), **data}
     path = d / f"{name}.json"
     path.write_text(json.dumps(data, indent=1, allow_nan=True) + "\n")
     written = [path]
-    for block, (source, fn) in RENDERERS.items():
-        if source == name:
-            md = d / f"{block}.md"
-            md.write_text(fn(data).rstrip() + "\n")
-            written.append(md)
+    for block, fn in (blocks or {}).items():
+        md = d / f"{block}.md"
+        md.write_text(markdown(fn, data))
+        written.append(md)
     return written
 
 
@@ -119,11 +115,15 @@ def load(name: str, directory: str | Path = RESULTS_DIR) -> dict:
         ) from None
 
 
-def render(block: str, directory: str | Path = RESULTS_DIR) -> str:
-    """Markdown of block `block` from its results file in `directory` (its renderer must be
-    registered: warpcat.publish.docs imports every module that has one)."""
-    name, fn = RENDERERS[block]
-    return fn(load(name, directory)).rstrip() + "\n"
+def markdown(fn: Render, data: dict) -> str:
+    """A block's text as written into BLOCK.md and between a page's markers: `fn(data)` ending
+    in one newline."""
+    return fn(data).rstrip() + "\n"
+
+
+def render(fn: Render, name: str, directory: str | Path = RESULTS_DIR) -> str:
+    """Markdown of a block rendered by `fn` from results file NAME.json in `directory`."""
+    return markdown(fn, load(name, directory))
 
 
 def fmt(x: float, digits: int = 2) -> str:

@@ -4,7 +4,7 @@ its effect (``warpcat sensitivity``), for ``warpcat design show`` and the README
 from __future__ import annotations
 
 from warpcat.errors import DesignError
-from warpcat.publish.results import RESULTS_DIR, load, renders
+from warpcat.publish.results import RESULTS_DIR, load
 from warpcat.publish.tables import markdown_table
 
 MODELLING: list[tuple[str, tuple[str, ...]]] = [
@@ -84,7 +84,6 @@ def effect(data: dict, name: str) -> str:
     return "; ".join(parts)
 
 
-@renders("assumptions", "sensitivity")
 def render(data: dict) -> str:
     rows = [
         [text if k == 0 else "", change, eff]

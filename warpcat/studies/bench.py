@@ -27,7 +27,6 @@ from warpcat.design.spec import DEFAULT_ELEMENTS, DEFAULT_NEWMARK_DT, INTEGRATOR
 from warpcat.device import get_device
 from warpcat.dynamics.batch import run_batch
 from warpcat.errors import DesignError
-from warpcat.publish.results import renders
 from warpcat.publish.tables import markdown_table
 from warpcat.reference.newmark import reference_run
 from warpcat.studies import ceiling
@@ -352,13 +351,6 @@ def full_run_name(integrators: list[str]) -> str:
     return f"bench-full-{integrators[0]}" if len(integrators) == 1 else "bench-full"
 
 
-@renders("bench-full-newmark", "bench-full-newmark")
-@renders("bench-full-explicit", "bench-full-explicit")
-@renders("bench-full", "bench-full")
-@renders("bench", "bench")
-@renders("bench-10000", "bench-10000")
-@renders("bench-xeon", "bench-xeon")
-@renders("bench-epyc-avx2", "bench-epyc-avx2")
 def render(data: dict) -> str:
     """The throughput table and the projected Monte Carlo run."""
     if data.get("format", 1) < 2:

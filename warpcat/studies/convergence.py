@@ -26,7 +26,7 @@ from warpcat.design.spec import DEFAULT_ELEMENTS, DEFAULT_NEWMARK_DT, INTEGRATOR
 from warpcat.dynamics.batch import run_batch
 from warpcat.errors import DesignError
 from warpcat.post import en50318 as en
-from warpcat.publish.results import fmt, renders
+from warpcat.publish.results import fmt
 from warpcat.publish.tables import markdown_table
 
 MESHES = (4, 8, 15, 30, 60, 120)
@@ -254,7 +254,6 @@ def _speeds(data):
     return [f"{s:g}" for s in data["speeds"]]
 
 
-@renders("convergence-mesh", "convergence")
 def render_mesh(data: dict) -> str:
     sp = _speeds(data)
     head = (
@@ -299,7 +298,6 @@ def render_mesh(data: dict) -> str:
     return "\n".join(lines)
 
 
-@renders("convergence-dt", "convergence")
 def render_dt(data: dict) -> str:
     sp = _speeds(data)
     head = (
@@ -348,7 +346,6 @@ def render_dt(data: dict) -> str:
     return "\n".join(lines)
 
 
-@renders("convergence-uncertainty", "convergence")
 def render_uncertainty(data: dict) -> str:
     cols = [(integ, k, s) for integ in data["uncertainty"] for k, s in enumerate(_speeds(data))]
     head = ["quantity"] + [f"{integ} {s}" for integ, _, s in cols]
@@ -382,7 +379,6 @@ def render_uncertainty(data: dict) -> str:
     return "\n".join(lines)
 
 
-@renders("convergence-gap", "convergence")
 def render_gap(data: dict) -> str:
     sp = _speeds(data)
     g = data["gap"]
@@ -415,6 +411,5 @@ def render_gap(data: dict) -> str:
 
 SECOND_LINE = "line-55m"
 """The second reference line's study (`warpcat convergence --preset line-55m`, results file
-convergence-line-55m, docs/line-55m.md)."""
-for _block, _render in (("mesh", render_mesh), ("dt", render_dt), ("uncertainty", render_uncertainty)):
-    renders(f"{SECOND_LINE}-convergence-{_block}", f"convergence-{SECOND_LINE}")(_render)
+convergence-line-55m, docs/line-55m.md; its blocks LINE-convergence-mesh, -dt and
+-uncertainty)."""

@@ -12,7 +12,6 @@ import numpy as np
 from warpcat.design.spec import Design
 from warpcat.design.variants import make_variants, variant_data
 from warpcat.fem.mesh import CW, MW, build_mesh, dof
-from warpcat.publish.results import renders
 from warpcat.publish.tables import markdown_table
 from warpcat.statics import linear as lin
 from warpcat.statics import nonlinear as nl
@@ -127,7 +126,6 @@ def _run_cells(r: dict) -> list[str]:
     return [f"{r['iterations']}", f"{r['nfev']} / {r['njev']}", f"{r['wall_s']:.1f}", f"{r['max_error_mm']:.1e} mm"]
 
 
-@renders("formfind-runs", "formfind")
 def render_runs(data: dict) -> str:
     lines = [
         markdown_table(
@@ -148,7 +146,6 @@ def render_runs(data: dict) -> str:
     return "\n".join(lines)
 
 
-@renders("formfind-gradient", "formfind")
 def render_gradient(data: dict) -> str:
     lines = [
         markdown_table(
@@ -164,7 +161,6 @@ def render_gradient(data: dict) -> str:
     return "\n".join(lines)
 
 
-@renders("formfind-linear", "formfind")
 def render_linear(data: dict) -> str:
     lines = [
         markdown_table(

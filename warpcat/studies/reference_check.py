@@ -12,7 +12,6 @@ import numpy as np
 
 from warpcat.design.presets import preset
 from warpcat.dynamics.batch import run_batch
-from warpcat.publish.results import renders
 from warpcat.publish.tables import markdown_table
 from warpcat.reference.explicit import reference_explicit_run
 from warpcat.reference.newmark import reference_run
@@ -85,7 +84,3 @@ def render(data: dict) -> str:
     head = ["integrator", "pantograph", "steps", "largest force [N]", "first contact loss", "difference, 1 s", "whole"]
     lines.append(markdown_table(head, rows))
     return "\n".join(lines)
-
-
-for _name in PRESETS:
-    renders(f"refcheck-{_name}", f"refcheck-{_name}")(render)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from warpcat.design.presets import preset
 from warpcat.dynamics.batch import run_batch
-from warpcat.publish.results import fmt, renders
+from warpcat.publish.results import fmt
 from warpcat.publish.tables import markdown_table
 from warpcat.viz.geometry import GeometrySettings, wire_frame
 from warpcat.viz.recording import Recording
@@ -73,7 +73,6 @@ def measure(design=None, repeats: int = 3, log=print) -> dict:
     }
 
 
-@renders("rerun-cost", "rerun-cost")
 def render(data: dict) -> str:
     lines = [
         f"Reference run at {data['speed_kmh']:g} km/h (Newmark defaults, one variant), best of "

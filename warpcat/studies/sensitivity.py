@@ -24,9 +24,8 @@ from warpcat.dynamics.batch import run_batch
 from warpcat.errors import DesignError
 from warpcat.post import en50318 as en
 from warpcat.post.en50318 import SPEEDS
-from warpcat.publish.results import fmt, renders
+from warpcat.publish.results import fmt
 from warpcat.publish.tables import markdown_table
-from warpcat.studies import assumptions as _assumptions  # noqa: F401  (renders its block from this file)
 
 SHOWN = ("mean_N", "std_N", "min_N", "max_N", "uplift_mm")
 
@@ -210,7 +209,6 @@ def sensitivity_study(design: Design, elements: int | None = None, progress: boo
     return {"integrator": "newmark", "elements_between_droppers": n, "speeds": list(SPEEDS), "cases": rows}
 
 
-@renders("sensitivity", "sensitivity")
 def render(data: dict) -> str:
     sp = [f"{s:g}" for s in data["speeds"]]
     names = {"mean_N": "Fm", "std_N": "σ", "min_N": "min", "max_N": "max", "uplift_mm": "uplift"}

@@ -10,7 +10,6 @@ import numpy as np
 
 from warpcat.design.presets import preset
 from warpcat.dynamics.batch import run_batch
-from warpcat.publish.results import renders
 from warpcat.publish.tables import markdown_table
 
 CASES = ("en50318-2002", "line-55m", "line-55m-double")
@@ -49,7 +48,6 @@ def measure(batch: int = 64, steps: int = 400, repeats: int = 3, log=print) -> d
     return {"batch": batch, "steps": steps, "repeats": repeats, "target": TARGET, "rows": rows}
 
 
-@renders("train-cost", "train-cost")
 def render(data: dict) -> str:
     lines = [
         f"Newmark defaults, a batch of {data['batch']} variants at 250–300 km/h, {data['steps']} steps after a "

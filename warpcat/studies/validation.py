@@ -6,7 +6,7 @@ from __future__ import annotations
 from warpcat.post import en50318 as en
 from warpcat.post.en50318 import SPEEDS
 from warpcat.post.row import ranges, row
-from warpcat.publish.results import fmt, renders
+from warpcat.publish.results import fmt
 from warpcat.publish.tables import markdown_table
 
 
@@ -77,11 +77,9 @@ def _table(data: dict) -> str:
     return "\n".join(lines)
 
 
-@renders("validation-newmark", "validation-newmark")
 def render_newmark(data: dict) -> str:
     return _table(data)
 
 
-@renders("validation-explicit", "validation-explicit")
 def render_explicit(data: dict) -> str:
     return _table(data)

@@ -1,0 +1,93 @@
+"""What the commands share: the design a command runs, the run options applied to it, the
+warnings of flagged variants, and the check of every output path before any work."""
+
+from __future__ import annotations
+
+import sys
+
+from warpcat.checks import check_writable_dir, check_writable_file
+from warpcat.design.io import load_design
+from warpcat.design.pantographs import pantograph
+from warpcat.design.presets import preset
+from warpcat.design.spec import Design, check_elements
+from warpcat.errors import DesignError
+
+OPTION_FIELDS = {
+    "run.integrator": "--integrator",
+    "run.dt": "--dt",
+    "run.elements_between_droppers": "--elements",
+    "run.speed_kmh": "--speed",
+}
+"""Design fields that command-line options set: a bad value is reported under the option's name."""
+
+OUTPUT_DIRS = {"sweep": ("out",), "optimise": ("out",), "report": ("campaign",)}
+"""Per command, the options that name a directory written into (others name files)."""
+
+
+def load(args) -> tuple[Design, str]:
+    """The design of --design, else of --preset (default en50318-2002), and its name."""
+    if getattr(args, "design", None):
+        return load_design(args.design), args.design
+    name = getattr(args, "preset", None) or "en50318-2002"
+    return preset(name), name
+
+
+def apply(design: Design, args) -> Design:
+    """The design with the run options of the command line applied, validated."""
+    if getattr(args, "pantograph", None):
+        try:
+            models = [pantograph(args.pantograph, p.contact_stiffness) for p in design.train]
+            for m, p in zip(models, design.train):
+                m.offset = p.offset
+                if p.uplift_force == 0.0:  # a lowered pantograph stays lowered
+                    m.uplift_force = 0.0
+            if design.pantographs is None:
+                design.pantograph = models[0]
+            else:
+                design.pantographs = models
+        except DesignError as e:
+            raise DesignError("--pantograph", e.value, e.allowed) from None
+    run, given = design.run, set()
+    for field, option in OPTION_FIELDS.items():
+        value = getattr(args, option[2:], None)
+        if value is not None:
+            setattr(run, field.split(".", 1)[1], value)
+            given.add(field)
+    try:
+        return design.validate()
+    except DesignError as e:
+        if e.field in given:
+            raise DesignError(OPTION_FIELDS[e.field], e.value, e.allowed) from None
+        raise
+
+
+def elements_option(n: int) -> int:
+    """The --elements option, refused outside its range."""
+    check_elements("--elements", n)
+    return n
+
+
+def warn_flagged(result, labels) -> bool:
+    """Print a warning for every flagged variant (naming it and, for Newmark, the step); True
+    when there was one."""
+    bad = result.flagged()
+    for v, why in bad.items():
+        print(f"warpcat: warning: {labels[v]}: {why}", file=sys.stderr)
+    return bool(bad)
+
+
+def check_outputs(args) -> None:
+    """Every output path of the command checked writable before anything runs (an error names
+    the option and the path): --trace, --rrd, --results, --out, a campaign report's DIR."""
+    dirs = OUTPUT_DIRS.get(args.command, ())
+    for name in ("trace", "plot", "rrd", "out", "results", "campaign"):
+        value = getattr(args, name, None)
+        if not value:  # not asked for, or a default (sweep --rrd alone: DIR/campaign.rrd)
+            continue
+        if args.command in ("docs", "report") and name == "results" and not getattr(args, "campaign", None):
+            continue  # `warpcat docs [--check]` reads the results files
+        option = "DIR" if name == "campaign" else "--" + name
+        if name == "results" or name in dirs:
+            check_writable_dir(option, value)
+        else:
+            check_writable_file(option, value)

@@ -1,0 +1,123 @@
+"""``warpcat run``: one run, its EN 50318 table (or one JSON object), and optionally its traces
+as CSV, its plot and its rerun recording."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+from warpcat.cli import common, options
+from warpcat.design.presets import PRESETS
+from warpcat.dynamics.batch import run_batch
+from warpcat.post import en50318 as en
+from warpcat.post.row import ranges, row, statistics
+from warpcat.post.spectrum import plot, run_spectrum
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--preset", choices=sorted(PRESETS), default=None)
+    options.add_design_options(p)
+    p.add_argument("--speed", type=float, help="pantograph speed [km/h]")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--strict", action="store_true", help="exit status 1 when a quantity is outside its range or the run is flagged"
+    )
+    p.add_argument("--trace", metavar="OUT.csv", help="write the recorded traces as CSV")
+    p.add_argument("--plot", metavar="OUT.png", help="plot the filtered force and its spectrum")
+    p.add_argument(
+        "--pantograph",
+        metavar="NAME",
+        help="a pantograph model of the library (two-stage-en50318, three-stage-benchmark); the contact "
+        "stiffness stays the design's",
+    )
+
+
+def run(args) -> int:
+    design, source = common.load(args)
+    design = common.apply(design, args)
+    speed = design.run.speed_kmh
+    rec = options.recording(args, design, {0: f"{speed:g}_kmh"})
+    x0, _ = design.span_range()
+    result = run_batch(design, device=args.device, progress=not args.json, snapshots=rec.snapshots(x0) if rec else None)
+    if not result.ran(0):
+        print(f"warpcat: run failed: {result.messages.get(0)}", file=sys.stderr)
+        return 2
+    flagged = common.warn_flagged(result, [f"{speed:g} km/h"])
+    stats = en.run_statistics(result, 0)
+    checks = en.check_ranges(stats, speed)
+    if args.json:
+        bad = None if result.bad_step is None or result.bad_step[0] < 0 else int(result.bad_step[0])
+        out = row(result, 0, stats) | {"ranges": ranges(stats, speed), "first_unconverged_step": bad, "design": source}
+        out["spectrum"] = run_spectrum(result, 0)
+        out["pantographs"] = [pantograph_entry(result, q) for q in range(result.npanto)]
+        print(json.dumps(out, indent=2))
+    else:
+        for q in range(result.npanto):
+            if result.npanto > 1:
+                print(f"pantograph {q + 1} of {result.npanto}, {design.train[q].offset:g} m behind the first:")
+            print(en.format_table(speed, stats if q == 0 else en.run_statistics(result.pantograph(q), 0)))
+        print(
+            f"integrator {result.integrator}, dt {result.dt:.3g} s, "
+            f"{result.mesh.elements_between_droppers} elements between droppers; "
+            f"step 3 took {result.wall_s:.1f} s"
+        )
+    if args.trace:
+        write_trace(result, 0, args.trace)
+    if args.plot:
+        plot(result, 0, args.plot, f"{source}, {speed:g} km/h, {result.integrator}")
+        print(f"wrote {args.plot}", file=sys.stderr)
+        for q in range(1, result.npanto):  # a train: each trailing pantograph's beside it
+            stem = Path(args.plot)
+            path = stem.with_name(f"{stem.stem}-pantograph{q + 1}{stem.suffix}")
+            title = f"{source}, {speed:g} km/h, {result.integrator}, pantograph {q + 1}"
+            plot(result.pantograph(q), 0, path, title)
+            print(f"wrote {path}", file=sys.stderr)
+    options.close_recording(rec, result)
+    outside = checks is not None and not all(c.passed for c in checks)
+    return 1 if (args.strict and (flagged or outside)) else 0
+
+
+def pantograph_entry(result, q: int) -> dict:
+    """Pantograph q's entry of `run --json`: its offset, statistics (the top level's names),
+    ranges and spectrum (variant 0)."""
+    r = result.pantograph(q)
+    stats = en.run_statistics(r, 0)
+    checks = en.check_ranges(stats, float(r.speed_kmh[0]))
+    return (
+        {"pantograph": q + 1, "offset_m": float(result.design.train[q].offset)}
+        | {"static_contact_force_N": float(r.static_contact_force[0])}
+        | statistics(stats)
+        | {
+            "en50318_pass": None if checks is None else all(c.passed for c in checks),
+            "ranges": ranges(stats, float(r.speed_kmh[0])),
+            "spectrum": run_spectrum(r, 0),
+        }
+    )
+
+
+def write_trace(result, v: int, path: str) -> None:
+    """CSV of one variant's record: time, the first pantograph's position, its contact force
+    raw/filtered, every stage of the train, and each trailing pantograph's force raw/filtered."""
+    n = result.nrec(v)
+    fs, cut = 1.0 / result.record_dt, result.design.run.filter_hz
+    filt = en.lowpass(result.fc[v, :n], fs, cut)
+    x = result.sample_x(v)
+    ns = result.panto.shape[2]
+    more = [result.pantograph(q).fc[v, :n] for q in range(1, result.npanto)]
+    more_filt = [en.lowpass(f, fs, cut) for f in more]
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(
+            ["t_s", "x_m", "contact_force_N", "contact_force_filtered_N"]
+            + [f"stage{k}_y_m" for k in range(ns)]
+            + [f"pantograph{q + 2}_{c}" for q in range(len(more)) for c in ("contact_force_N", "filtered_N")]
+        )
+        for j in range(n):
+            w.writerow(
+                [f"{(j + 0.5) * result.record_dt:.6f}", f"{x[j]:.4f}", f"{result.fc[v, j]:.4f}", f"{filt[j]:.4f}"]
+                + [f"{result.panto[v, j, k]:.6f}" for k in range(ns)]
+                + [f"{series[j]:.4f}" for pair in zip(more, more_filt) for series in pair]
+            )
