@@ -28,7 +28,7 @@ from warpcat.post.row import STATISTICS
 from warpcat.post.spectrum import GRID_HZ, on_grid
 from warpcat.post.statistics import CRITERIA, EN50318, ONE_SIDED
 from warpcat.post.statistics import STATISTICS as STAT
-from warpcat.publish.results import renders, save
+from warpcat.publish.results import save
 from warpcat.publish.tables import markdown_table
 
 LABELS = {key: s.titled for key, s in STAT.items()}
@@ -427,7 +427,8 @@ def report_dir(out: str | Path, results: str | Path | None = None) -> str:
     (out / "report.md").write_text("\n".join(md) + "\n")
     if results is not None:
         data = {k: v for k, v in data.items() if k != "flagged"} | {"flagged_count": len(data.get("flagged", []))}
-        for p in save(results, f"campaign-{name}", data):
+        blocks = {f"campaign-{name}": render_block} if name in SHIPPED else None
+        for p in save(results, f"campaign-{name}", data, blocks=blocks):
             print(f"wrote {p}", file=sys.stderr)
     return summary_text(data, out)
 
@@ -624,7 +625,8 @@ def _spectra(cols: dict, manifest: dict, most: int = 6):
     return g["path"], curves
 
 
-def _render_block(data: dict) -> str:
+def render_block(data: dict) -> str:
+    """Block campaign-NAME of the docs: the campaign's name, file and version above its tables."""
     return (
         f"Campaign `{data['campaign']}` (`sweeps/{Path(data['source']).name}`), warpcat {data['warpcat']}."
         f"\n\n" + render(data, top=5)
@@ -634,5 +636,3 @@ def _render_block(data: dict) -> str:
 SHIPPED = ("speed_tension", "dropper_tolerance_mc", "line_55m_train", "sobol_tolerances")
 """The campaigns of sweeps/ whose figures docs/campaigns.md shows (results/campaign-NAME.json, block
 campaign-NAME)."""
-for _name in SHIPPED:
-    renders(f"campaign-{_name}", f"campaign-{_name}")(_render_block)

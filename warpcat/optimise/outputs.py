@@ -18,7 +18,6 @@ from warpcat.optimise.spec import robustness_campaign
 from warpcat.post import en50318 as en
 from warpcat.post.row import statistics
 from warpcat.post.spectrum import run_spectrum
-from warpcat.publish.results import renders
 from warpcat.publish.tables import markdown_table
 from warpcat.viz.recording import Recording
 from warpcat.viz.view import compare_blueprint
@@ -417,12 +416,6 @@ SHIPPED = ("en50318-250", "en50318-200-300")
 """The optimisations whose summaries the docs show (sweeps/optimise_*.toml)."""
 
 
-def _register() -> None:
-    for name in SHIPPED:
-        renders(f"optimise-{name}", f"optimise-{name}")(tables)
-    renders("gradient-check-en50318-250", "gradient-check-en50318-250")(render_gradient_check)
-
-
 def render_gradient_check(data: dict) -> str:
     """The gradient check: the optimiser's gradient beside central differences at h/2 and 2h."""
     rows = [
@@ -444,6 +437,3 @@ def render_gradient_check(data: dict) -> str:
             f"{data['max_rel_diff_half']:.3f}, at 2h {data['max_rel_diff_double']:.3f}.",
         ]
     )
-
-
-_register()

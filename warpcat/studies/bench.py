@@ -28,7 +28,6 @@ from warpcat.dynamics.batch import run_batch
 from warpcat.dynamics.integrators import DEFAULT_ELEMENTS, SCHEMES
 from warpcat.dynamics.integrators import NAMES as INTEGRATORS
 from warpcat.errors import DesignError
-from warpcat.publish.results import renders
 from warpcat.publish.tables import markdown_table
 from warpcat.reference.newmark import reference_run
 from warpcat.studies import ceiling
@@ -353,13 +352,6 @@ def full_run_name(integrators: list[str]) -> str:
     return f"bench-full-{integrators[0]}" if len(integrators) == 1 else "bench-full"
 
 
-@renders("bench-full-newmark", "bench-full-newmark")
-@renders("bench-full-explicit", "bench-full-explicit")
-@renders("bench-full", "bench-full")
-@renders("bench", "bench")
-@renders("bench-10000", "bench-10000")
-@renders("bench-xeon", "bench-xeon")
-@renders("bench-epyc-avx2", "bench-epyc-avx2")
 def render(data: dict) -> str:
     """The throughput table and the projected Monte Carlo run."""
     if data.get("format", 1) < 2:
