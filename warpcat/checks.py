@@ -4,10 +4,12 @@ allowed range."""
 
 from __future__ import annotations
 
+import errno
 import math
+import tempfile
 from pathlib import Path
 
-from warpcat.errors import DesignError
+from warpcat.errors import DesignError, describe_os_error
 
 
 def is_int(value) -> bool:
@@ -74,11 +76,6 @@ def check_nonnegative(field: str, value, unit: str) -> float:
 def _probe(directory: Path) -> str | None:
     """Why a file cannot be made in `directory` (None: it can): a file is made and removed, so
     that a read-only file system or a full quota is found even by root."""
-    import errno
-    import tempfile
-
-    from warpcat.errors import describe_os_error
-
     try:
         with tempfile.NamedTemporaryFile(dir=directory, prefix=".warpcat-check-"):
             pass

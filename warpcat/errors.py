@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import errno
+
 
 class DesignError(ValueError):
     """A design, run or campaign input is out of its allowed range.
@@ -27,8 +29,6 @@ class OutputError(RuntimeError):
 
 def describe_os_error(e: OSError) -> str:
     """The cause of a failed write in words."""
-    import errno
-
     words = {
         errno.ENOSPC: "no space left on the device",
         errno.EDQUOT: "the disk quota is exceeded",
@@ -42,8 +42,6 @@ def describe_os_error(e: OSError) -> str:
 
 def remedy(e: OSError) -> str:
     """What to do about a failed write."""
-    import errno
-
     return {
         errno.ENOSPC: "free some space",
         errno.EDQUOT: "free some of the quota",

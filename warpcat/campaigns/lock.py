@@ -11,6 +11,8 @@ import socket
 from datetime import UTC, datetime
 from pathlib import Path
 
+from filelock import FileLock, Timeout
+
 from warpcat.errors import DesignError
 
 LOCK = ".lock"
@@ -28,8 +30,6 @@ class DirectoryLock:
         self.created = False
 
     def __enter__(self) -> DirectoryLock:
-        from filelock import FileLock, Timeout
-
         try:
             self.created = not self.out.exists()
             self.out.mkdir(parents=True, exist_ok=True)

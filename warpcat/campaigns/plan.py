@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from warpcat.campaigns import files as cp
+from warpcat.dynamics.batch import run_batch
 from warpcat.dynamics.integrators import NewmarkIntegrator
 from warpcat.errors import DesignError, SolveError
 
@@ -124,8 +125,6 @@ def from_log(out: Path) -> tuple[float, set[int]] | None:
 def calibrate(camp: cp.Campaign, table: dict, chunk: cp.Chunk, device: str = "cpu") -> tuple[float, float, float]:
     """(seconds per variant-step, seconds of statics per variant, time step) from a short run of
     the first variants of `chunk`."""
-    from warpcat.dynamics.batch import run_batch
-
     one = camp.job(cp.Chunk(index=chunk.index, variants=chunk.variants[:1]), table, device)
     run_batch(one.design, one.overrides, device=device, max_steps=2)  # load the kernels: not part of the rate
     sub = cp.Chunk(index=chunk.index, variants=chunk.variants[:CALIBRATION_VARIANTS])

@@ -75,10 +75,10 @@ def run_spectrum(result, v: int) -> dict:
 
 def plot(result, v: int, path, title: str = "") -> None:
     """The filtered force over the run (analysis section shaded) and its spectrum, as a PNG."""
-    import matplotlib
+    import matplotlib  # lazy: matplotlib only where a plot is drawn
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy, as above
 
     design = result.design
     run = design.run
