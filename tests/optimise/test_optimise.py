@@ -197,15 +197,17 @@ def test_robustness_from_a_campaign_takes_its_draws():
 
 
 def test_every_package_is_declared():
-    """pyproject's packages list every folder of warpcat/ with an __init__.py (an editable install
-    finds them anyway; a wheel would not)."""
+    """pyproject's packages list every folder of warpcat/ and kernels/ (warpcat.kernels) with an
+    __init__.py, at any depth (an editable install finds them anyway; a wheel would not)."""
     import tomllib
 
     root = Path(__file__).resolve().parents[2]
     declared = set(tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
-    found = {"warpcat", "warpcat.kernels"} | {
-        "warpcat." + d.name for d in (root / "warpcat").iterdir() if (d / "__init__.py").is_file()
-    }
+    found = set()
+    for top, name in (("warpcat", "warpcat"), ("kernels", "warpcat.kernels")):
+        for init in (root / top).rglob("__init__.py"):
+            parts = init.parent.relative_to(root / top).parts
+            found.add(".".join((name, *parts)))
     assert declared == found
 
 

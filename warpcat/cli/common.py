@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import sys
 
-from warpcat.checks import check_writable_dir, check_writable_file
 from warpcat.design.io import load_design
 from warpcat.design.pantographs import pantograph
 from warpcat.design.presets import preset
@@ -20,9 +19,6 @@ OPTION_FIELDS = {
     "run.speed_kmh": "--speed",
 }
 """Design fields that command-line options set: a bad value is reported under the option's name."""
-
-OUTPUT_DIRS = {"sweep": ("out",), "optimise": ("out",), "report": ("campaign",)}
-"""Per command, the options that name a directory written into (others name files)."""
 
 
 def load(args) -> tuple[Design, str]:
@@ -77,20 +73,3 @@ def warn_flagged(result, labels) -> bool:
     for v, why in bad.items():
         print(f"warpcat: warning: {labels[v]}: {why}", file=sys.stderr)
     return bool(bad)
-
-
-def check_outputs(args) -> None:
-    """Every output path of the command checked writable before anything runs (an error names
-    the option and the path): --trace, --rrd, --results, --out, a campaign report's DIR."""
-    dirs = OUTPUT_DIRS.get(args.command, ())
-    for name in ("trace", "plot", "rrd", "out", "results", "campaign"):
-        value = getattr(args, name, None)
-        if not value:  # not asked for, or a default (sweep --rrd alone: DIR/campaign.rrd)
-            continue
-        if args.command in ("docs", "report") and name == "results" and not getattr(args, "campaign", None):
-            continue  # `warpcat docs [--check]` reads the results files
-        option = "DIR" if name == "campaign" else "--" + name
-        if name == "results" or name in dirs:
-            check_writable_dir(option, value)
-        else:
-            check_writable_file(option, value)

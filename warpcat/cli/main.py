@@ -15,7 +15,7 @@ import sys
 from types import ModuleType
 
 from warpcat import __version__
-from warpcat.cli.common import check_outputs
+from warpcat.cli.outputs import check_outputs
 from warpcat.errors import DesignError, OutputError, SolveError
 from warpcat.publish.results import git_commit
 
