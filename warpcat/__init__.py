@@ -54,7 +54,7 @@ def __getattr__(name):
 
         return run_batch
     if name == "reference_run":
-        from warpcat.reference.newmark import reference_run
+        from warpcat.reference.scipy_newmark import reference_run
 
         return reference_run
     raise AttributeError(name)

@@ -12,7 +12,7 @@ from warpcat.design.irregularity import Irregularity, components, profile
 from warpcat.design.presets import preset
 from warpcat.dynamics.batch import run_batch
 from warpcat.kernels.common.elements import irregularity
-from warpcat.reference.newmark import reference_run
+from warpcat.reference.scipy_newmark import reference_run
 
 f64 = wp.float64
 

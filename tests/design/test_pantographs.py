@@ -45,7 +45,7 @@ def test_a_design_file_names_a_model(tmp_path):
 
 def test_the_three_stage_model_in_the_kernels_matches_the_float64_reference():
     from warpcat.dynamics.batch import run_batch
-    from warpcat.reference.newmark import reference_run
+    from warpcat.reference.scipy_newmark import reference_run
 
     design = preset("en50318-2002")
     design.pantograph = pantograph("three-stage-benchmark", design.pantograph.contact_stiffness)

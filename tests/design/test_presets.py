@@ -84,7 +84,9 @@ def test_elastic_messenger_supports_carry_the_line_in_equilibrium():
     rigid.catenary.messenger_support = None
     rigid.validate()
     y = [
-        static_state(build_mesh(x.catenary, 6), x.catenary, variant_data(x, make_variants(x, 180), 0), x.span_range()[0]).y1
+        static_state(
+            build_mesh(x.catenary, 6), x.catenary, variant_data(x, make_variants(x, 180), 0), x.span_range()[0]
+        ).y1
         for x in (stiff, rigid)
     ]
     assert np.max(np.abs(y[0] - y[1])) < 1e-6

@@ -9,7 +9,7 @@ from warpcat.dynamics.batch import run_batch
 from warpcat.errors import DesignError, SolveError
 from warpcat.kernels.common.structs import STATUS_DIVERGED, STATUS_INVALID, STATUS_NOT_CONVERGED
 from warpcat.post import en50318 as en
-from warpcat.reference.newmark import reference_run
+from warpcat.reference.scipy_newmark import reference_run
 
 
 @pytest.mark.parametrize("speed, measured", [(250.0, 4.5e-11), (300.0, 2.7e-11)])
@@ -169,7 +169,7 @@ def test_explicit_stable_step_estimate_is_sharp(design, monkeypatch):
 def test_rayleigh_damped_kernels_match_their_references(design, integrator):
     """Mass- and stiffness-proportional damping (the Newmark kernel compiles the stiffness
     term only when beta > 0): the kernels and the float64 references agree to round-off."""
-    from warpcat.reference.explicit import reference_explicit_run
+    from warpcat.reference.numpy_explicit import reference_explicit_run
 
     d = copy.deepcopy(design)
     d.catenary.damping.alpha, d.catenary.damping.beta = 0.5, 1e-4

@@ -1,4 +1,4 @@
-"""The Warp explicit driver against its float64 SciPy transcription (warpcat.reference.explicit)."""
+"""The Warp explicit driver against its float64 SciPy transcription (warpcat.reference.numpy_explicit)."""
 
 import copy
 
@@ -7,7 +7,7 @@ import pytest
 
 from warpcat.design.presets import preset
 from warpcat.dynamics.batch import run_batch
-from warpcat.reference import explicit as rex
+from warpcat.reference import numpy_explicit as rex
 
 ELEMENTS = 15
 """Elements between droppers: dt = 5e-4 s on this mesh."""

@@ -12,8 +12,8 @@ from warpcat.design.io import design_from_dict, design_to_toml
 from warpcat.design.presets import preset
 from warpcat.dynamics.batch import run_batch
 from warpcat.errors import DesignError
-from warpcat.reference import explicit as rex
-from warpcat.reference.newmark import reference_run
+from warpcat.reference import numpy_explicit as rex
+from warpcat.reference.scipy_newmark import reference_run
 
 
 def train(offsets, base=None):

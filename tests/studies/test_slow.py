@@ -153,7 +153,7 @@ def test_full_newmark_run_matches_the_scipy_reference(design, speed):
     itself, so within 1.2e-9 of the largest force; the contact-force record within 9.8e-10 and
     1.2e-9 of its largest value."""
     from warpcat.dynamics.batch import run_batch
-    from warpcat.reference.newmark import reference_run
+    from warpcat.reference.scipy_newmark import reference_run
 
     w = run_batch(design, {"speed_kmh": [speed]}, integrator="newmark")
     r = reference_run(design, speed_kmh=speed)
@@ -167,7 +167,7 @@ def test_full_explicit_run_matches_its_reference(design, speed):
     1e-11 (250 km/h) and 2.9e-12 (300 km/h) of the largest force, the contact-force record within
     2.8e-11 and 1.8e-11 of it (the fast tier measures 1.7e-13 and 8e-14 over 2000 steps)."""
     from warpcat.dynamics.batch import run_batch
-    from warpcat.reference.explicit import reference_explicit_run
+    from warpcat.reference.numpy_explicit import reference_explicit_run
 
     w = run_batch(design, {"speed_kmh": [speed]}, integrator="explicit")
     r = reference_explicit_run(design, speed_kmh=speed)

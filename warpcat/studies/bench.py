@@ -29,7 +29,7 @@ from warpcat.dynamics.integrators import DEFAULT_ELEMENTS, SCHEMES
 from warpcat.dynamics.integrators import NAMES as INTEGRATORS
 from warpcat.errors import DesignError
 from warpcat.publish.tables import markdown_table
-from warpcat.reference.newmark import reference_run
+from warpcat.reference.scipy_newmark import reference_run
 from warpcat.studies import ceiling
 
 CASES = ("speed-spread", "monte-carlo", "tolerance")

@@ -14,8 +14,8 @@ from warpcat.design.presets import preset
 from warpcat.dynamics.batch import run_batch
 from warpcat.dynamics.integrators import NAMES
 from warpcat.publish.tables import markdown_table
-from warpcat.reference.explicit import reference_explicit_run
-from warpcat.reference.newmark import reference_run
+from warpcat.reference.numpy_explicit import reference_explicit_run
+from warpcat.reference.scipy_newmark import reference_run
 
 PRESETS = ("line-55m-double",)
 """Presets whose check the docs show."""
