@@ -3,7 +3,7 @@ to the all-taut Newmark matrix), steady-arm restraint, penalty contact and the p
 chain. Shared by the explicit, Newmark and static kernels.
 
 The linear beam (tension, bending, consistent and lumped mass) reaches the kernels assembled:
-band rows of the float64 matrices of ``warpcat.fem.assembly`` (``warpcat.dynamics.influence.band_rows``),
+band rows of the float64 matrices of ``warpcat.fem.assembly`` (``warpcat.fem.band``),
 one set per matrix group, the same matrices the statics and the SciPy reference use. The
 float64 counterparts of the laws here live in ``warpcat.fem.laws``; tests compare them.
 """

@@ -10,7 +10,7 @@ dropper elongations. The remaining per-variant parameters (speed, pantograph, co
 a leading dimension of 1 (shared) or nslot and are read as ``p[v % p.shape[0]]``.
 
 Every per-variant array is indexed by device slot v (nslot = npack * lanes, see
-warpcat.dynamics.layout): a slot holds one batch variant, and a short pack repeats its last
+warpcat.dynamics.slots): a slot holds one batch variant, and a short pack repeats its last
 variant in the slots that fill it."""
 
 import warp as wp
