@@ -18,7 +18,7 @@ from warpcat.design.spec import Design, check_elements
 from warpcat.design.variants import make_variants
 from warpcat.device import get_device, init_warp
 from warpcat.dynamics.device_io import DeviceBatch, put_batch
-from warpcat.dynamics.integrators import SCHEMES, Integrator, scheme
+from warpcat.dynamics.integrators import Integrator, scheme
 from warpcat.dynamics.plan import StepPlan, make_plan
 from warpcat.dynamics.prepare import Prepared, prepare
 from warpcat.dynamics.result import BatchResult, not_converged_message, train_result
@@ -26,8 +26,6 @@ from warpcat.dynamics.slots import PAD
 from warpcat.dynamics.snapshots import attach_snapshots, snapshot_statics
 from warpcat.errors import DesignError
 from warpcat.kernels.common import structs as ks
-
-__all__ = ["SCHEMES", "MAST_CHOICES", "run_batch"]
 
 MAST_CHOICES = ("all", "analysis")
 """run_batch(masts=...): the CW recorded at every mast, or at the analysis section's only."""

@@ -18,6 +18,9 @@ class Integrator:
 
     name: str = ""
     """The name in run.integrator."""
+    kernel_factory = None
+    """The kernel folder's factory (``kernels/<name>/kernel.py``): (lane vector type, Pack struct,
+    kernel) for a batch's packing; a staticmethod."""
     default_elements: int = 0
     """Elements between droppers when neither the design nor the run gives them, from the
     mesh-convergence study (docs/convergence.md)."""

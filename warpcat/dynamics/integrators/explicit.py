@@ -62,7 +62,7 @@ class ExplicitIntegrator(Integrator):
         """The packs' state and the groups' gains, stiffness rows and dropper slots."""
         lay, dev, ndof = batch.slots, batch.device, prep.mesh.ndof
         npack, lanes, run_ok, dt = lay.npack, lay.lanes, plan.run_ok, plan.dt
-        self.vec, Pack, self.kernel = explicit_kernel(lanes, self.damped)
+        self.vec, Pack, self.kernel = self.kernel_factory(lanes, self.damped)
         ps = Pack()
         ps.u = put_displacements(prep, lay, run_ok, self.vec, dev)
         ps.v = wp.zeros((npack, ndof + PAD), dtype=self.vec, device=dev)

@@ -69,7 +69,7 @@ class NewmarkIntegrator(Integrator):
             )
             mode = MIXED_FACTOR if same else MIXED_ALL
         npanto = batch.model.panto_offset.shape[0]
-        vec, Pack, self.kernel = newmark_kernel(lanes, self.stiffness_damped, mode, npanto)
+        vec, Pack, self.kernel = self.kernel_factory(lanes, self.stiffness_damped, mode, npanto)
         nd = len(mesh.dropper_nodes)
         ps = Pack()
         ps.u = put_displacements(prep, lay, run_ok, vec, dev)
