@@ -26,7 +26,7 @@ import numpy as np
 from warpcat.design.spec import Design
 from warpcat.design.variants import make_variants, variant_data
 from warpcat.dynamics.batch import run_batch
-from warpcat.dynamics.integrators import DEFAULT_ELEMENTS
+from warpcat.dynamics.integrators import DEFAULT_ELEMENTS, SCHEMES
 from warpcat.errors import SolveError
 from warpcat.fem.mesh import CW, build_mesh, dof
 from warpcat.optimise.spec import OptimiseSpec, check_presag_bounds
@@ -243,7 +243,7 @@ class Problem:
         groups = any(np.unique(np.asarray(ov[k])).size > 1 for k in ("cw_tension", "mw_tension") if k in ov)
         if not groups:
             return {"lanes": self.spec.lanes} if nv > 1 else {}
-        if self.spec.integrator == "newmark" and self.design.catenary.damping.beta == 0:
+        if SCHEMES[self.spec.integrator].mixes(self.design):
             return {"lanes": self.spec.lanes, "mixed": True}
         return {}
 

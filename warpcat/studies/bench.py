@@ -193,7 +193,7 @@ def bench(
             (c, nv, lanes)
             for c in cases
             for nv in batches
-            for lanes in ([None, 1] if c == "tolerance" and integ == "newmark" and nv > 1 else [None])
+            for lanes in ([None, 1] if c == "tolerance" and SCHEMES[integ].mixes(design) and nv > 1 else [None])
         ]
         # compile / load every kernel the measurements use (the packing depends on the case and on
         # whether the batch is a lone variant), so no timed loop includes a compilation

@@ -59,7 +59,7 @@ def _run(design: Design, speeds, integrator: str, elements: int, dt=None, safety
     """One batch with every speed; refuses a flagged variant. Returns the row of the study."""
 
     d = copy.deepcopy(design)
-    if integrator == "explicit":  # its step follows from the mesh and the safety factor
+    if SCHEMES[integrator].default_dt is None:  # its step follows from the mesh and the safety factor
         d.run.dt = None
     if safety is not None:
         d.run.safety_factor = safety
@@ -137,7 +137,7 @@ def convergence_study(
         data["mesh"][integ] = [_run(design, speeds, integ, n, dt=default_dt[integ], log=log) for n in meshes]
         n_def = DEFAULT_ELEMENTS[integ]
         by_n = {row["elements"]: row for row in data["mesh"][integ]}
-        if integ == "newmark":
+        if default_dt[integ] is not None:  # a chosen step: the study halves it
             steps = [
                 by_n[n_def] if dt == default_dt[integ] else _run(design, speeds, integ, n_def, dt=dt, log=log)
                 for dt in dts
@@ -160,7 +160,7 @@ def derive(data: dict) -> dict:
     data["uncertainty"] = {}
     for integ, steps in data["timestep"].items():
         d = data["defaults"][integ]
-        i_def = next(i for i, r in enumerate(steps) if r["dt_s"] == d["dt_s"]) if integ == "newmark" else 0
+        i_def = next(i for i, r in enumerate(steps) if r["dt_s"] == d["dt_s"]) if d.get("dt_s") else 0
         data["uncertainty"][integ] = uncertainty(data["mesh"][integ], steps, d["elements"], i_def, len(data["speeds"]))
     data["gap"] = integrator_gap(data)
     return data
@@ -312,12 +312,12 @@ def render_dt(data: dict) -> str:
     for integ, rows in data["timestep"].items():
         for r in rows:
             default = (r["dt_s"] == data["defaults"][integ].get("dt_s")) or (
-                integ == "explicit" and r.get("safety") in (None, data["defaults"][integ]["safety"])
+                "safety" in data["defaults"][integ] and r.get("safety") in (None, data["defaults"][integ]["safety"])
             )
             mark = "**" if default else ""
             cells = [f"{mark}{integ}{mark}", str(r["elements"]), f"{mark}{r['dt_s'] * 1e3:.4g}{mark}"]
             cells += [fmt(st[q]) for st in r["stats"] for q in ("std_N", "min_N", "uplift_mm")]
-            cells.append(", ".join(str(i) for i in r["max_iterations"]) if integ == "newmark" else "–")
+            cells.append(", ".join(str(i) for i in r["max_iterations"]) if any(r["max_iterations"]) else "–")
             body.append(cells)
     lines = [markdown_table(head, body)]
     for integ, rows in data["timestep"].items():

@@ -12,11 +12,12 @@ import numpy as np
 
 from warpcat.design.presets import preset
 from warpcat.dynamics.batch import run_batch
-from warpcat.dynamics.integrators import NAMES
+from warpcat.dynamics.integrators import NAMES, SCHEMES
 from warpcat.publish.tables import markdown_table
-from warpcat.reference.numpy_explicit import reference_explicit_run
-from warpcat.reference.scipy_newmark import reference_run
+from warpcat.reference import REFERENCES
 
+CHECK_DT = 2.5e-4
+"""Step of the schemes whose step is chosen, not set by stability [s]."""
 PRESETS = ("line-55m-double",)
 """Presets whose check the docs show."""
 
@@ -27,16 +28,13 @@ def check(name: str, steps: int = 16000, elements: int = 15, speed_kmh: float = 
     design = preset(name).validate()
     rows = []
     for integrator in NAMES:
-        dt = 2.5e-4 if integrator == "newmark" else None
+        dt = CHECK_DT if SCHEMES[integrator].default_dt is not None else None  # else its stable step
         n_steps = steps
         t0 = time.perf_counter()
         w = run_batch(
             design, {"speed_kmh": [speed_kmh]}, integrator=integrator, elements=elements, dt=dt, max_steps=n_steps
         )
-        if integrator == "newmark":
-            r = reference_run(design, speed_kmh=speed_kmh, elements=elements, dt=dt, max_steps=n_steps)
-        else:
-            r = reference_explicit_run(design, speed_kmh=speed_kmh, elements=elements, max_steps=n_steps)
+        r = REFERENCES[integrator](design, speed_kmh=speed_kmh, elements=elements, dt=dt, max_steps=n_steps)
         n = r.nrec(0)
         for q in range(w.npanto):
             a, b = w.pantograph(q).fc[0, :n], r.pantograph(q).fc[0, :n]

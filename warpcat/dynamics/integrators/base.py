@@ -27,6 +27,12 @@ class Integrator:
     default_dt: float | None = None
     """Time step [s] when none is given (None: the scheme chooses it, e.g. its stable step)."""
 
+    @staticmethod
+    def mixes(design) -> bool:
+        """Whether this scheme can run packs whose lanes hold different matrix groups for
+        `design` (run_batch(mixed=True)); none by default."""
+        return False
+
     def __init__(self, design):
         damping = design.catenary.damping
         self.stiffness_damped = damping.beta != 0

@@ -26,6 +26,11 @@ class NewmarkIntegrator(Integrator):
     default_dt = 1.25e-4
     """From the time-step convergence study (docs/convergence.md) [s]."""
 
+    @staticmethod
+    def mixes(design) -> bool:
+        """Mixed packs need no stiffness-proportional damping (damping.beta = 0)."""
+        return design.catenary.damping.beta == 0
+
     def choose_dt(self, prep: Prepared, requested: float | None) -> tuple[float, dict[int, str]]:
         """The requested step, or default_dt; the scheme is unconditionally stable."""
         return requested or self.default_dt, {}
