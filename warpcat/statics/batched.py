@@ -55,25 +55,18 @@ def step1_rows(
             continue
         f0 = grp.gravity - grp.K[:, fixed] @ fvals
         f0[fixed] = fvals
-        band0 = wp.array(to_band(hold_fixed(mesh, grp.K), HALF_BANDWIDTH)[None], dtype=wp.float64, device=dev)
-        f0 = wp.array(f0, dtype=wp.float64, device=dev)
-        nodes = wp.array(mesh.dropper_nodes.astype(np.int32), dtype=int, device=dev)
+        shared = _put_group(mesh, grp, f0, dev)
         for chunk in np.array_split(rows, -(-len(rows) // rows_per_launch)):
             n = len(chunk)
-            band = wp.zeros((n, mesh.ndof, HALF_BANDWIDTH + 1), dtype=wp.float64, device=dev)
-            y = wp.zeros((n, mesh.ndof), dtype=wp.float64, device=dev)
-            active = wp.zeros((n, nd), dtype=int, device=dev)
-            status = wp.zeros(n, dtype=int, device=dev)
+            band, y, active, status, ell = _put_rows(mesh, lengths[chunk], dev)
             wp.launch(
                 static_lengths,
                 dim=n,
                 device=dev,
                 inputs=[
-                    band0,
-                    f0,
-                    nodes,
+                    *shared,
                     wp.float64(grp.data.k_d),
-                    wp.array(lengths[chunk], dtype=wp.float64, device=dev),
+                    ell,
                     band,
                     y,
                     active,
@@ -93,6 +86,27 @@ def step1_rows(
                     else "static solve failed: step 1 solution is not finite"
                 )
     return y1, e0, errors, passes
+
+
+def _put_group(mesh: Mesh, grp: MatrixGroup, f0: np.ndarray, device) -> tuple:
+    """The static kernel's inputs shared by a matrix group's rows on `device` (its io): the band
+    of K with the held dofs as identity rows, the load with the held values, the dropper nodes."""
+    band0 = wp.array(to_band(hold_fixed(mesh, grp.K), HALF_BANDWIDTH)[None], dtype=wp.float64, device=device)
+    nodes = wp.array(mesh.dropper_nodes.astype(np.int32), dtype=int, device=device)
+    return band0, wp.array(f0, dtype=wp.float64, device=device), nodes
+
+
+def _put_rows(mesh: Mesh, lengths: np.ndarray, device) -> tuple:
+    """The static kernel's per-row arrays of one launch on `device`: each row's band workspace,
+    solution, active set and status, and its unstressed lengths (nrow, ndropper) [m]."""
+    n, nd = lengths.shape
+    return (
+        wp.zeros((n, mesh.ndof, HALF_BANDWIDTH + 1), dtype=wp.float64, device=device),
+        wp.zeros((n, mesh.ndof), dtype=wp.float64, device=device),
+        wp.zeros((n, nd), dtype=int, device=device),
+        wp.zeros(n, dtype=int, device=device),
+        wp.array(lengths, dtype=wp.float64, device=device),
+    )
 
 
 def static_states(
