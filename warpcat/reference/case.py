@@ -14,6 +14,7 @@ from warpcat.design.spec import Design
 from warpcat.design.variants import VariantData, make_variants, variant_data
 from warpcat.dynamics.integrators import scheme
 from warpcat.dynamics.prepare import Prepared, prepare
+from warpcat.dynamics.result import BatchResult, train_result
 from warpcat.errors import DesignError
 from warpcat.statics.linear import StaticState
 
@@ -42,6 +43,44 @@ class Case:
     @property
     def mesh(self):
         return self.prep.mesh
+
+    def result(
+        self,
+        integrator: str,
+        records,
+        n_analysis,
+        n_loss,
+        *,
+        status: int,
+        max_iterations: int,
+        wall_s: float,
+        prepare_s: float,
+        bad_step: int = -1,
+    ) -> BatchResult:
+        """The reference run's BatchResult, assembled as the batch's (dynamics.result.train_result):
+        `records` the (fc, stage, mast) records of empty_records, filled; `n_analysis`, `n_loss`
+        each pantograph's step counts, shape (npanto,)."""
+        fc, panto, mast = records
+        return train_result(
+            fc=fc,
+            n_analysis=np.asarray(n_analysis)[None],
+            n_loss=np.asarray(n_loss)[None],
+            static_contact_force=np.atleast_1d(self.st.contact_force)[None],
+            design=self.prep.design,
+            mesh=self.mesh,
+            integrator=integrator,
+            dt=self.dt,
+            record_dt=self.every * self.dt,
+            speed_kmh=np.array([self.prep.variants.get("speed_kmh", self.variant)]),
+            nsteps=np.array([self.nsteps]),
+            panto=panto,
+            mast=mast,
+            max_iterations=np.array([max_iterations]),
+            status=np.array([status]),
+            wall_s=wall_s,
+            prepare_s=prepare_s,
+            bad_step=np.array([bad_step]),
+        )
 
 
 def reference_case(

@@ -26,7 +26,7 @@ import scipy.sparse as sp
 from warpcat.design.irregularity import profile
 from warpcat.design.spec import Design
 from warpcat.design.variants import VariantData
-from warpcat.dynamics.result import BatchResult, train_result
+from warpcat.dynamics.result import BatchResult
 from warpcat.fem import assembly as asm
 from warpcat.fem.mesh import CW, Mesh, dof
 from warpcat.kernels.common import structs as ks
@@ -157,22 +157,13 @@ def reference_explicit_run(
                 status |= ks.STATUS_DIVERGED
                 break
     wall = time.perf_counter() - t0
-    return train_result(
-        fc=fc_rec,
-        n_analysis=n_an[None],
-        n_loss=n_loss[None],
-        static_contact_force=np.atleast_1d(st.contact_force)[None],
-        design=design,
-        mesh=mesh,
-        integrator="reference-explicit",
-        dt=dt,
-        record_dt=every * dt,
-        speed_kmh=np.array([case.prep.variants.get("speed_kmh", variant)]),
-        nsteps=np.array([nsteps]),
-        panto=pan_rec,
-        mast=mast_rec,
-        max_iterations=np.array([0]),
-        status=np.array([status]),
+    return case.result(
+        "reference-explicit",
+        (fc_rec, pan_rec, mast_rec),
+        n_an,
+        n_loss,
+        max_iterations=0,
+        status=status,
         wall_s=wall,
         prepare_s=prepare_s,
     )

@@ -20,7 +20,7 @@ import scipy.linalg as sla
 
 from warpcat.design.irregularity import profile
 from warpcat.design.spec import Design
-from warpcat.dynamics.result import BatchResult, train_result
+from warpcat.dynamics.result import BatchResult
 from warpcat.fem import assembly as asm
 from warpcat.fem import laws
 from warpcat.fem.mesh import CW, dof
@@ -166,25 +166,16 @@ def reference_run(
                 status |= ks.STATUS_DIVERGED
                 break
     wall = time.perf_counter() - t_loop
-    return train_result(
-        fc=fc_rec,
-        n_analysis=n_an[None],
-        n_loss=n_loss[None],
-        static_contact_force=np.atleast_1d(st.contact_force)[None],
-        design=design,
-        mesh=mesh,
-        integrator="reference",
-        dt=dt,
-        record_dt=every * dt,
-        speed_kmh=np.array([speed * 3.6]),
-        nsteps=np.array([nsteps]),
-        panto=pan_rec,
-        mast=mast_rec,
-        max_iterations=np.array([worst_iter]),
-        status=np.array([status]),
+    return case.result(
+        "reference",
+        (fc_rec, pan_rec, mast_rec),
+        n_an,
+        n_loss,
+        max_iterations=worst_iter,
+        status=status,
         wall_s=wall,
         prepare_s=t_loop - case.t_start,
-        bad_step=np.array([bad_step]),
+        bad_step=bad_step,
     )
 
 
