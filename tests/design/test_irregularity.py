@@ -127,6 +127,6 @@ def test_each_profile_presses_the_pantograph_on_where_its_wire_is():
     x0 = d.span_range()[0]
     n = asm.contact_vector(prep.mesh, x0)
     for v in (0, 1):
-        st = prep.state(v)
+        st = prep.states[v]
         wire = n @ (st.y1 + st.u2) + profile(comps[v], np.array([x0]))[0]
         assert st.y_panto[0] - wire == pytest.approx(st.contact_force[0] / 5.0e4, rel=1e-9)

@@ -141,7 +141,7 @@ def test_run_recording_reads_back(tmp_path):
     mw = np.array(column(ents["/250_kmh/wires/messenger_wire"], ":strips")[k][2][0])
     np.testing.assert_allclose(mw[:, 1], (-scale * (y1[2::4] + end.u_end[0, 2::4])).astype(np.float32), rtol=1e-6)
     # the frame at time 0 is the static state of step 2
-    state = prep.state(0)
+    state = prep.states[0]
     first = np.array(frames[0][2][0])
     np.testing.assert_allclose(first[:, 1], (-scale * (y1[0::4] + state.u2[0::4])).astype(np.float32), rtol=1e-6)
     # droppers: one segment each, red exactly where the kernel state has the dropper slack

@@ -35,10 +35,6 @@ SAMPLINGS = ("random", "lhs", "sobol", "saltelli")
 """saltelli: the plan of Sobol indices (warpcat.campaigns.sobol), its own path in files.table."""
 
 
-def _number(where: str, value) -> float:
-    return number(where, value)  # a boolean or a string refused by its type, then "must be a finite number"
-
-
 def check_distribution_name(name, where: str) -> None:
     """Refuse a distribution name that is not one of DISTRIBUTIONS, naming the nearest."""
     if name not in DISTRIBUTIONS:
@@ -58,10 +54,10 @@ def make_distribution(spec: dict, where: str):
     for key in required:
         if key not in spec:
             raise DesignError(f"{where}.{key}", None, f"is required by the {name} distribution ({allowed})")
-        p[key] = _number(f"{where}.{key}", spec[key])
+        p[key] = number(f"{where}.{key}", spec[key])  # type first, then finite
     for key in optional:
         if key in spec:
-            p[key] = _number(f"{where}.{key}", spec[key])
+            p[key] = number(f"{where}.{key}", spec[key])  # type first, then finite
     mean = p.get("mean", 0.0)
     if name in ("normal", "truncnorm") and p["std"] <= 0:
         raise DesignError(f"{where}.std", p["std"], f"must be > 0 ({allowed})")

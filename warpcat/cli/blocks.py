@@ -50,8 +50,11 @@ BLOCKS: dict[str, tuple[str, res.Render]] = {
     "formfind-runs": ("formfind", formfind.render_runs),
     "formfind-gradient": ("formfind", formfind.render_gradient),
     "formfind-linear": ("formfind", formfind.render_linear),
-    **{name: (name, bench.render) for name in ("bench", "bench-10000", "bench-xeon", "bench-epyc-avx2")},
-    **{name: (name, bench.render) for name in ("bench-full", "bench-full-explicit", "bench-full-newmark")},
+    **{
+        name: (name, bench.render)
+        for name in ("bench", "bench-10000", "bench-xeon", "bench-epyc-avx2")
+        + ("bench-full", "bench-full-explicit", "bench-full-newmark")
+    },
     "rerun-cost": ("rerun-cost", rerun_cost.render),
     "train-cost": ("train-cost", train_cost.render),
     **{f"refcheck-{p}": (f"refcheck-{p}", reference_check.render) for p in reference_check.PRESETS},
@@ -95,25 +98,30 @@ def block_names(text: str) -> list[str]:
     return [m.group("name") for m in MARKERS.finditer(text)]
 
 
-def refresh(text: str, directory: str | Path = res.RESULTS_DIR) -> str:
-    """`text` with every generated block rendered anew from the results files in `directory`."""
+def refresh(text: str, directory: str | Path = res.RESULTS_DIR) -> tuple[str, list[str]]:
+    """`text` with every generated block rendered anew from the results files in `directory`, and
+    the names of the blocks whose text changed."""
+    stale = []
 
     def sub(m):
-        return m.group(1) + render(m.group("name"), directory) + m.group(4)
+        body = render(m.group("name"), directory)
+        if body != m.group("body"):
+            stale.append(m.group("name"))
+        return m.group(1) + body + m.group(4)
 
-    return MARKERS.sub(sub, text)
+    return MARKERS.sub(sub, text), stale
 
 
 def stale_blocks(page: str | Path, directory: str | Path = res.RESULTS_DIR) -> list[str]:
     """Blocks of a page whose text differs from what their results files render."""
-    text = Path(page).read_text()
-    return [m.group("name") for m in MARKERS.finditer(text) if m.group("body") != render(m.group("name"), directory)]
+    return refresh(Path(page).read_text(), directory)[1]
 
 
 def update(page: str | Path, directory: str | Path = res.RESULTS_DIR) -> list[str]:
-    """Rewrite a page's generated blocks; returns the names of those that changed."""
-    stale = stale_blocks(page, directory)
+    """Rewrite a page's generated blocks (each rendered once); returns the names of those that
+    changed."""
+    p = Path(page)
+    text, stale = refresh(p.read_text(), directory)
     if stale:
-        p = Path(page)
-        p.write_text(refresh(p.read_text(), directory))
+        p.write_text(text)
     return stale

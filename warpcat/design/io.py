@@ -117,17 +117,10 @@ def base_design(spec, field: str, folder: Path | str = ".") -> tuple[Design, str
 
 
 def _fmt(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, list):
-        return "[" + ", ".join(_fmt(v) for v in value) + "]"
-    raise TypeError(f"cannot write {value!r} to TOML")
+    """A value as TOML writes it (toml_table.spelled): only TOML's scalars and lists."""
+    if not isinstance(value, (bool, int, float, str, list)):
+        raise TypeError(f"cannot write {value!r} to TOML")
+    return tt.spelled(value)
 
 
 def design_to_toml(design: Design, comments: dict[str, str] | None = None) -> str:

@@ -74,7 +74,7 @@ class Variants:
     """Number of variants in the batch."""
     invalid: dict[int, str]
     """Variant index -> reason, for variants refused by the checks; they are not run."""
-    design_values: dict[str, np.ndarray] | None = None
+    design_values: dict[str, np.ndarray]
     """Every parameter at its design value, shape (1, ...) (before the overrides)."""
 
     def get(self, name: str, v: int) -> np.ndarray | float:

@@ -104,7 +104,7 @@ def put_state(prep: Prepared, plan: StepPlan, device) -> ks.State:
     yp0 = np.zeros((nslot, ns))
     for k, v in enumerate(order):
         if status[v] == 0:
-            yp0[k] = prep.statics[prep.step2[v]].y_panto
+            yp0[k] = prep.states[v].y_panto
     st = ks.State()
     st.yp = wp.array(yp0, dtype=wp.float64, device=device)
     st.vp = wp.zeros((nslot, ns), dtype=wp.float64, device=device)
@@ -163,7 +163,7 @@ def put_displacements(prep: Prepared, layout: Slots, run_ok: np.ndarray, vec, de
     host = u.numpy() if u is not None else np.zeros((npack, ndof + PAD, lanes))
     for k, v in enumerate(layout.order):
         if run_ok[v]:
-            host[k // lanes, :ndof, k % lanes] = prep.statics[prep.step2[v]].u2
+            host[k // lanes, :ndof, k % lanes] = prep.states[v].u2
     prep.release_displacements()
     return u if u is not None else wp.array(host, dtype=vec, device=device)
 

@@ -65,7 +65,7 @@ def make_plan(prep: Prepared, scheme, dt: float | None, masts: str, max_steps: i
     nsteps = np.where(run_ok, run.steps(prep.design.catenary, speeds, dt, prep.behind), 0).astype(np.int32)
     npanto = len(prep.offsets)
     fc_static = np.array(
-        [prep.statics[prep.step2[v]].contact_force if run_ok[v] else np.full(npanto, np.nan) for v in range(nv)]
+        [prep.states[v].contact_force if run_ok[v] else np.full(npanto, np.nan) for v in range(nv)]
     ).reshape(nv, npanto)
     nrec = max(1, int(nsteps.max()) // every)
     if max_steps is not None:

@@ -21,7 +21,6 @@ from warpcat.design.variants import (
     STEP2_KEYS,
     VariantData,
     Variants,
-    make_variants,
     stage_first,
     variant_data,
 )
@@ -66,8 +65,6 @@ class Prepared:
     """Step-2 row (static state) of each variant, shape (nv,)."""
     group: list[MatrixGroup]
     """The matrix groups."""
-    group_rep: list[int]
-    """The first variant of each matrix group."""
     step1_group: np.ndarray
     """Matrix group of each step-1 row, shape (nstep1,)."""
     y1: np.ndarray
@@ -78,14 +75,15 @@ class Prepared:
     """Unstressed dropper lengths of each step-1 row [m], shape (nstep1, ndropper)."""
     step1_error: list[str | None]
     """Why a step-1 row failed."""
-    row_data: list[VariantData]
-    """The variant data of each step-2 row (of its first variant)."""
     statics: list[StaticState | None]
     """Static state (steps 1 and 2) of each step-2 row (None: failed)."""
     step2_error: list[str | None]
     """Why a step-2 row failed."""
     errors: list[str | None]
-    """Why each variant cannot run (None: it can), shape (nv,)."""
+    """Why each variant cannot run (None: it can), one entry a variant."""
+    states: list[StaticState | None]
+    """The static state of each variant (its step-2 row's; None: invalid or failed), one entry a
+    variant."""
     u2: np.ndarray | None = None
     """Step-2 displacements of the rows, shape (nstep2, ndof): each StaticState.u2 is a row of
     it (one block, so that releasing it gives the memory back)."""
@@ -98,22 +96,9 @@ class Prepared:
                 st.u2 = None
         self.u2 = None
 
-    def state(self, v: int) -> StaticState | None:
-        """Static state of variant v (None: invalid or its statics failed)."""
-        r = self.step2[v]
-        return None if r < 0 else self.statics[r]
-
-    def error(self, v: int) -> str | None:
-        """Why variant v cannot run (None: it can)."""
-        return self.errors[v]
-
     def runnable(self) -> np.ndarray:
         """Indices of the variants that can run."""
         return np.array([v for v, why in enumerate(self.errors) if why is None], dtype=int)
-
-    def group_of(self, v: int) -> MatrixGroup:
-        """The matrix group of variant v."""
-        return self.group[self.groups[v]]
 
 
 def _error(variants: Variants, v: int, groups, step1, step2, group, s1err, s2err) -> str | None:
@@ -195,10 +180,8 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int, 
         except (SolveError, DesignError, np.linalg.LinAlgError) as e:  # flagged; the batch goes on
             statics.append(None)
             s2err.append(f"static solve failed: {e}")
-    if variants.design_values is None:  # made by hand, not by make_variants
-        nominal = make_variants(design, nd)
-    else:
-        nominal = Variants(values=variants.design_values, nvariant=1, invalid={})
+    own_values = variants.design_values
+    nominal = Variants(values=own_values, nvariant=1, invalid={}, design_values=own_values)
     own = nominal.key(0, MATRIX_KEYS)
     errors = [_error(variants, v, groups, step1, step2_rows, group, s1err, s2err) for v in range(variants.nvariant)]
     return Prepared(
@@ -217,15 +200,14 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int, 
         step1=step1,
         step2=step2_rows,
         group=group,
-        group_rep=greps,
         step1_group=s1g,
         y1=y1,
         e0=e0,
         lengths=lengths,
         step1_error=s1err,
-        row_data=[data[v] for v in s2reps],
         statics=statics,
         step2_error=s2err,
         errors=errors,
+        states=[statics[r] if r >= 0 else None for r in step2_rows],
         u2=u2_rows,
     )

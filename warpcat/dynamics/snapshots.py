@@ -217,13 +217,13 @@ def snapshot_statics(request: SnapshotRequest | None, prep, plan) -> list:
     for v in dict.fromkeys(int(v) for v in request.variants):
         if not run_ok[v]:
             continue
-        state = prep.statics[prep.step2[v]]
+        state = prep.states[v]
         out.append(
             VariantStatics(
                 variant=v,
                 y1=prep.y1[prep.step1[v]],
                 e0=prep.e0[prep.step1[v]],
-                k_d=float(prep.group_of(v).data.k_d),
+                k_d=float(prep.group[prep.groups[v]].data.k_d),
                 speed_ms=float(speeds[v]) / 3.6,
                 nsteps=int(nsteps[v]),
                 u2=state.u2.copy(),

@@ -120,12 +120,8 @@ class OptimiseSpec:
         d.pop("robustness")
         for k in ("max_iterations", "tolerance", "lanes"):  # the stop and the packing: not the points asked for
             d.pop(k)
-        d["design_toml"] = _design_text(self.design)
+        d["design_toml"] = design_to_toml(self.design)
         return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
-
-
-def _design_text(design: Design) -> str:
-    return design_to_toml(design)
 
 
 OPTIMISE_KEYS = ("name", "design", "method", "max_iterations", "tolerance", "first_step")
@@ -208,11 +204,7 @@ def parse(data: dict, folder: Path | str = ".") -> OptimiseSpec:
         campaign=_campaign_path(rs, folder),
     )
     ru = top.table("run", ("integrator", "elements", "dt", "lanes"))
-    integrator = ru.string(
-        "integrator",
-        design.run.integrator,
-        NAMES,
-    )
+    integrator = ru.string("integrator", design.run.integrator, NAMES)
     elements = ru.integer("elements", None, 1, 200)
     dt = ru.number("dt", None, "s", above=0, at_most=1e-2)
     lanes = ru.integer("lanes", 8)

@@ -44,6 +44,15 @@ class Case:
     def mesh(self):
         return self.prep.mesh
 
+    def records(self, nmast: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Empty contact-force, stage and mast records of the variant: shapes (1, npanto, nrec),
+        (1, nrec, nstage) and (1, nrec, nmast)."""
+        return (
+            np.zeros((1, self.vd.npanto, self.nrec)),
+            np.zeros((1, self.nrec, len(self.vd.stage_m)), dtype=np.float32),
+            np.zeros((1, self.nrec, nmast), dtype=np.float32),
+        )
+
     def result(
         self,
         integrator: str,
@@ -58,7 +67,7 @@ class Case:
         bad_step: int = -1,
     ) -> BatchResult:
         """The reference run's BatchResult, assembled as the batch's (dynamics.result.train_result):
-        `records` the (fc, stage, mast) records of empty_records, filled; `n_analysis`, `n_loss`
+        `records` the (fc, stage, mast) records of Case.records, filled; `n_analysis`, `n_loss`
         each pantograph's step counts, shape (npanto,)."""
         fc, panto, mast = records
         return train_result(
@@ -123,42 +132,10 @@ def reference_case(
         prep=prep,
         variant=variant,
         vd=vd,
-        st=prep.statics[prep.step2[variant]],
+        st=prep.states[variant],
         dt=dt,
         every=every,
         nsteps=nsteps,
         nrec=max(1, nsteps // every),
         t_start=t_start,
-    )
-
-
-def chain_matrix(values: np.ndarray) -> np.ndarray:
-    """Matrix of springs (or dampers) in a chain, head first, the last one to the roof."""
-    n = len(values)
-    A = np.zeros((n, n))
-    for i, c in enumerate(values):
-        A[i, i] += c
-        if i + 1 < n:
-            A[i + 1, i + 1] += c
-            A[i, i + 1] -= c
-            A[i + 1, i] -= c
-    return A
-
-
-def train_matrix(values: np.ndarray, first: np.ndarray) -> np.ndarray:
-    """The chains of a train's pantographs, block by block (pantograph q: first[q]:first[q + 1])."""
-    A = np.zeros((len(values), len(values)))
-    for a, b in zip(first[:-1], first[1:]):
-        A[a:b, a:b] = chain_matrix(values[a:b])
-    return A
-
-
-def empty_records(case: Case, nmast: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The contact-force, stage and mast records of one variant: shapes (1, npanto, nrec),
-    (1, nrec, nstage) and (1, nrec, nmast)."""
-    ns = len(case.vd.stage_m)
-    return (
-        np.zeros((1, case.vd.npanto, case.nrec)),
-        np.zeros((1, case.nrec, ns), dtype=np.float32),
-        np.zeros((1, case.nrec, nmast), dtype=np.float32),
     )

@@ -28,9 +28,10 @@ from warpcat.design.spec import Design
 from warpcat.design.variants import VariantData
 from warpcat.dynamics.result import BatchResult
 from warpcat.fem import assembly as asm
+from warpcat.fem import laws
 from warpcat.fem.mesh import CW, Mesh, dof
 from warpcat.kernels.common import structs as ks
-from warpcat.reference.case import Case, empty_records, reference_case, train_matrix
+from warpcat.reference.case import Case, reference_case
 from warpcat.statics.linear import StaticState
 
 
@@ -66,8 +67,8 @@ def _system(case: Case) -> _System:
         B=asm.dropper_incidence(mesh),
         m=asm.mass(mesh, case.prep.design.catenary, vd, lumped=True).diagonal(),
         free=np.setdiff1d(np.arange(mesh.ndof), mesh.fixed_dofs),
-        Kp=train_matrix(vd.stage_k, vd.first),
-        Cp=train_matrix(vd.stage_r, vd.first),
+        Kp=laws.train_chain(vd.stage_k, vd.first),
+        Cp=laws.train_chain(vd.stage_r, vd.first),
     )
 
 
@@ -125,7 +126,7 @@ def reference_explicit_run(
     every, nsteps = case.every, case.nsteps
     ns = len(vd.stage_m)
     mast_cw = dof(mesh.mast_nodes, CW)
-    fc_rec, pan_rec, mast_rec = empty_records(case, len(mast_cw))
+    fc_rec, pan_rec, mast_rec = case.records(len(mast_cw))
     free = s.free
     u, v = st.u2.copy(), np.zeros(mesh.ndof)
     y, yv = st.y_panto.copy(), np.zeros(ns)

@@ -25,7 +25,7 @@ from warpcat.fem import assembly as asm
 from warpcat.fem import laws
 from warpcat.fem.mesh import CW, dof
 from warpcat.kernels.common import structs as ks
-from warpcat.reference.case import empty_records, reference_case, train_matrix
+from warpcat.reference.case import reference_case
 
 
 def reference_run(
@@ -61,7 +61,7 @@ def reference_run(
     a0, a1, a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
     chol = _cholesky_banded(K + vd.k_d * (B.T @ B) + a0 * M + a1 * C)
     npanto, heads, offsets = vd.npanto, vd.first[:-1], vd.offsets
-    Kp, Cp, Mp = train_matrix(vd.stage_k, vd.first), train_matrix(vd.stage_r, vd.first), np.diag(vd.stage_m)
+    Kp, Cp, Mp = laws.train_chain(vd.stage_k, vd.first), laws.train_chain(vd.stage_r, vd.first), np.diag(vd.stage_m)
     ns = len(vd.stage_m)
     Ap = Kp + a0 * Mp + a1 * Cp
     # stage positions per unit downward force on each head (column q: pantograph q's head)
@@ -119,7 +119,7 @@ def reference_run(
     u, v, a = st.u2[free].copy(), np.zeros(len(free)), np.zeros(len(free))
     y, yv, ya = st.y_panto.copy(), np.zeros(ns), np.zeros(ns)
     speed, nsteps, every, nrec = vd.speed, case.nsteps, case.every, case.nrec
-    fc_rec, pan_rec, mast_rec = empty_records(case, len(mesh.mast_nodes))
+    fc_rec, pan_rec, mast_rec = case.records(len(mesh.mast_nodes))
     fsum, n_an, n_loss = np.zeros(npanto), np.zeros(npanto, int), np.zeros(npanto, int)
     worst_iter, status, bad_step = 0, 0, -1
     slack = ~laws.dropper_is_taut(e0 + B @ u)

@@ -105,9 +105,9 @@ def working_height_uplift(design: Design, elements: int, iterations: int = 4) ->
     f = design.pantograph.uplift_force
     for _ in range(iterations):
         prep = mdl.prepare(design, make_variants(design, nd, {"uplift_force": [f]}), "newmark", elements)
-        if prep.state(0) is None:
-            raise DesignError("pantograph.uplift_force", f, prep.error(0))
-        f = design.pantograph.uplift_force + k_roof * float(prep.state(0).y_panto[-1])
+        if prep.states[0] is None:
+            raise DesignError("pantograph.uplift_force", f, prep.errors[0])
+        f = design.pantograph.uplift_force + k_roof * float(prep.states[0].y_panto[-1])
     return f
 
 

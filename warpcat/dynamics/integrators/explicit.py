@@ -116,14 +116,16 @@ def choose_dt(prep: Prepared, requested: float | None) -> tuple[float, dict[int,
         dt = run.safety_factor * limit
         dt = run.record_dt / math.ceil(run.record_dt / dt)
     flagged, limits = {}, {}
-    for v in (v for v, why in enumerate(prep.errors) if why is None):
+    for v, why in enumerate(prep.errors):
+        if why is not None:  # refused or failed: not run
+            continue
         # a variant's limit depends on its matrix group and its pantograph: once per pair
         key = (int(prep.groups[v]), prep.variants.key(v, OWN_LIMIT_KEYS))
         if key not in limits:
             limits[key] = stable_dt(prep, v)
         own = limits[key]
         if own < dt:
-            flagged[int(v)] = (
+            flagged[v] = (
                 f"explicit step {dt:.3e} s (set by the design) is above this variant's "
                 f"stability limit {own:.3e} s; set run.dt <= {own:.3e} s"
             )
