@@ -81,6 +81,7 @@ def test_a_lowered_trailing_pantograph_leaves_the_first_bitwise(integrator):
     two.pantographs[1].uplift_force = two.pantographs[1].contact_stiffness = 0.0
     two.validate()
     kw = dict(integrator=integrator, elements=6, max_steps=6000, dt=5e-4 if integrator == "newmark" else None)
+    kw["whole"] = True  # the train's answer is complete later (its last pantograph runs 200 m behind)
     a, b = run_batch(one, **kw), run_batch(two, **kw)
     assert np.array_equal(a.fc, b.pantograph(0).fc) and np.array_equal(a.mast, b.mast)
     assert np.array_equal(a.static_contact_force, b.static_contact_force)

@@ -9,6 +9,7 @@ import pytest
 
 from warpcat.cli.main import main
 from warpcat.design.presets import preset
+from warpcat.post.window import margin
 from warpcat.studies.bench import MONTE_CARLO_BATCH, render
 
 TINY = [
@@ -84,9 +85,12 @@ def test_monte_carlo_run_is_projected_from_the_largest_batch(tiny):
     (p,) = data["projection"]
     src = next(r for r in data["rows"] if r["case"] == "monte-carlo" and r["batch"] == 2)
     assert p["projected"] is True and p["batch"] == MONTE_CARLO_BATCH and p["from_batch"] == 2
-    design = preset("en50318-2002")  # the whole line at 250 km/h in steps of dt
+    design = preset("en50318-2002")  # at 250 km/h in steps of dt: the whole line, and where the answer is complete
     x0, x1 = design.run.span_range(design.catenary)
-    assert p["full_run_steps"] == math.ceil((x1 - x0) / (250 / 3.6 * src["dt_s"])) > 10_000
+    assert p["line_steps"] == math.ceil((x1 - x0) / (250 / 3.6 * src["dt_s"])) > 10_000
+    a1 = design.run.analysis_range(design.catenary)[1]
+    end = a1 + margin(design.run, design.catenary, 250.0)
+    assert p["full_run_steps"] == math.ceil((end - x0) / (250 / 3.6 * src["dt_s"])) < p["line_steps"]
     assert math.isclose(p["setup_s"], src["setup_per_variant_ms"] * 1e-3 * MONTE_CARLO_BATCH)
     assert math.isclose(
         p["total_s"], p["setup_s"] + p["full_run_steps"] / src["variant_steps_per_s"] * MONTE_CARLO_BATCH

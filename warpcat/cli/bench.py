@@ -56,7 +56,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--full-run",
         action="store_true",
-        help="run every variant to the end of the line instead of --steps (results file "
+        help="run every variant until its answer is complete instead of --steps (results file "
         "bench-full-INTEGRATOR; bench-full for both)",
     )
     p.add_argument("--no-ceiling", action="store_true", help="skip the plain-C ceiling")

@@ -41,7 +41,9 @@ def run(args) -> int:
     speed = design.run.speed_kmh
     rec = options.recording(args, design, {0: f"{speed:g}_kmh"})
     x0, _ = design.span_range()
-    result = run_batch(design, device=args.device, progress=not args.json, snapshots=rec.snapshots(x0) if rec else None)
+    whole = bool(args.trace or args.plot or rec)  # traces and pictures to the line's end; the statistics alike
+    snaps = rec.snapshots(x0) if rec else None
+    result = run_batch(design, device=args.device, progress=not args.json, snapshots=snaps, whole=whole)
     if not result.ran(0):
         print(f"warpcat: run failed: {result.messages.get(0)}", file=sys.stderr)
         return 2

@@ -63,6 +63,7 @@ def run_batch(
     snapshots=None,
     keep_state: bool = False,
     masts: str = "all",
+    whole: bool | None = None,
 ) -> BatchResult:
     """Run all variants of a batch through steps 1-3 and return the recorded traces.
 
@@ -77,13 +78,17 @@ def run_batch(
     record, handed to its sink after every chunk of steps. `keep_state`: return each variant's
     final catenary displacement (BatchResult.u_end). `masts`: 'all' records the CW at every
     mast; 'analysis' only at those of the analysis section, which is all the statistics need.
+    `whole`: run every variant to the line's end; otherwise a variant stops once its answer is
+    complete (warpcat.post.window: the statistics are the same either way, bitwise). Default:
+    whole when `snapshots` are recorded, else not.
     """
     init_warp()
     t_prep = time.perf_counter()
     opts = _check(design, integrator, dt, elements, threads, lanes, mixed, masts, max_steps)
     prep = _prepare(design, overrides, opts, device)
     step = opts.integrator(design)
-    plan = make_plan(prep, step, opts.dt, opts.masts, opts.max_steps, opts.lanes, opts.mixed)
+    whole = snapshots is not None if whole is None else whole
+    plan = make_plan(prep, step, opts.dt, opts.masts, opts.max_steps, opts.lanes, opts.mixed, whole)
     logged = snapshot_statics(snapshots, prep, plan)  # before the device takes the step-2 states
     batch = put_batch(prep, plan, get_device(device))
     step.allocate(prep, plan, batch)
@@ -226,6 +231,7 @@ def _collect(prep: Prepared, step: Integrator, batch: DeviceBatch, plan: StepPla
         record_dt=plan.every * plan.dt,
         speed_kmh=plan.speeds,
         nsteps=plan.nsteps,
+        line_steps=plan.line_steps,
         panto=gather(rec.panto.numpy()),
         mast=gather(rec.mast.numpy()),
         max_iterations=gather(max_iter),

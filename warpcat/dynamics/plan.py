@@ -12,6 +12,7 @@ from warpcat.dynamics.prepare import Prepared
 from warpcat.dynamics.slots import Slots, make_slots
 from warpcat.kernels.common import structs as ks
 from warpcat.post.en50318 import analysis_masts
+from warpcat.post.window import answer_steps
 
 
 @dataclass
@@ -29,7 +30,10 @@ class StepPlan:
     messages: dict[int, str]
     """Why each of those cannot."""
     nsteps: np.ndarray
-    """Steps of each variant (0: not run), shape (nv,)."""
+    """Steps of each variant (0: not run), shape (nv,): to where its answer is complete
+    (warpcat.post.window), or to the line's end for a whole run."""
+    line_steps: np.ndarray
+    """Steps of each variant to the line's end (0: not run), shape (nv,)."""
     nrec: int
     """Record samples per slot (for the whole run, even when max_steps cuts it short)."""
     fc_static: np.ndarray
@@ -44,10 +48,13 @@ class StepPlan:
         return self.status == 0
 
 
-def make_plan(prep: Prepared, scheme, dt: float | None, masts: str, max_steps: int | None, lanes, mixed) -> StepPlan:
+def make_plan(
+    prep: Prepared, scheme, dt: float | None, masts: str, max_steps: int | None, lanes, mixed, whole: bool = False
+) -> StepPlan:
     """The plan of a prepared batch for integrator `scheme` (an Integrator): `dt` the requested
     step (None: the scheme's), `masts` 'all' or 'analysis', `max_steps` a cap on every variant's
-    steps, `lanes` and `mixed` the packing options (None: the scheme chooses)."""
+    steps, `lanes` and `mixed` the packing options (None: the scheme chooses); `whole`: every
+    variant to the line's end, not only until its answer is complete."""
     run, variants = prep.design.run, prep.variants
     dt, too_fast = scheme.choose_dt(prep, dt)
     every = max(1, int(round(run.record_dt / dt)))
@@ -62,7 +69,12 @@ def make_plan(prep: Prepared, scheme, dt: float | None, masts: str, max_steps: i
             messages[v] = why
     speeds = np.array([variants.get("speed_kmh", v) for v in range(nv)])
     run_ok = status == 0
-    nsteps = np.where(run_ok, run.steps(prep.design.catenary, speeds, dt, prep.behind), 0).astype(np.int32)
+    line_steps = np.where(run_ok, run.steps(prep.design.catenary, speeds, dt, prep.behind), 0).astype(np.int32)
+    nsteps = (
+        line_steps
+        if whole
+        else np.where(run_ok, answer_steps(run, prep.design.catenary, prep.behind, speeds, dt), 0).astype(np.int32)
+    )
     npanto = len(prep.offsets)
     fc_static = np.array(
         [prep.states[v].contact_force if run_ok[v] else np.full(npanto, np.nan) for v in range(nv)]
@@ -78,6 +90,7 @@ def make_plan(prep: Prepared, scheme, dt: float | None, masts: str, max_steps: i
         status=status,
         messages=messages,
         nsteps=nsteps,
+        line_steps=line_steps,
         nrec=nrec,
         fc_static=fc_static,
         mast_ids=mast_ids,

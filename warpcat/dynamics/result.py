@@ -11,6 +11,7 @@ from warpcat.design.spec import Design
 from warpcat.errors import SolveError
 from warpcat.fem.mesh import Mesh
 from warpcat.kernels.common import structs as ks
+from warpcat.post.window import answer_steps
 
 
 @dataclass
@@ -49,6 +50,8 @@ class BatchResult:
     """Variant -> why it was flagged."""
     static_contact_force: np.ndarray | None = None
     """Step-2 contact force of each variant [N], shape (nv,)."""
+    line_steps: np.ndarray | None = None
+    """Steps each variant would take to the line's end, shape (nv,) (None: not known)."""
     wall_s: float = 0.0
     """Wall time of the time loop [s]."""
     prepare_s: float = 0.0
@@ -101,6 +104,15 @@ class BatchResult:
     def nrec(self, v: int) -> int:
         """Recorded samples of variant v."""
         return int(self.nsteps[v] // round(self.record_dt / self.dt))
+
+    def answer_nrec(self, v: int) -> int:
+        """Recorded samples of variant v that the statistics take: those up to the step where its
+        answer is complete (warpcat.post.window), the same whether the run stopped there or
+        went on to the line's end."""
+        every, d = round(self.record_dt / self.dt), self.design
+        return min(
+            self.nrec(v), int(answer_steps(d.run, d.catenary, d.behind, float(self.speed_kmh[v]), self.dt)) // every
+        )
 
     def sample_x(self, v: int) -> np.ndarray:
         """Position of this result's pantograph at the middle of each sample interval of variant

@@ -82,13 +82,14 @@ def analysis_masts(mesh, design) -> np.ndarray:
 
 
 def run_statistics(result, v: int, zero_phase: bool = True) -> dict[str, float]:
-    """All eight Validation-1 quantities of variant v of a BatchResult (docs/model.md §4); zero_phase=False
+    """All eight Validation-1 quantities of variant v of a BatchResult (docs/model.md §4), over
+    the record up to where its answer is complete (warpcat.post.window); zero_phase=False
     filters in one forward pass instead (for comparison only)."""
     d, run = result.design, result.design.run
-    n = result.nrec(v)
+    n = result.answer_nrec(v)  # the same window whether the run stopped there or not
     a0, a1 = run.analysis_range(d.catenary)
     filtered = lowpass(result.fc[v, :n], 1.0 / result.record_dt, run.filter_hz, zero_phase)
-    x = result.sample_x(v)
+    x = result.sample_x(v)[:n]
     window = (x >= a0) & (x <= a1)
     out = force_statistics(filtered[window])
     inside = np.isin(result.masts, analysis_masts(result.mesh, d))

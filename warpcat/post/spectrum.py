@@ -54,10 +54,10 @@ def run_spectrum(result, v: int) -> dict:
     PSD's integral beside the record's variance."""
     design = result.design
     run = design.run
-    n = result.nrec(v)
+    n = result.answer_nrec(v)  # the window of the statistics (warpcat.post.window)
     a0, a1 = run.analysis_range(design.catenary)
     filtered = en.lowpass(result.fc[v, :n], 1.0 / result.record_dt, run.filter_hz)
-    x = result.sample_x(v)
+    x = result.sample_x(v)[:n]
     section = filtered[(x >= a0) & (x <= a1)]
     f, p = psd(section, 1.0 / result.record_dt)
     span_hz, dropper_hz = passing_frequencies(float(result.speed_kmh[v]), design.catenary, (a0, a1))

@@ -16,6 +16,7 @@ from warpcat.dynamics.integrators import scheme
 from warpcat.dynamics.prepare import Prepared, prepare
 from warpcat.dynamics.result import BatchResult, train_result
 from warpcat.errors import DesignError
+from warpcat.post.window import answer_steps
 from warpcat.statics.linear import StaticState
 
 
@@ -102,11 +103,13 @@ def reference_case(
     max_steps: int | None = None,
     overrides: dict | None = None,
     variant: int = 0,
+    whole: bool = False,
 ) -> Case:
     """Variant `variant` of the batch `overrides` (default: the design; `speed_kmh` sets its
     speed) prepared as run_batch prepares it for `integrator`: mesh `elements` between droppers
     (the run's, the design's, else the integrator's default), the step the integrator chooses
-    from `dt` (refused or flagged as in a batch), the steps capped at `max_steps`."""
+    from `dt` (refused or flagged as in a batch), the steps capped at `max_steps`; as a batch,
+    it stops where its answer is complete (warpcat.post.window) unless `whole`."""
     t_start = time.perf_counter()
     design.validate()
     run, cls = design.run, scheme(integrator)
@@ -125,6 +128,10 @@ def reference_case(
     vd = variant_data(design, var, variant, prep.first, prep.offsets)
     x0, x1 = design.span_range()
     nsteps = int(math.ceil((x1 - x0) / (vd.speed * dt)))
+    if not whole:
+        nsteps = min(
+            nsteps, int(answer_steps(run, design.catenary, design.behind, float(var.get("speed_kmh", variant)), dt))
+        )
     if max_steps is not None:
         nsteps = min(nsteps, max_steps)
     every = max(1, int(round(run.record_dt / dt)))

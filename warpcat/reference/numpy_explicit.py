@@ -104,6 +104,7 @@ def reference_explicit_run(
     max_steps: int | None = None,
     overrides: dict | None = None,
     variant: int = 0,
+    whole: bool = False,
 ) -> BatchResult:
     """One explicit run of variant `variant` of the batch described by `overrides` (default:
     the design). Mesh: `elements` between droppers (default ExplicitIntegrator.default_elements);
@@ -118,6 +119,7 @@ def reference_explicit_run(
         max_steps=max_steps,
         overrides=overrides,
         variant=variant,
+        whole=whole,
     )
     s = _system(case)
     mesh, vd, st, dt = s.mesh, s.vd, s.st, case.dt

@@ -37,6 +37,7 @@ def reference_run(
     max_steps: int | None = None,
     overrides: dict | None = None,
     variant: int = 0,
+    whole: bool = False,
 ) -> BatchResult:
     """One run of variant `variant` of the batch described by `overrides` (default: the design),
     set up as the batch run sets it up (warpcat.reference.case: mesh, statics, step)."""
@@ -49,6 +50,7 @@ def reference_run(
         max_steps=max_steps,
         overrides=overrides,
         variant=variant,
+        whole=whole,
     )
     run, mesh, vd, st, dt = design.run, case.mesh, case.vd, case.st, case.dt
     x0, (a_start, a_end) = case.prep.x0, case.prep.analysis

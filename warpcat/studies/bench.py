@@ -28,6 +28,7 @@ from warpcat.dynamics.batch import run_batch
 from warpcat.dynamics.integrators import DEFAULT_ELEMENTS, SCHEMES
 from warpcat.dynamics.integrators import NAMES as INTEGRATORS
 from warpcat.errors import DesignError
+from warpcat.post.window import answer_steps
 from warpcat.publish.tables import markdown_table
 from warpcat.reference.scipy_newmark import reference_run
 from warpcat.studies import ceiling
@@ -233,6 +234,8 @@ def bench(
                     "elements": r.mesh.elements_between_droppers,
                     "dt_s": r.dt,
                     "steps": int(np.max(r.nsteps)),
+                    # steps the runs did not take because their answers were complete
+                    "steps_saved": int(np.sum(r.line_steps) - np.sum(r.nsteps)) if steps is None else None,
                     "variants_run": int(np.count_nonzero(r.nsteps)),
                     "wall_s": r.wall_s,
                     "variant_steps_per_s": _finite(rate),
@@ -264,7 +267,10 @@ def bench(
         # the measured batch nearest MONTE_CARLO_BATCH from below (else the smallest above)
         below = [r for r in mc if r["batch"] <= MONTE_CARLO_BATCH]
         src = max(below, key=lambda r: r["batch"]) if below else min(mc, key=lambda r: r["batch"])
-        full = full_run_steps(design, MONTE_CARLO_SPEED_KMH, src["dt_s"])
+        line = full_run_steps(design, MONTE_CARLO_SPEED_KMH, src["dt_s"])
+        full = int(
+            answer_steps(design.run, design.catenary, design.behind, MONTE_CARLO_SPEED_KMH, src["dt_s"])
+        )  # a run stops there
         setup = (
             src["setup_s"]
             if src["batch"] == MONTE_CARLO_BATCH
@@ -281,6 +287,7 @@ def bench(
                 "speed_kmh": MONTE_CARLO_SPEED_KMH,
                 "dt_s": src["dt_s"],
                 "full_run_steps": full,
+                "line_steps": line,
                 "setup_s": setup,
                 "time_loop_s": loop,
                 "total_s": setup + loop,
@@ -304,6 +311,7 @@ def bench(
         "rows": rows,
         "projection": projection,
         "recorded_masts": RECORDED_MASTS,
+        "stops": "answer",  # runs stop where their answers are complete (older files: the line's end)
     }
 
 
@@ -374,8 +382,9 @@ def render(data: dict) -> str:
         "memory KiB / variant",
         "host peak GiB",
     ]
+    early = data.get("stops") == "answer"
     per = (
-        "whole runs (every variant to the end of the line)"
+        f"whole runs (every variant {'until its answer is complete' if early else 'to the end of the line'})"
         if data["steps"] is None
         else f"{data['steps']} steps per measurement"
     )
@@ -458,15 +467,21 @@ def render(data: dict) -> str:
             "packing",
             "variants",
             "from batch",
-            "steps per variant",
+            "steps per variant (to the line's end)" if early else "steps per variant",
             "setup s",
             "time loop s",
             "total (projected)",
         ]
         lines += [
             "",
-            "Projected full Monte Carlo run (whole line, from the measured setup time per variant "
-            "and throughput of the batch named):",
+            (
+                "Projected full Monte Carlo run (every variant until its answer is complete, "
+                "warpcat.post.window; from the measured setup time per variant and throughput of the "
+                "batch named):"
+                if early
+                else "Projected full Monte Carlo run (whole line, from the measured setup time per variant "
+                "and throughput of the batch named):"
+            ),
             "",
             markdown_table(
                 ph,
@@ -477,7 +492,7 @@ def render(data: dict) -> str:
                         f"{p.get('packing', 'group')}",
                         f"{p['batch']}",
                         f"{p['from_batch']}",
-                        f"{p['full_run_steps']}",
+                        f"{p['full_run_steps']} ({p['line_steps']})" if "line_steps" in p else f"{p['full_run_steps']}",
                         f"{p['setup_s']:.0f}",
                         f"{p['time_loop_s']:.0f}",
                         _duration(p["total_s"]),
