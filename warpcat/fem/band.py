@@ -76,7 +76,11 @@ def row_table(rows: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     rows (one per element length, wire and dropper-clamp combination), so the passes stream a
     4-byte index per row instead of 11 float64 entries; shapes (ngroup, max distinct, width)
     and (ngroup, ndof)."""
-    uniq = [np.unique(r, axis=0, return_inverse=True) for r in rows]
+    seen: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}  # equal groups' rows (e.g. the same M) once
+    for r in rows:
+        if r.tobytes() not in seen:
+            seen[r.tobytes()] = np.unique(r, axis=0, return_inverse=True)
+    uniq = [seen[r.tobytes()] for r in rows]
     table = np.zeros((len(rows), max(u.shape[0] for u, _ in uniq), rows[0].shape[1]))
     for g, (u, _) in enumerate(uniq):
         table[g, : u.shape[0]] = u

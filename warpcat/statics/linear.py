@@ -130,14 +130,26 @@ def design_lengths(
     fixed, fvals = mesh.fixed_dofs, _fixed_values(mesh, catenary)
     nd = len(mesh.dropper_nodes)
     cw_drop = dof(mesh.dropper_nodes, CW)
-    # y = y_g + G F with G = K^-1 [unit upward loads at the CW dropper nodes], fixed dofs held
+    # y = y_g + G F with G = K^-1 [unit upward loads at the CW dropper nodes], fixed dofs held;
+    # one factor of K serves the three solves
     free = np.setdiff1d(np.arange(mesh.ndof), fixed)
     try:
         lu = spla.splu(K[free][:, free].tocsc())
     except RuntimeError as e:  # SciPy: "Factor is exactly singular"
         raise SolveError(f"dropper-length statics: {e}") from None
+    held = K[:, fixed] @ fvals
+
+    def solve_held(b: np.ndarray) -> np.ndarray:
+        """K y = b with the fixed dofs at their step-1 heights (as _solve_fixed)."""
+        y = np.zeros(mesh.ndof)
+        y[free] = lu.solve((b - held)[free])
+        if not np.all(np.isfinite(y)):
+            raise SolveError("static solve: the solution is not finite")
+        y[fixed] = fvals
+        return y
+
     pos = np.searchsorted(free, cw_drop)
-    y_g = _solve_fixed(K, f, fixed, fvals)
+    y_g = solve_held(f)
     unit = np.zeros((len(free), nd))
     unit[pos, np.arange(nd)] = 1.0
     G = lu.solve(unit)[pos, :]
@@ -153,7 +165,7 @@ def design_lengths(
     loads = np.zeros(mesh.ndof)
     loads[cw_drop] += F
     loads[dof(mesh.dropper_nodes, MW)] -= F
-    y = _solve_fixed(K, f + loads, fixed, fvals)
+    y = solve_held(f + loads)
     return y[dof(mesh.dropper_nodes, MW)] - y[cw_drop] - F / vd.k_d
 
 
