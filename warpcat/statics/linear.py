@@ -128,10 +128,9 @@ def design_lengths(
     K = asm.stiffness(mesh, vd) if K is None else K
     f = asm.gravity(mesh, catenary, vd) if f is None else f
     fixed, fvals = mesh.fixed_dofs, _fixed_values(mesh, catenary)
-    nd = len(mesh.dropper_nodes)
     cw_drop = dof(mesh.dropper_nodes, CW)
     # y = y_g + G F with G = K^-1 [unit upward loads at the CW dropper nodes], fixed dofs held;
-    # one factor of K serves the three solves
+    # one factor of K serves both solves with all loads, G comes from the CW's own system
     free = np.setdiff1d(np.arange(mesh.ndof), fixed)
     try:
         lu = spla.splu(K[free][:, free].tocsc())
@@ -148,11 +147,8 @@ def design_lengths(
         y[fixed] = fvals
         return y
 
-    pos = np.searchsorted(free, cw_drop)
     y_g = solve_held(f)
-    unit = np.zeros((len(free), nd))
-    unit[pos, np.arange(nd)] = 1.0
-    G = lu.solve(unit)[pos, :]
+    G = _cw_influence(K, free, cw_drop)
     target = presag_targets(mesh, catenary)
     F = np.linalg.solve(G, target - y_g[cw_drop])
     if np.any(F <= 0):
@@ -167,6 +163,24 @@ def design_lengths(
     loads[dof(mesh.dropper_nodes, MW)] -= F
     y = solve_held(f + loads)
     return y[dof(mesh.dropper_nodes, MW)] - y[cw_drop] - F / vd.k_d
+
+
+def _cw_influence(K: sp.csr_matrix, free: np.ndarray, cw_drop: np.ndarray) -> np.ndarray:
+    """G[i, j]: the CW deflection at dropper i under a unit upward load at dropper j, the fixed
+    dofs held at zero [m/N]. K holds no droppers, so the CW's free dofs form a system of their
+    own: solved alone, half the dofs of the whole. (A banded Cholesky factor of it was tried
+    and loses digits: the CW then missed its targets by 7e-10 m instead of 3e-13 m.)"""
+    cw = free[(free % 4) < 2]  # a node's CW deflection and rotation (dof order)
+    if K[cw][:, np.setdiff1d(free, cw)].count_nonzero():
+        raise SolveError("dropper-length statics: the CW is coupled to the MW without droppers")
+    pos = np.searchsorted(cw, cw_drop)
+    unit = np.zeros((len(cw), len(cw_drop)))
+    unit[pos, np.arange(len(cw_drop))] = 1.0
+    try:
+        lu = spla.splu(K[cw][:, cw].tocsc())
+    except RuntimeError as e:  # SciPy: "Factor is exactly singular"
+        raise SolveError(f"dropper-length statics: {e}") from None
+    return lu.solve(unit)[pos, :]
 
 
 def _active_set(solve, active0: np.ndarray, what: str) -> tuple[np.ndarray, np.ndarray]:

@@ -78,17 +78,100 @@ def group_influence(mesh: Mesh, group: MatrixGroup, A: sp.csr_matrix) -> GroupIn
     return GroupInfluence(window=W, t=t, reach=reach, g=g)
 
 
+WINDOW_START = 48
+"""Half-width [nodes] of the first local solve of each dropper's response (doubled until the
+response has fallen below TRUNCATION well inside it)."""
+WINDOW_SLACK = 16
+"""Nodes the local solve reaches past the kept window: what it leaves out is below TRUNCATION
+times 0.2 ** WINDOW_SLACK (the decay per node at the default mesh and step) of the peak."""
+
+
+def windowed_influence(mesh: Mesh, groups: list[MatrixGroup], factor: np.ndarray) -> list[GroupInfluence]:
+    """The responses t_j = A^-1 q_j of every dropper of every group, solved on a window of
+    nodes around the dropper with the groups' LDL^T band factors (`factor`: 1/D in column 0,
+    L below, as the kernel reads it), all columns at once: the forward pass starts at the
+    load (the rows before it are zero), the backward pass ends R nodes before it. The window
+    grows until the kept response (above TRUNCATION of its peak) ends WINDOW_SLACK nodes inside
+    it. Equal to group_influence's full solves to round-off."""
+    nodes = mesh.dropper_nodes
+    nd, ng = len(nodes), len(groups)
+    R = WINDOW_START
+    while True:
+        x = _local_solves(mesh, factor, nodes, R)  # (ng, nd, 4 (2 R + 1))
+        per_node = np.abs(x).reshape(ng, nd, 2 * R + 1, 4).max(axis=3)
+        peak = per_node.max(axis=2, keepdims=True)
+        offset = np.abs(np.arange(-R, R + 1))
+        W = int(np.max(np.where(per_node > TRUNCATION * peak, offset, 0))) + 1
+        if W + WINDOW_SLACK <= R or 2 * R > mesh.nnode:
+            break
+        R *= 2
+    out = []
+    cw, mw = 0, 2  # a node's CW and MW deflection dofs
+    for g in range(ng):
+        t = x[g, :, 4 * (R - W) : 4 * (R + W + 1)]
+        reach = 0
+        for j in range(nd):
+            near = np.flatnonzero(np.abs(nodes - nodes[j]) <= W)
+            reach = max(reach, int(np.max(np.abs(near - j))))
+        gg = np.zeros((nd, 2 * reach + 1))
+        for j in range(nd):
+            for k in range(2 * reach + 1):
+                i = j - reach + k
+                if 0 <= i < nd and abs(nodes[i] - nodes[j]) <= W:
+                    off = 4 * (nodes[i] - nodes[j] + W)
+                    gg[j, k] = t[j, off + cw] - t[j, off + mw]  # q_i^T t_j
+        out.append(GroupInfluence(window=W, t=np.ascontiguousarray(t), reach=reach, g=gg))
+    return out
+
+
+def _local_solves(mesh: Mesh, factor: np.ndarray, nodes: np.ndarray, R: int) -> np.ndarray:
+    """A^-1 q_j on nodes node_j - R .. node_j + R of every group and dropper (zero outside the
+    mesh), shape (ngroup, ndropper, 4 (2 R + 1)); `factor` (ngroup, ndof (+ rows), 6)."""
+    ng, nd, p, ndof = factor.shape[0], len(nodes), HALF_BANDWIDTH, mesh.ndof
+    n = 4 * (2 * R + 1)
+    pad = 4 * R
+    # the factor with R nodes of identity rows before and after: a window never leaves it
+    fp = np.zeros((ng, ndof + 2 * pad, p + 1))
+    fp[:, :, 0] = 1.0
+    fp[:, pad : pad + ndof] = factor[:, :ndof]
+    base = 4 * (nodes - R) + pad  # padded row of each window's first dof, shape (nd,)
+    rows = base[:, None] + np.arange(n)[None, :]  # (nd, n)
+    L = fp[:, rows]  # (ng, nd, n, p + 1)
+    y = np.zeros((ng, nd, n))
+    load = 4 * R  # the window's dof of the dropper's CW deflection
+    y[:, :, load] = 1.0  # q_j = e_cw - e_mw
+    y[:, :, load + 2] = -1.0
+    for k in range(load + 1, n):
+        m = min(p, k)
+        acc = y[:, :, k].copy()
+        for j in range(1, m + 1):
+            acc -= L[:, :, k, j] * y[:, :, k - j]
+        y[:, :, k] = acc
+    y *= L[:, :, :, 0]  # D^-1
+    for k in range(n - 2, -1, -1):
+        m = min(p, n - 1 - k)
+        acc = y[:, :, k].copy()
+        for j in range(1, m + 1):
+            acc -= L[:, :, k + j, j] * y[:, :, k + j]
+        y[:, :, k] = acc
+    # rows outside the mesh are identity rows of a zero load: zero; in the mesh the window's
+    # edge rows lack only what lies beyond it (below TRUNCATION, see windowed_influence)
+    outside = (rows < pad) | (rows >= pad + ndof)
+    y[:, outside] = 0.0
+    return y
+
+
 def device_influence(mesh: Mesh, groups: list[MatrixGroup], dt: float, damped: bool, device):
     """The kernel's Influence struct for the step matrices (time step dt [s]) of the matrix
     groups: the band factor (1/D on the diagonal), the responses (padded to the widest group)
     and the wire rows of M and K (K only when stiffness-proportional damping, `damped`, needs
     it). Returns it and the widest window [nodes]."""
-    matrices = [g.step_matrix(mesh, dt) for g in groups]
-    infl = [group_influence(mesh, g, A) for g, A in zip(groups, matrices)]
-    band = wp.array(np.stack([to_band(A, HALF_BANDWIDTH) for A in matrices]), dtype=wp.float64, device=device)
+    band = np.stack([to_band(g.step_matrix(mesh, dt), HALF_BANDWIDTH) for g in groups])
+    band = wp.array(band, dtype=wp.float64, device=device)
     wp.launch(ldlt_factor, dim=band.shape[0], inputs=[band], device=device)
     b = band.numpy()
     b[:, :, 0] = 1.0 / b[:, :, 0]
+    infl = windowed_influence(mesh, groups, b)  # every group's responses from its factor at once
     b = np.concatenate([b, np.zeros((b.shape[0], HALF_BANDWIDTH, b.shape[2]))], axis=1)  # rows past the end
     nwin = max(i.t.shape[1] for i in infl)
     ng = max(i.g.shape[1] for i in infl)
