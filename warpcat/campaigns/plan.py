@@ -2,8 +2,8 @@
 grid points and samples, batch groups and chunks, how many chunks are already finished, and an
 estimate of the wall time from this machine's own measured rate.
 
-The estimate counts each variant's time steps (the run's length over its speed, over the time
-step) and multiplies by the time of one variant-step, taken from the chunks this directory has
+The estimate counts each variant's time steps (to where its answer is complete, as run_batch
+stops it: warpcat.post.window) and multiplies by the time of one variant-step, taken from the chunks this directory has
 already finished (their logged seconds), or else measured by a short calibration: one batch of
 up to CALIBRATION_VARIANTS variants of the first chunk to be run, CALIBRATION_STEPS steps, on
 all cores, after one variant has run 2 steps to load the kernels. The static solution of each
@@ -23,6 +23,7 @@ from warpcat.campaigns import files as cp
 from warpcat.dynamics.batch import run_batch
 from warpcat.dynamics.integrators import NewmarkIntegrator
 from warpcat.errors import DesignError, SolveError
+from warpcat.post.window import answer_steps
 
 CALIBRATION_VARIANTS = 64
 """At most this many variants of the first chunk run in the calibration (a chunk's batch
@@ -52,6 +53,8 @@ class CampaignPlan:
     """Seconds of static solution per variant."""
     basis: str
     """How step_s was found."""
+    line_steps: float = 0.0
+    """The same, were every variant run to the line's end."""
 
     @property
     def estimate_s(self) -> float | None:
@@ -75,10 +78,17 @@ class CampaignPlan:
         else:
             lines.append(
                 f"  estimated wall time: {duration(est)} for {n(self.todo_variants)} variants "
-                f"({self.variant_steps:.3g} variant-steps at {1e6 * self.step_s:.3g} µs each, "
+                f"({self.variant_steps:.3g} variant-steps at {1e6 * self.step_s:.3g} µs each"
+                f"{self._saved()}, "
                 f"{1e3 * self.prepare_s:.3g} ms of statics a variant; {self.basis})"
             )
         return "\n".join(lines)
+
+    def _saved(self) -> str:
+        """How many steps stopping at the answer saves, as text."""
+        if self.line_steps <= self.variant_steps:
+            return ""
+        return f", {100 * (1 - self.variant_steps / self.line_steps):.0f} % fewer than to the line's end"
 
 
 def n(x: int) -> str:
@@ -98,11 +108,16 @@ def duration(s: float) -> str:
     return f"{s / (365.25 * 86400):.1f} years"
 
 
-def variant_steps(camp: cp.Campaign, table: dict, ids: np.ndarray, dt: float) -> np.ndarray:
-    """Time steps of each variant (Run.steps, as run_batch counts them)."""
-    run = camp.design.run
-    speed = table["run.speed_kmh"][ids].astype(float) if "run.speed_kmh" in table else np.full(len(ids), run.speed_kmh)
-    return run.steps(camp.design.catenary, speed, dt, camp.design.behind)
+def variant_steps(camp: cp.Campaign, table: dict, ids: np.ndarray, dt: float, whole: bool = False) -> np.ndarray:
+    """Time steps of each variant as run_batch counts them: to where its answer is complete
+    (warpcat.post.window), or (`whole`) to the line's end."""
+    d = camp.design
+    speed = (
+        table["run.speed_kmh"][ids].astype(float) if "run.speed_kmh" in table else np.full(len(ids), d.run.speed_kmh)
+    )
+    if whole:
+        return d.run.steps(d.catenary, speed, dt, d.behind)
+    return answer_steps(d.run, d.catenary, d.behind, speed, dt)
 
 
 def from_log(out: Path) -> tuple[float, set[int]] | None:
@@ -177,6 +192,7 @@ def make_plan(
         if steps_done > 0:
             plan.step_s = logged[0] / steps_done
             plan.variant_steps = float(variant_steps(camp, table, todo_ids, dt).sum())
+            plan.line_steps = float(variant_steps(camp, table, todo_ids, dt, whole=True).sum())
             plan.basis = f"rate of the {len(done)} chunk(s) run here, {logged[0]:.0f} s of chunk time in all"
             return plan
     try:
@@ -186,6 +202,7 @@ def make_plan(
         return plan
     plan.step_s, plan.prepare_s = step_s, prep_s
     plan.variant_steps = float(variant_steps(camp, table, todo_ids, dt).sum())
+    plan.line_steps = float(variant_steps(camp, table, todo_ids, dt, whole=True).sum())
     n = min(CALIBRATION_VARIANTS, len(todo[0].variants))
     plan.basis = f"measured now: {n} variant(s) x {CALIBRATION_STEPS} steps of the first chunk, dt {dt:.3g} s"
     return plan
