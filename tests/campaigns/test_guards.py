@@ -9,14 +9,19 @@ import sys
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 from test_sweep import log_entries, start_sweep, table, write
 
+from warpcat.campaigns import files as cp_files
 from warpcat.campaigns import runner as sw
 from warpcat.campaigns.files import parse
 from warpcat.campaigns.lock import HOLDER
+from warpcat.campaigns.plan import CampaignPlan
+from warpcat.campaigns.plan import variant_steps as plan_steps
 from warpcat.cli.main import main
 from warpcat.errors import DesignError, OutputError
+from warpcat.post.window import answer_steps
 
 BIG = """
 [campaign]
@@ -244,3 +249,18 @@ def test_a_campaign_with_an_unknown_integrator_is_refused_at_parse_time(tmp_path
     with pytest.raises(DesignError) as e:
         parse(data, tmp_path)
     assert e.value.field == "run.integrator" and "one of ('newmark', 'explicit')" in str(e.value)
+
+
+def test_the_plan_counts_the_steps_to_each_answer():
+    """A campaign's variants stop where their answers are complete: the plan counts those
+    steps (as run_batch takes them) and, beside them, the steps to the line's end."""
+    camp = cp_files.load(Path(__file__).parents[2] / "sweeps" / "dropper_tolerance_mc.toml")
+    values = camp.table()
+    ids = np.arange(4)
+    d, dt = camp.design, 1.25e-4
+    steps = plan_steps(camp, values, ids, dt)
+    line = plan_steps(camp, values, ids, dt, whole=True)
+    assert np.array_equal(steps, answer_steps(d.run, d.catenary, d.behind, np.full(4, 250.0), dt))
+    assert np.all(steps == 46688) and np.all(line == 62208)  # 250 km/h, reference line
+    p = CampaignPlan(1, 1, 1, 1, 1, 1, 0, 4, float(steps.sum()), 1e-5, 0.0, "test", line_steps=float(line.sum()))
+    assert "25 % fewer than to the line's end" in p.describe("x")
