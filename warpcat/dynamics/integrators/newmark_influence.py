@@ -101,13 +101,14 @@ def windowed_influence(mesh: Mesh, groups: list[MatrixGroup], factor: np.ndarray
         per_node = np.abs(x).reshape(ng, nd, 2 * R + 1, 4).max(axis=3)
         peak = per_node.max(axis=2, keepdims=True)
         offset = np.abs(np.arange(-R, R + 1))
-        W = int(np.max(np.where(per_node > TRUNCATION * peak, offset, 0))) + 1
-        if W + WINDOW_SLACK <= R or 2 * R > mesh.nnode:
+        widths = np.max(np.where(per_node > TRUNCATION * peak, offset, 0), axis=(1, 2)) + 1  # each group's W
+        if int(widths.max()) + WINDOW_SLACK <= R or R >= mesh.nnode:  # R >= nnode: the whole mesh
             break
         R *= 2
     out = []
     cw, mw = 0, 2  # a node's CW and MW deflection dofs
     for g in range(ng):
+        W = int(widths[g])
         t = x[g, :, 4 * (R - W) : 4 * (R + W + 1)]
         reach = 0
         for j in range(nd):
