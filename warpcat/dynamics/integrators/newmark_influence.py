@@ -65,6 +65,14 @@ def group_influence(mesh: Mesh, group: MatrixGroup, A: sp.csr_matrix) -> GroupIn
         a, b = max(lo, 0), min(lo + t.shape[1], mesh.ndof)
         t[j, a - lo : b - lo] = T[a:b, j]
     G = Q.T @ T  # (nd, nd): q_i^T t_j
+    reach, g = _couplings(nodes, W, lambda i, j: G[i, j])
+    return GroupInfluence(window=W, t=t, reach=reach, g=g)
+
+
+def _couplings(nodes: np.ndarray, W: int, coupling) -> tuple[int, np.ndarray]:
+    """The reach R (largest |i - j| of droppers whose nodes lie within W of each other) and the
+    table g[j, k] = coupling(i, j) = q_i^T t_j for i = j - R + k where they do, else 0."""
+    nd = len(nodes)
     reach = 0
     for j in range(nd):
         near = np.flatnonzero(np.abs(nodes - nodes[j]) <= W)
@@ -74,8 +82,8 @@ def group_influence(mesh: Mesh, group: MatrixGroup, A: sp.csr_matrix) -> GroupIn
         for k in range(2 * reach + 1):
             i = j - reach + k
             if 0 <= i < nd and abs(nodes[i] - nodes[j]) <= W:
-                g[j, k] = G[i, j]
-    return GroupInfluence(window=W, t=t, reach=reach, g=g)
+                g[j, k] = coupling(i, j)
+    return reach, g
 
 
 WINDOW_START = 48
@@ -106,21 +114,16 @@ def windowed_influence(mesh: Mesh, groups: list[MatrixGroup], factor: np.ndarray
             break
         R *= 2
     out = []
-    cw, mw = 0, 2  # a node's CW and MW deflection dofs
     for g in range(ng):
         W = int(widths[g])
         t = x[g, :, 4 * (R - W) : 4 * (R + W + 1)]
-        reach = 0
-        for j in range(nd):
-            near = np.flatnonzero(np.abs(nodes - nodes[j]) <= W)
-            reach = max(reach, int(np.max(np.abs(near - j))))
-        gg = np.zeros((nd, 2 * reach + 1))
-        for j in range(nd):
-            for k in range(2 * reach + 1):
-                i = j - reach + k
-                if 0 <= i < nd and abs(nodes[i] - nodes[j]) <= W:
-                    off = 4 * (nodes[i] - nodes[j] + W)
-                    gg[j, k] = t[j, off + cw] - t[j, off + mw]  # q_i^T t_j
+
+        def on_window(i, j, t=t, W=W):
+            """q_i^T t_j: t_j at dropper i's CW deflection minus its MW deflection."""
+            off = 4 * (nodes[i] - nodes[j] + W)
+            return t[j, off] - t[j, off + 2]
+
+        reach, gg = _couplings(nodes, W, on_window)
         out.append(GroupInfluence(window=W, t=np.ascontiguousarray(t), reach=reach, g=gg))
     return out
 
