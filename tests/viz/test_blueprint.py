@@ -130,8 +130,40 @@ def check_upward(ents: dict, label: str, vscale: float = 15.0) -> None:
         assert head[0][1] >= wire - vscale * 0.010
 
 
+def first_position(ents: dict) -> int:
+    """The first instant of the position timeline [mm], where the viewer opens."""
+    return min(
+        min(c.to_record_batch().column("position_mm").to_pylist())
+        for cs in ents.values()
+        for c in cs
+        if not c.is_static and "position_mm" in c.timeline_names
+    )
+
+
+def check_run_in(ents: dict, label: str, first: int) -> None:
+    """The rows before `first` [mm] are on the time timeline alone: the raw force at every
+    record sample of the run, the frames of the wires from time 0, without a gap."""
+    for path, per_s in ((f"/{label}/force/raw", 1000), (f"/{label}/wires/contact_wire", 25)):
+        t_in = [
+            t
+            for c in ents[path]
+            if not c.is_static and "position_mm" not in c.timeline_names
+            for t in c.to_record_batch().column("time").cast(pa.int64()).to_pylist()
+        ]
+        t_on = [
+            t
+            for c in ents[path]
+            if not c.is_static and "position_mm" in c.timeline_names
+            for t in c.to_record_batch().column("time").cast(pa.int64()).to_pylist()
+        ]
+        assert t_in and t_on and max(t_in) < min(t_on), path
+        steps = np.diff(np.sort(np.array(t_in + t_on))) / 1e9
+        np.testing.assert_allclose(steps, 1.0 / per_s, atol=2e-9, err_msg=path)  # whole ns
+
+
 def check_plots(views: dict, ents: dict, label: str) -> None:
-    """Each plot's x range (a span around the cursor, or the whole run), and its legend's room:
+    """Each plot's x range (a span around the cursor, or the position timeline from its first
+    instant to the run's end), and its legend's room:
     the data stay below the top LEGEND_ROOM of a plot that shows a legend."""
     plots = {v["name"]: v for v in views.values() if v["class"] == "TimeSeries" and v["origin"].startswith(label)}
     near = {n: v for n, v in plots.items() if v["x"][0][0] == "CursorRelative"}
@@ -142,7 +174,8 @@ def check_plots(views: dict, ents: dict, label: str) -> None:
         assert v["x"] == (("CursorRelative", -half), ("CursorRelative", half)), n
         assert half == (SPAN_MM if "dropper" not in n else 8_000), n
     ((_, w),) = whole.items()
-    assert w["x"][0][1] == RUN_MM[0] and w["x"][1][1] >= 0.99 * RUN_MM[1]
+    own = first_position({e: cs for e, cs in ents.items() if e.startswith(f"/{label}/")})
+    assert w["x"][0][1] == own and w["x"][1][1] >= 0.99 * RUN_MM[1]
     assert w["legend"] is False
     for n, v in near.items():
         lo, hi = v["y"]
@@ -161,14 +194,13 @@ def test_run_opens_on_the_wires_with_the_ranges_set(run_rrd):
     views, panel = blueprint(run_rrd)
     check_time_panel(panel)
     ents = entities(run_rrd)
-    # the viewer opens at the first instant of the position timeline: it has the wires
-    first = min(
-        min(c.to_record_batch().column("position_mm").to_pylist())
-        for cs in ents.values()
-        for c in cs
-        if not c.is_static and "position_mm" in c.timeline_names
-    )
-    assert rows(ents["/250_kmh/wires/contact_wire"], ":strips")[0][0] == first == RUN_MM[0]
+    # the viewer opens at the first instant of the position timeline: the last frame of the
+    # wires at or before the analysis section (25 frames a second: 2.78 m apart at 250 km/h)
+    first = first_position(ents)
+    assert min(x for x, _ in rows(ents["/250_kmh/wires/contact_wire"], ":strips") if x is not None) == first
+    assert ANALYSIS_MM[0] - 250 / 3.6 / 25 * 1000 < first <= ANALYSIS_MM[0]
+    # the run-in before it is on the time timeline alone, every trace and frame of it
+    check_run_in(ents, "250_kmh", first)
     wires = named(views, "250_kmh: wires, heights ×15 (150 m around the pantograph)")
     assert wires["class"] == "2D" and wires["origin"] == "250_kmh/wires"
     check_upward(ents, "250_kmh")
@@ -196,6 +228,17 @@ def test_run_opens_on_the_wires_with_the_ranges_set(run_rrd):
     assert text.count("\n| ") == 9  # a header and the eight quantities, one row each
 
 
+def test_the_run_in_kept_opens_at_the_run_start(tmp_path):
+    path = tmp_path / "in.rrd"
+    assert main(["run", "--speed", "250", "--rrd", str(path), "--rrd-run-in"] + FAST) == 0
+    views, panel = blueprint(path)
+    check_time_panel(panel)
+    ents = entities(path)
+    assert first_position(ents) == RUN_MM[0]  # the static state at the run's start
+    assert all("position_mm" in c.timeline_names for cs in ents.values() for c in cs if not c.is_static)
+    check_plots(views, ents, "250_kmh")
+
+
 def test_comparison_opens_on_both_runs(run_rrd, tmp_path):
     other = tmp_path / "fast.rrd"
     assert main(["run", "--speed", "300", "--rrd", str(other)] + FAST) == 0
@@ -213,8 +256,8 @@ def test_comparison_opens_on_both_runs(run_rrd, tmp_path):
     data = np.concatenate([scalars(ents[f"/{lb}/force/filtered"]) for lb in ("run_250_kmh", "fast_300_kmh")])
     lo, hi = near["y"]
     assert lo <= data.min() and data.max() <= lo + (hi - lo) * (1 - LEGEND_ROOM)
-    # over the whole run: each run's analysis section and EN ranges beside its force
-    whole = next(v for v in views.values() if v["name"].startswith("whole run [N]; bars: sections"))
+    # over the runs: each run's analysis section and EN ranges beside its force
+    whole = next(v for v in views.values() if v["name"].endswith(" m [N]; bars: sections, lines: EN ranges"))
     for label in ("run_250_kmh", "fast_300_kmh"):
         assert shown(whole, f"/{label}/force/analysis_section") and shown(whole, f"/{label}/force/en50318/actual_max")
     # one statistics table, a column a run, each run's own values

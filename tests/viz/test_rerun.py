@@ -72,7 +72,9 @@ def test_run_recording_reads_back(tmp_path):
     fps = 100.0  # a frame every 80 steps, every 10th record sample (record_dt 1 ms)
     steps = 3000  # to x = 55.6 m, where the dropper ahead of the pantograph is slack
     path = tmp_path / "r.rrd"
-    rec = Recording({0: "250_kmh"}, path=path, settings=GeometrySettings(fps=fps, window_m=0.0), design=design)
+    # the run-in on the position timeline too: these 3000 steps end long before the analysis section
+    settings = GeometrySettings(fps=fps, window_m=0.0, run_in=True)
+    rec = Recording({0: "250_kmh"}, path=path, settings=settings, design=design)
     res = run_batch(design, {"speed_kmh": [250.0]}, dt=dt, max_steps=steps, snapshots=rec.snapshots(x0))
     rec.log_result(res)
     rec.close()

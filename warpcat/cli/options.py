@@ -44,6 +44,17 @@ def add_rerun_options(p: argparse.ArgumentParser) -> None:
         metavar="K",
         help="vertical exaggeration of the wire view (default: the one that fills the panel, e.g. 20 for 150 m)",
     )
+    add_run_in_option(g)
+
+
+def add_run_in_option(g) -> None:
+    """--rrd-run-in: the recording's position timeline from the run's start."""
+    g.add_argument(
+        "--rrd-run-in",
+        action="store_true",
+        help="keep the run-in on the position timeline: the viewer opens at the run's start "
+        "(default: at the analysis section; the run-in is on the time timeline)",
+    )
 
 
 def add_results_option(p: argparse.ArgumentParser) -> None:
@@ -67,7 +78,9 @@ def recording(args, design, labels: dict[int, str], source: str | None = None) -
 
 def geometry_settings(args) -> GeometrySettings:
     """The --rrd-* options, checked (an error names the option)."""
-    settings = GeometrySettings(fps=args.rrd_fps, window_m=args.rrd_window, vscale=args.rrd_vscale)
+    settings = GeometrySettings(
+        fps=args.rrd_fps, window_m=args.rrd_window, vscale=args.rrd_vscale, run_in=args.rrd_run_in
+    )
     try:
         settings.check()
     except DesignError as e:

@@ -54,6 +54,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--rrd-vscale", type=float, default=None, metavar="K", help="vertical exaggeration (default: fills the panel)"
     )
+    options.add_run_in_option(g)
 
 
 def run(args) -> int:

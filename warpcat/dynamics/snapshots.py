@@ -78,8 +78,8 @@ class DropperSamples:
 class SnapshotSink:
     """Receives the snapshots of a run; subclasses log them (warpcat.viz.geometry)."""
 
-    def start(self, mesh, dt: float, record_dt: float, statics: list[VariantStatics]) -> None:
-        """Called once before the time loop."""
+    def start(self, mesh, dt: float, record_dt: float, statics: list[VariantStatics], frame_every: int = 1) -> None:
+        """Called once before the time loop (a geometry frame every frame_every steps of dt [s])."""
 
     def frames(self, frames: Frames) -> None:
         """Called after each chunk of steps, for each logged variant with frames in it."""
@@ -138,7 +138,7 @@ class Drain:
 
     def start(self, dt: float, record_dt: float) -> None:
         """Start the sink: called once before the time loop (dt, record_dt [s])."""
-        self.request.sink.start(self.mesh, dt, record_dt, self.statics)
+        self.request.sink.start(self.mesh, dt, record_dt, self.statics, self.frame_every)
 
     def _log(self) -> None:
         sink = self.request.sink

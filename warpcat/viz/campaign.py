@@ -278,7 +278,7 @@ def log_campaign(
         job = camp.job(chunk, full, threads=threads)
         labels = {j: picked[int(v)] for j, v in enumerate(job.variants)}
         x0, _ = job.design.span_range()
-        r = run_batch(job.design, job.overrides, threads=threads, snapshots=rec.snapshots(x0, labels))
+        r = run_batch(job.design, job.overrides, threads=threads, snapshots=rec.snapshots(x0, labels, job.design))
         rec.log_result(r, labels=labels)
     views = [rec.views[n] for n in names if n in rec.views]
     every = scatter_tabs or [rrb.TextDocumentView(origin="campaign/summary", name="campaign")]

@@ -11,7 +11,11 @@ Heights are drawn upward: rerun's 2D views have y pointing down, so a height h [
 as y = -vscale * h (`drawn_y`), x in metres. With a window, x is measured from the
 pantograph, so the view follows it; without one (window 0), x is the position along the line.
 The vertical exaggeration `vscale` is chosen, unless given, so that the drawing has the shape
-of its panel (WIRE_ASPECT), and is written in the view's name and beside the height scale."""
+of its panel (WIRE_ASPECT), and is written in the view's name and beside the height scale.
+
+The position timeline begins at the last geometry frame at or before the analysis section
+(`opening_mm`), so that the viewer opens there: the rows of the run-in before it are logged on
+the `time` timeline alone (`send_rows`); GeometrySettings.run_in keeps them on both."""
 
 from __future__ import annotations
 
@@ -65,6 +69,31 @@ def time_columns(t: np.ndarray, x: np.ndarray) -> list:
     ]
 
 
+def opening_mm(x0: float, speed_ms: float, dt: float, frame_every: int, a0: float) -> int:
+    """Where the position timeline of a run begins [mm]: the position of its last geometry
+    frame at or before the analysis section's start a0 [m] (a frame every frame_every steps of
+    dt [s], from x0 [m] at speed_ms), so that its first instant has the wires drawn. Computed
+    as WireSink.frames computes a frame's position, so that the two agree to the millimetre."""
+    k = max(0, int(np.floor((a0 - x0) / (speed_ms * dt * frame_every) + 1e-9)))
+    t = np.array([k * frame_every]) * dt
+    return int(np.rint((x0 + speed_ms * t) * 1000.0)[0])
+
+
+def send_rows(rec, path: str, t: np.ndarray, x: np.ndarray, columns, start_mm: int | None) -> None:
+    """Send rows at times t [s] and positions x [m] (increasing), `columns(rows)` building the
+    columns of a slice of them: the rows before start_mm on the `time` timeline alone (the
+    run-in), the others on both timelines; start_mm None: every row on both."""
+    import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
+
+    k = 0 if start_mm is None else int(np.searchsorted(np.rint(x * 1000.0), start_mm))
+    if k > 0:
+        rr.send_columns(
+            path, indexes=[rr.TimeColumn("time", duration=t[:k])], columns=columns(slice(0, k)), recording=rec
+        )
+    if k < len(t):
+        rr.send_columns(path, indexes=time_columns(t[k:], x[k:]), columns=columns(slice(k, None)), recording=rec)
+
+
 @dataclass
 class GeometrySettings:
     fps: float = 25.0
@@ -75,6 +104,9 @@ class GeometrySettings:
     """Vertical exaggeration of the drawn geometry; None: chosen so the drawing fills its panel."""
     dropper_reach_m: float = 10.0
     """Dropper forces are logged while the pantograph is within this distance [m]."""
+    run_in: bool = False
+    """Keep the run-in before the analysis section on the position timeline (the viewer then
+    opens at the run's start); by default it is on the `time` timeline only."""
 
     def check(self) -> None:
         for name, value, low, what in (
@@ -175,19 +207,34 @@ def dropper_path(name: str) -> str:
 class WireSink(SnapshotSink):
     """Logs the snapshots of a run to a rerun RecordingStream; `labels` maps a batch variant
     to its entity path prefix. `dropper_max` holds the largest logged dropper force of each
-    variant (for the plot's range)."""
+    variant (for the plot's range), `start_mm` where its position timeline begins (opening_mm
+    of the analysis section's start `opens_at` [m]; absent: at its run's start)."""
 
-    def __init__(self, rec, labels: dict[int, str], x0: float, settings: GeometrySettings, frame: WireFrame):
+    def __init__(
+        self,
+        rec,
+        labels: dict[int, str],
+        x0: float,
+        settings: GeometrySettings,
+        frame: WireFrame,
+        opens_at: float | None = None,
+    ):
         self.rec, self.labels, self.x0, self.settings, self.frame = rec, labels, x0, settings, frame
+        self.opens_at = None if settings.run_in else opens_at
         self.frames_logged = 0
         self.pending: dict[tuple[int, int], list] = {}
         self.dropper_max: dict[int, float] = {}
+        self.start_mm: dict[int, int] = {}
 
-    def start(self, mesh, dt, record_dt, statics: list[VariantStatics]) -> None:
+    def start(self, mesh, dt, record_dt, statics: list[VariantStatics], frame_every: int = 1) -> None:
         import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
 
         self.mesh, self.dt, self.record_dt = mesh, dt, record_dt
         self.statics = {s.variant: s for s in statics}
+        if self.opens_at is not None:
+            self.start_mm = {
+                s.variant: opening_mm(self.x0, s.speed_ms, dt, frame_every, self.opens_at) for s in statics
+            }
         self.x = mesh.x
         self.mast_x = mesh.x[mesh.mast_nodes]
         self.dropper_x = mesh.x[mesh.dropper_nodes]
@@ -248,10 +295,6 @@ class WireSink(SnapshotSink):
             static=True,
         )
 
-    def _times(self, st: VariantStatics, t: np.ndarray):
-        xp = self.x0 + st.speed_ms * t
-        return xp, time_columns(t, xp)
-
     def frames(self, f: Frames) -> None:
         import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
 
@@ -259,7 +302,14 @@ class WireSink(SnapshotSink):
         name = self.labels[f.variant]
         sc = self.frame.vscale
         t = (f.step + 1) * self.dt
-        xp, idx = self._times(st, t)
+        xp = self.x0 + st.speed_ms * t
+        start = self.start_mm.get(f.variant)
+        k = len(t) if start is None else int(np.searchsorted(np.rint(xp * 1000.0), start))
+        if 0 < k < len(t):  # the run-in ends in this chunk: its frames on the time timeline alone
+            for part in (slice(0, k), slice(k, None)):
+                self.frames(Frames(f.variant, f.step[part], f.cw[part], f.mw[part], f.stages[part]))
+            return
+        idx = time_columns(t, xp) if k == 0 or start is None else [rr.TimeColumn("time", duration=t)]
         cw = st.y1[0::4][None, :] + f.cw
         mw = st.y1[2::4][None, :] + f.mw
         nodes = self.mesh.dropper_nodes
@@ -381,16 +431,12 @@ class WireSink(SnapshotSink):
 
         parts = self.pending.pop((v, j))
         t = np.concatenate([p[0] for p in parts])
-        _, idx = self._times(self.statics[v], t)
+        force = np.concatenate([p[1] for p in parts])
         path = f"{self.labels[v]}/droppers/{dropper_path(self.dropper_names[j])}"
         color = DROPPER_COLORS[j % len(DROPPER_COLORS)]  # neighbours apart: the plot shows a few at a time
         self.rec.log(path, rr.SeriesLines(names=self.dropper_names[j], colors=[color]), static=True)
-        rr.send_columns(
-            path,
-            indexes=idx,
-            columns=rr.Scalars.columns(scalars=np.concatenate([p[1] for p in parts])),
-            recording=self.rec,
-        )
+        xp = self.x0 + self.statics[v].speed_ms * t
+        send_rows(self.rec, path, t, xp, lambda r: rr.Scalars.columns(scalars=force[r]), self.start_mm.get(v))
 
     def finish(self) -> None:
         for key in list(self.pending):

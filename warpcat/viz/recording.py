@@ -20,8 +20,12 @@ Entity paths, per logged variant LABEL:
   LABEL/view                                 what the blueprint of LABEL needs (warpcat view)
 
 The blueprint cannot place rerun's time cursor (rerun removed that in 0.27): the viewer opens
-at the first instant of the run, which has its wire geometry (the static state). The analysis
-section is the time selection, and Play loops over it, PLAY_MM_PER_S along the line per second.
+at the first instant of the position timeline. That is where an engineer looks: the last
+geometry frame at or before the analysis section (warpcat.viz.geometry.opening_mm). The run-in
+before it is logged on the `time` timeline alone (GeometrySettings.run_in, `--rrd-run-in`,
+keeps it on the position timeline too; the viewer then opens at the run's start, on the static
+state). The analysis section is the time selection, and Play loops over it, PLAY_MM_PER_S
+along the line per second.
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ from warpcat.viz.geometry import (
     WireFrame,
     WireSink,
     pantograph_name,
+    send_rows,
     time_columns,
     wire_frame,
 )
@@ -90,6 +95,8 @@ class VariantView:
     span_mm: int
     """Half the width of the plots around the cursor: one span."""
     run_mm: tuple[int, int]
+    """The position timeline's range: from the last geometry frame at or before the analysis
+    section (from the run's start where the run-in is kept) to the run's end."""
     analysis_mm: tuple[int, int]
     force_y: tuple[float, float]
     dropper_y: tuple[float, float]
@@ -189,11 +196,14 @@ class Recording:
         """The file the data go to until close() writes the recording, blueprint first."""
         return self.path.with_name(self.path.name + ".partial")
 
-    def snapshots(self, x0: float, labels: dict[int, str] | None = None):
-        """The SnapshotRequest that logs the geometry of the labelled variants of a batch during
-        its run (pantograph start x0 [m]; default labels: the recording's)."""
+    def snapshots(self, x0: float, labels: dict[int, str] | None = None, design=None):
+        """The SnapshotRequest that logs the geometry of the labelled variants of a batch of
+        `design` (default: the recording's) during its run (pantograph start x0 [m]; default
+        labels: the recording's)."""
         labels = self.labels if labels is None else {v: label_path(s) for v, s in labels.items()}
-        sink = WireSink(self.rec, labels, x0, self.settings, self.frame)
+        design = design or self.design
+        a0 = design.run.analysis_range(design.catenary)[0] if design is not None else None
+        sink = WireSink(self.rec, labels, x0, self.settings, self.frame, opens_at=a0)
         self.sinks.append(sink)
         return SnapshotRequest(variants=list(labels), sink=sink, fps=self.settings.fps)
 
@@ -202,8 +212,12 @@ class Recording:
         labels = self.labels if labels is None else {v: label_path(s) for v, s in labels.items()}
         for v, name in labels.items():
             if result.ran(v):
-                top = max((s.dropper_max.get(v, 0.0) for s in self.sinks if s.labels.get(v) == name), default=0.0)
-                view = log_traces(self.rec, result, v, name, (tables or {}).get(v), self.frame, top, self.source)
+                sinks = [s for s in self.sinks if s.labels.get(v) == name]
+                top = max((s.dropper_max.get(v, 0.0) for s in sinks), default=0.0)
+                start = next((s.start_mm[v] for s in sinks if v in s.start_mm), None)
+                if start is None and sinks == [] and not self.settings.run_in:
+                    start = int(round(1000 * result.design.run.analysis_range(result.design.catenary)[0]))
+                view = log_traces(self.rec, result, v, name, (tables or {}).get(v), self.frame, top, self.source, start)
                 if view is not None:
                     self.views[name] = view
 
@@ -280,9 +294,11 @@ def log_traces(
     frame: WireFrame | None = None,
     dropper_top: float = 0.0,
     source: str | None = None,
+    start_mm: int | None = None,
 ) -> VariantView | None:
     """Variant v's contact force (raw, filtered, EN ranges of the extremes), pantograph stages,
-    uplift at the masts and statistics, under `name`; returns what its blueprint needs."""
+    uplift at the masts and statistics, under `name`; returns what its blueprint needs. The
+    rows before start_mm [mm] (the run-in) go on the `time` timeline alone (None: none)."""
     import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
 
     design = result.design
@@ -306,9 +322,7 @@ def log_traces(
     ):
         path = f"{name}/force/{part}"
         rec.log(path, rr.SeriesLines(names=label, colors=[color], widths=[width]), static=True)
-        rr.send_columns(
-            path, indexes=time_columns(t_mid, x_mid), columns=rr.Scalars.columns(scalars=values), recording=rec
-        )
+        send_rows(rec, path, t_mid, x_mid, lambda r, y=values: rr.Scalars.columns(scalars=y[r]), start_mm)
     speed = en.tabulated_speed(float(result.speed_kmh[v]))
     limits = []
     if speed is not None:
@@ -332,7 +346,7 @@ def log_traces(
         path = f"{name}/force/train/pantograph_{q + 1}"
         label = f"{pantograph_name(q, design.train[q].offset)} filtered {run.filter_hz:g} Hz"
         rec.log(path, rr.SeriesLines(names=label, colors=[TRAIN[(q - 1) % len(TRAIN)]], widths=[2.0]), static=True)
-        rr.send_columns(path, indexes=time_columns(t_mid, x_mid), columns=rr.Scalars.columns(scalars=fq), recording=rec)
+        send_rows(rec, path, t_mid, x_mid, lambda r, y=fq: rr.Scalars.columns(scalars=y[r]), start_mm)
     path = f"{name}/force/analysis_section"
     rec.log(
         path, rr.SeriesLines(names=f"analysis section {a0:g}–{a1:g} m", colors=[SECTION], widths=[5.0]), static=True
@@ -346,12 +360,8 @@ def log_traces(
             label = stage if result.npanto == 1 else f"pantograph {q + 1} {stage}"
             path = f"{name}/pantograph/{label}".replace(" ", "_")
             rec.log(path, rr.SeriesLines(names=label), static=True)
-            rr.send_columns(
-                path,
-                indexes=time_columns(t_end, x_end),
-                columns=rr.Scalars.columns(scalars=panto_mm[:, first[q] + k]),
-                recording=rec,
-            )
+            y = panto_mm[:, first[q] + k]
+            send_rows(rec, path, t_end, x_end, lambda r, y=y: rr.Scalars.columns(scalars=y[r]), start_mm)
     mast_x = result.mesh.x[result.mesh.mast_nodes]
     inside = set(int(m) for m in en.analysis_masts(result.mesh, design))
     uplift_mm = 1000.0 * result.mast[v, :n].astype(np.float64)
@@ -360,9 +370,8 @@ def log_traces(
         m = int(result.masts[k])
         path = f"{name}/uplift_mm/mast_{m:02d}"
         rec.log(path, rr.SeriesLines(names=f"mast at {mast_x[m]:g} m"), static=True)
-        rr.send_columns(
-            path, indexes=time_columns(t_end, x_end), columns=rr.Scalars.columns(scalars=uplift_mm[:, k]), recording=rec
-        )
+        y = uplift_mm[:, k]
+        send_rows(rec, path, t_end, x_end, lambda r, y=y: rr.Scalars.columns(scalars=y[r]), start_mm)
         if m in inside:
             analysis_masts.append(f"mast_{m:02d}")
     if table is None:
@@ -380,7 +389,7 @@ def log_traces(
         wire_x=tuple(frame.x_range),
         wire_y=tuple(frame.y_range),
         span_mm=int(round(1000 * float(np.max(cat.layout().lengths)))),
-        run_mm=(int(round(1000 * x0)), int(round(1000 * x_end[-1]))),
+        run_mm=(int(round(1000 * x0)) if start_mm is None else start_mm, int(round(1000 * x_end[-1]))),
         analysis_mm=(int(round(1000 * a0)), int(round(1000 * a1))),
         force_y=headroom(
             float(min(np.min(fc), *(np.min(f) for f in trailing), 0.0)),
@@ -396,6 +405,12 @@ def log_traces(
     )
     view.log(rec)
     return view
+
+
+def run_range(views: list[VariantView]) -> str:
+    """The overview plots' title: the positions they span [m]."""
+    lo, hi = min(v.run_mm[0] for v in views), max(v.run_mm[1] for v in views)
+    return f"run {lo / 1000:.0f}–{hi / 1000:.0f} m"
 
 
 def cursor_window(half_mm: int):
@@ -447,7 +462,8 @@ def force_near(view: VariantView, contents=None, name: str | None = None):
 
 
 def force_overview(view: VariantView):
-    """The filtered force over the whole run, the analysis section marked."""
+    """The filtered force over the position timeline (from the analysis section, or the whole
+    run), the analysis section marked."""
     import rerun.blueprint as rrb  # lazy: rerun only for a recording (warpcat report imports this module)
 
     v = view.name
@@ -460,7 +476,7 @@ def force_overview(view: VariantView):
     )
     return _plot(
         f"{v}/force",
-        f"whole run [N]; green: analysis {a0 / 1000:g}–{a1 / 1000:g} m; black/sky blue: EN max/min",
+        f"{run_range([view])} [N]; green: analysis {a0 / 1000:g}–{a1 / 1000:g} m; black/sky blue: EN max/min",
         axis,
         (view.force_y[0], view.force_y[0] + (view.force_y[1] - view.force_y[0]) * (1 - LEGEND_ROOM)),
         ["$origin/filtered", "$origin/train/**", "$origin/analysis_section", "$origin/en50318/**"],

@@ -25,6 +25,7 @@ from warpcat.viz.recording import (
     blueprint_of,
     cursor_window,
     label_path,
+    run_range,
     variant_views,
     wire_view,
 )
@@ -71,7 +72,7 @@ def compare_blueprint(views: list[VariantView]):
         contents=[f"/{v.name}/force/filtered" for v in views]
         + [f"/{v.name}/force/analysis_section" for v in views]
         + [f"/{v.name}/force/en50318/**" for v in views],
-        name="whole run [N]; bars: sections, lines: EN ranges",
+        name=f"{run_range(views)} [N]; bars: sections, lines: EN ranges",
         axis_x=rrb.TimeAxis(
             view_range=rrb.TimeRange(
                 start=rrb.TimeRangeBoundary.absolute(seq=min(v.run_mm[0] for v in views)),
