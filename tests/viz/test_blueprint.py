@@ -140,25 +140,44 @@ def first_position(ents: dict) -> int:
     )
 
 
-def check_run_in(ents: dict, label: str, first: int) -> None:
-    """The rows before `first` [mm] are on the time timeline alone: the raw force at every
-    record sample of the run, the frames of the wires from time 0, without a gap."""
-    for path, per_s in ((f"/{label}/force/raw", 1000), (f"/{label}/wires/contact_wire", 25)):
-        t_in = [
-            t
-            for c in ents[path]
-            if not c.is_static and "position_mm" not in c.timeline_names
-            for t in c.to_record_batch().column("time").cast(pa.int64()).to_pylist()
-        ]
-        t_on = [
-            t
-            for c in ents[path]
-            if not c.is_static and "position_mm" in c.timeline_names
-            for t in c.to_record_batch().column("time").cast(pa.int64()).to_pylist()
-        ]
+def timed(chunks, suffix: str, position: bool | None = None) -> list[tuple[float, object]]:
+    """(time [s], value) of the column ending in `suffix` in the rows on the time timeline;
+    position True/False: only those also on / not on the position timeline."""
+    out = []
+    for c in chunks:
+        if c.is_static or "time" not in c.timeline_names:
+            continue
+        if position is not None and ("position_mm" in c.timeline_names) != position:
+            continue
+        rb = c.to_record_batch()
+        name = next(n for n in rb.schema.names if n.endswith(suffix))
+        out += list(zip(np.array(rb.column("time").cast(pa.int64()).to_pylist()) / 1e9, rb.column(name).to_pylist()))
+    return sorted(out, key=lambda r: r[0])
+
+
+def check_opening(ents: dict, label: str, speed_kmh: float) -> None:
+    """At the analysis section's start, the first instant, the wires are drawn: the frame
+    taken last before it (or at it), the same frame as on the time timeline."""
+    cw = ents[f"/{label}/wires/contact_wire"]
+    on = [(x, v) for x, v in rows(cw, ":strips") if x is not None]
+    assert on[0][0] == ANALYSIS_MM[0] and on[1][0] > ANALYSIS_MM[0], label
+    v = speed_kmh / 3.6
+    t_frame = np.floor((ANALYSIS_MM[0] - RUN_MM[0]) / 1000 / v * 25 + 1e-9) / 25  # 25 frames a second
+    same = [value for t, value in timed(cw, ":strips") if abs(t - t_frame) < 1e-6]
+    assert same == [on[0][1]], label
+
+
+def check_run_in(ents: dict, label: str) -> None:
+    """The rows before the analysis section are on the time timeline alone: the raw force at
+    every record sample of the run, the frames of the wires from time 0, without a gap."""
+    for path, part, per_s in (
+        (f"/{label}/force/raw", ":scalars", 1000),
+        (f"/{label}/wires/contact_wire", ":strips", 25),
+    ):
+        t_in = [t for t, _ in timed(ents[path], part, position=False)]
+        t_on = [t for t, _ in timed(ents[path], part, position=True)]
         assert t_in and t_on and max(t_in) < min(t_on), path
-        steps = np.diff(np.sort(np.array(t_in + t_on))) / 1e9
-        np.testing.assert_allclose(steps, 1.0 / per_s, atol=2e-9, err_msg=path)  # whole ns
+        np.testing.assert_allclose(np.diff(t_in + t_on), 1.0 / per_s, atol=2e-9, err_msg=path)  # whole ns
 
 
 def check_plots(views: dict, ents: dict, label: str) -> None:
@@ -194,13 +213,12 @@ def test_run_opens_on_the_wires_with_the_ranges_set(run_rrd):
     views, panel = blueprint(run_rrd)
     check_time_panel(panel)
     ents = entities(run_rrd)
-    # the viewer opens at the first instant of the position timeline: the last frame of the
-    # wires at or before the analysis section (25 frames a second: 2.78 m apart at 250 km/h)
-    first = first_position(ents)
-    assert min(x for x, _ in rows(ents["/250_kmh/wires/contact_wire"], ":strips") if x is not None) == first
-    assert ANALYSIS_MM[0] - 250 / 3.6 / 25 * 1000 < first <= ANALYSIS_MM[0]
+    # the viewer opens at the first instant of the position timeline: the analysis section's
+    # start, with the wires drawn there (frames 2.78 m apart at 250 km/h: the run-in's last one)
+    assert first_position(ents) == ANALYSIS_MM[0]
+    check_opening(ents, "250_kmh", 250.0)
     # the run-in before it is on the time timeline alone, every trace and frame of it
-    check_run_in(ents, "250_kmh", first)
+    check_run_in(ents, "250_kmh")
     wires = named(views, "250_kmh: wires, heights ×15 (150 m around the pantograph)")
     assert wires["class"] == "2D" and wires["origin"] == "250_kmh/wires"
     check_upward(ents, "250_kmh")
@@ -247,8 +265,10 @@ def test_comparison_opens_on_both_runs(run_rrd, tmp_path):
     views, panel = blueprint(merged)
     check_time_panel(panel)
     ents = entities(merged)
-    for label in ("run_250_kmh", "fast_300_kmh"):
+    assert first_position(ents) == ANALYSIS_MM[0]  # where every run has its wires drawn
+    for label, speed in (("run_250_kmh", 250.0), ("fast_300_kmh", 300.0)):
         assert named(views, f"{label}: wires, heights ×15 (150 m around the pantograph)")["origin"] == f"{label}/wires"
+        check_opening(ents, label, speed)
         check_upward(ents, label)
         check_plots(views, ents, label)  # each run's own tab
     near = named(views, "filtered contact force [N] ± one span of the pantograph; x: position [mm]")

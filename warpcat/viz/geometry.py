@@ -13,9 +13,11 @@ pantograph, so the view follows it; without one (window 0), x is the position al
 The vertical exaggeration `vscale` is chosen, unless given, so that the drawing has the shape
 of its panel (WIRE_ASPECT), and is written in the view's name and beside the height scale.
 
-The position timeline begins at the last geometry frame at or before the analysis section
-(`opening_mm`), so that the viewer opens there: the rows of the run-in before it are logged on
-the `time` timeline alone (`send_rows`); GeometrySettings.run_in keeps them on both."""
+The position timeline begins at the analysis section's start, so that the viewer opens there:
+the rows of the run-in before it are logged on the `time` timeline alone (`send_rows`), and the
+run-in's last frame is logged at the section's start too, so that every run, whatever its speed,
+has its wires drawn at that first instant (as the viewer draws, at any instant, the latest
+frame). GeometrySettings.run_in keeps the run-in on both timelines."""
 
 from __future__ import annotations
 
@@ -70,10 +72,9 @@ def time_columns(t: np.ndarray, x: np.ndarray) -> list:
 
 
 def opening_mm(x0: float, speed_ms: float, dt: float, frame_every: int, a0: float) -> int:
-    """Where the position timeline of a run begins [mm]: the position of its last geometry
-    frame at or before the analysis section's start a0 [m] (a frame every frame_every steps of
-    dt [s], from x0 [m] at speed_ms), so that its first instant has the wires drawn. Computed
-    as WireSink.frames computes a frame's position, so that the two agree to the millimetre."""
+    """The position [mm] of a run's last geometry frame at or before a0 [m] (a frame every
+    frame_every steps of dt [s], from x0 [m] at speed_ms), computed as WireSink.frames computes
+    a frame's position, so that the two agree to the millimetre."""
     k = max(0, int(np.floor((a0 - x0) / (speed_ms * dt * frame_every) + 1e-9)))
     t = np.array([k * frame_every]) * dt
     return int(np.rint((x0 + speed_ms * t) * 1000.0)[0])
@@ -204,11 +205,16 @@ def dropper_path(name: str) -> str:
     return f"span_{int(s):02d}/dropper_{int(d)}"
 
 
+def _part(f: Frames, rows: slice) -> Frames:
+    return Frames(f.variant, f.step[rows], f.cw[rows], f.mw[rows], f.stages[rows])
+
+
 class WireSink(SnapshotSink):
     """Logs the snapshots of a run to a rerun RecordingStream; `labels` maps a batch variant
     to its entity path prefix. `dropper_max` holds the largest logged dropper force of each
-    variant (for the plot's range), `start_mm` where its position timeline begins (opening_mm
-    of the analysis section's start `opens_at` [m]; absent: at its run's start)."""
+    variant (for the plot's range), `start_mm` where its position timeline begins (the analysis
+    section's start `opens_at` [m], in mm; absent: at its run's start) and `opening_mm` the
+    position of its last frame at or before it, also logged at start_mm."""
 
     def __init__(
         self,
@@ -225,6 +231,7 @@ class WireSink(SnapshotSink):
         self.pending: dict[tuple[int, int], list] = {}
         self.dropper_max: dict[int, float] = {}
         self.start_mm: dict[int, int] = {}
+        self.opening_mm: dict[int, int] = {}
 
     def start(self, mesh, dt, record_dt, statics: list[VariantStatics], frame_every: int = 1) -> None:
         import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
@@ -232,7 +239,9 @@ class WireSink(SnapshotSink):
         self.mesh, self.dt, self.record_dt = mesh, dt, record_dt
         self.statics = {s.variant: s for s in statics}
         if self.opens_at is not None:
-            self.start_mm = {
+            start = int(np.rint(self.opens_at * 1000.0))
+            self.start_mm = {s.variant: start for s in statics}
+            self.opening_mm = {
                 s.variant: opening_mm(self.x0, s.speed_ms, dt, frame_every, self.opens_at) for s in statics
             }
         self.x = mesh.x
@@ -296,20 +305,36 @@ class WireSink(SnapshotSink):
         )
 
     def frames(self, f: Frames) -> None:
+        """Log a chunk of frames: those of the run-in (before start_mm) on the time timeline
+        alone, the others on both; the run-in's last frame also at start_mm on the position
+        timeline, where the viewer opens."""
+        import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
+
+        st = self.statics[f.variant]
+        t = (f.step + 1) * self.dt
+        xp = self.x0 + st.speed_ms * t
+        start = self.start_mm.get(f.variant)
+        if start is None:
+            self._log_frames(f, xp, time_columns(t, xp))
+            return
+        mm = np.rint(xp * 1000.0)
+        k = int(np.searchsorted(mm, start))
+        if k > 0:
+            self._log_frames(_part(f, slice(0, k)), xp[:k], [rr.TimeColumn("time", duration=t[:k])])
+            last = np.flatnonzero(mm[:k] == self.opening_mm[f.variant])
+            if len(last):  # what the wire view shows at start_mm: the latest frame before it
+                j = slice(int(last[0]), int(last[0]) + 1)
+                self._log_frames(_part(f, j), xp[j], [rr.TimeColumn(POSITION, sequence=[start])])
+        if k < len(t):
+            self._log_frames(_part(f, slice(k, None)), xp[k:], time_columns(t[k:], xp[k:]))
+
+    def _log_frames(self, f: Frames, xp: np.ndarray, idx: list) -> None:
+        """Send frames f, the pantograph at xp [m], at the time-line indexes idx."""
         import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
 
         st = self.statics[f.variant]
         name = self.labels[f.variant]
         sc = self.frame.vscale
-        t = (f.step + 1) * self.dt
-        xp = self.x0 + st.speed_ms * t
-        start = self.start_mm.get(f.variant)
-        k = len(t) if start is None else int(np.searchsorted(np.rint(xp * 1000.0), start))
-        if 0 < k < len(t):  # the run-in ends in this chunk: its frames on the time timeline alone
-            for part in (slice(0, k), slice(k, None)):
-                self.frames(Frames(f.variant, f.step[part], f.cw[part], f.mw[part], f.stages[part]))
-            return
-        idx = time_columns(t, xp) if k == 0 or start is None else [rr.TimeColumn("time", duration=t)]
         cw = st.y1[0::4][None, :] + f.cw
         mw = st.y1[2::4][None, :] + f.mw
         nodes = self.mesh.dropper_nodes
@@ -320,7 +345,7 @@ class WireSink(SnapshotSink):
         half = self.settings.window_m / 2
         roof = drawn_y(sc, -FRAME_DROP_M[1])
         mast_top = drawn_y(sc, self.frame.heights[1] - 0.1)
-        for k in range(len(t)):
+        for k in range(len(xp)):
             ref = xp[k] if half > 0 else 0.0
             back = self.frame.behind
             inside = (
@@ -363,7 +388,7 @@ class WireSink(SnapshotSink):
             for xm in self.mast_x[mk]:
                 masts.append([[xm - ref, roof], [xm - ref, mast_top]])
             mast_n.append(int(mk.sum()))
-        n = len(t)
+        n = len(xp)
         send = rr.send_columns
         send(
             f"{name}/wires/contact_wire",

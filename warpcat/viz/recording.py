@@ -20,12 +20,11 @@ Entity paths, per logged variant LABEL:
   LABEL/view                                 what the blueprint of LABEL needs (warpcat view)
 
 The blueprint cannot place rerun's time cursor (rerun removed that in 0.27): the viewer opens
-at the first instant of the position timeline. That is where an engineer looks: the last
-geometry frame at or before the analysis section (warpcat.viz.geometry.opening_mm). The run-in
-before it is logged on the `time` timeline alone (GeometrySettings.run_in, `--rrd-run-in`,
-keeps it on the position timeline too; the viewer then opens at the run's start, on the static
-state). The analysis section is the time selection, and Play loops over it, PLAY_MM_PER_S
-along the line per second.
+at the first instant of the position timeline. That is where an engineer looks: the analysis
+section's start, with the wires as they were at the run-in's last frame. The run-in is logged on
+the `time` timeline alone (GeometrySettings.run_in, `--rrd-run-in`, keeps it on the position
+timeline too; the viewer then opens at the run's start, on the static state). The analysis
+section is the time selection, and Play loops over it, PLAY_MM_PER_S along the line per second.
 """
 
 from __future__ import annotations
@@ -95,8 +94,8 @@ class VariantView:
     span_mm: int
     """Half the width of the plots around the cursor: one span."""
     run_mm: tuple[int, int]
-    """The position timeline's range: from the last geometry frame at or before the analysis
-    section (from the run's start where the run-in is kept) to the run's end."""
+    """The position timeline's range: from the analysis section's start (the run's start where
+    the run-in is kept) to the run's end."""
     analysis_mm: tuple[int, int]
     force_y: tuple[float, float]
     dropper_y: tuple[float, float]
@@ -212,11 +211,9 @@ class Recording:
         labels = self.labels if labels is None else {v: label_path(s) for v, s in labels.items()}
         for v, name in labels.items():
             if result.ran(v):
-                sinks = [s for s in self.sinks if s.labels.get(v) == name]
-                top = max((s.dropper_max.get(v, 0.0) for s in sinks), default=0.0)
-                start = next((s.start_mm[v] for s in sinks if v in s.start_mm), None)
-                if start is None and sinks == [] and not self.settings.run_in:
-                    start = int(round(1000 * result.design.run.analysis_range(result.design.catenary)[0]))
+                top = max((s.dropper_max.get(v, 0.0) for s in self.sinks if s.labels.get(v) == name), default=0.0)
+                a0 = result.design.run.analysis_range(result.design.catenary)[0]
+                start = None if self.settings.run_in else int(np.rint(a0 * 1000.0))
                 view = log_traces(self.rec, result, v, name, (tables or {}).get(v), self.frame, top, self.source, start)
                 if view is not None:
                     self.views[name] = view
