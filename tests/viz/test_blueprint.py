@@ -271,7 +271,9 @@ def test_comparison_opens_on_both_runs(run_rrd, tmp_path):
         check_opening(ents, label, speed)
         check_upward(ents, label)
         check_plots(views, ents, label)  # each run's own tab
-    near = named(views, "filtered contact force [N] ± one span of the pantograph; x: position [mm]")
+    near = named(
+        views, "filtered contact force [N] ± one span of the pantograph; x: position [mm]; Play: 20 m of line/s"
+    )
     assert near["x"] == (("CursorRelative", -SPAN_MM), ("CursorRelative", SPAN_MM))
     data = np.concatenate([scalars(ents[f"/{lb}/force/filtered"]) for lb in ("run_250_kmh", "fast_300_kmh")])
     lo, hi = near["y"]

@@ -61,6 +61,9 @@ from warpcat.viz.spectrum import log_spectrum
 PLAY_MM_PER_S = 20_000
 """Playback rate of the position timeline: 20 m of line per second at 1x (a 60 m span in 3 s;
 0.29 of real time at 250 km/h). rerun advances a sequence timeline `fps` steps a second."""
+POSITION_AXIS = f"x: position [mm]; Play: {PLAY_MM_PER_S / 1000:g} m of line/s"
+"""What the position axis and Play's rate are, in the near plots' titles: the time panel shows
+the rate as frames per second of the millimetre timeline (20 000 FPS)."""
 LEGEND_ROOM = 0.45
 """Share of a plot's height kept free of data at its top, where its legend goes."""
 DROPPER_HALF_WINDOW_M = 8.0
@@ -451,7 +454,7 @@ def force_near(view: VariantView, contents=None, name: str | None = None):
     v = view.name
     return _plot(
         f"{v}/force",
-        name or "contact force [N] ± one span of the pantograph; x: position [mm]",
+        name or f"contact force [N] ± one span of the pantograph; {POSITION_AXIS}",
         cursor_window(view.span_mm),
         view.force_y,
         contents if contents is not None else ["+ $origin/**", "- $origin/analysis_section"],

@@ -21,6 +21,7 @@ from warpcat.post import en50318 as en
 from warpcat.publish.tables import markdown_table
 from warpcat.viz.recording import (
     LEGEND_ROOM,
+    POSITION_AXIS,
     VariantView,
     blueprint_of,
     cursor_window,
@@ -61,7 +62,7 @@ def compare_blueprint(views: list[VariantView]):
     near = rrb.TimeSeriesView(
         origin="/",
         contents=[f"/{v.name}/force/filtered" for v in views],
-        name="filtered contact force [N] ± one span of the pantograph; x: position [mm]",
+        name=f"filtered contact force [N] ± one span of the pantograph; {POSITION_AXIS}",
         axis_x=cursor_window(span),
         axis_y=rrb.ScalarAxis(range=[lo, hi]),
         plot_legend=rrb.PlotLegend(corner="RightTop"),
