@@ -20,7 +20,7 @@ def static_lengths(
     band0: wp.array3d(dtype=f64),
     f0: wp.array(dtype=f64),
     dropper_node: wp.array(dtype=int),
-    k_d: f64,
+    k_d: wp.array(dtype=f64),
     lengths: wp.array2d(dtype=f64),
     band: wp.array3d(dtype=f64),
     y: wp.array2d(dtype=f64),
@@ -49,12 +49,13 @@ def static_lengths(
         for d in range(nd):
             if active[v, d] != 0:
                 i = 4 * dropper_node[d]
-                band[v, i, 0] = band[v, i, 0] + k_d
-                band[v, i + 2, 0] = band[v, i + 2, 0] + k_d
-                band[v, i + 2, 2] = band[v, i + 2, 2] - k_d
+                k = k_d[d]
+                band[v, i, 0] = band[v, i, 0] + k
+                band[v, i + 2, 0] = band[v, i + 2, 0] + k
+                band[v, i + 2, 2] = band[v, i + 2, 2] - k
                 # taut dropper force k_d (y_mw - y_cw - l0): the l0 part is a load
-                y[v, i] = y[v, i] - k_d * lengths[v, d]
-                y[v, i + 2] = y[v, i + 2] + k_d * lengths[v, d]
+                y[v, i] = y[v, i] - k * lengths[v, d]
+                y[v, i + 2] = y[v, i + 2] + k * lengths[v, d]
         ldlt_factor_one(band, v)
         ldlt_solve(band, v, y, v)
         settled = int(1)

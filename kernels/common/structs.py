@@ -64,8 +64,8 @@ class Params:
     """Step-1 state of each variant, shape (nslot,)."""
     speed: wp.array(dtype=f64)
     """Pantograph speed [m/s], shape (1 or nslot,)."""
-    k_d: wp.array(dtype=f64)
-    """Dropper stiffness [N/m], shape (ngroup,)."""
+    k_d: wp.array2d(dtype=f64)
+    """Each dropper's stiffness [N/m], shape (ngroup, ndropper)."""
     e0: wp.array2d(dtype=f64)
     """Step-1 dropper elongation [m] (< 0: slack), shape (nstep1, ndropper)."""
     y1: wp.array2d(dtype=f64)

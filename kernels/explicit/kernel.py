@@ -110,7 +110,6 @@ def explicit_kernel(lanes: int, damped: bool = True):
         grp = ps.group[pk]
         nnode = m.x.shape[0]
         npanto = m.panto_offset.shape[0]
-        kd = p.k_d[grp]
         beta = p.beta
         decay = f64(1.0) - dt * p.alpha
         zero = vec()
@@ -132,7 +131,8 @@ def explicit_kernel(lanes: int, damped: bool = True):
             # d + 1 of fd, added to the CW row of their node and taken from its MW row
             for d in range(m.dropper_node.shape[0]):
                 node = m.dropper_node[d]
-                ps.fd[pk, d + 1] = dropper_change(kd, ps.e0[pk, d], ps.u[pk, 4 * node + 2] - ps.u[pk, 4 * node])
+                el = ps.u[pk, 4 * node + 2] - ps.u[pk, 4 * node]
+                ps.fd[pk, d + 1] = dropper_change(p.k_d[grp, d], ps.e0[pk, d], el)
             # one pass, node by node: the beam and steady-arm force of each of the node's four rows
             # (CW w, CW rotation, MW w, MW rotation) from the old z = u + beta v of the same wire at
             # the nodes before (a), at (b) and after (c) it, plus the dropper at the node (slot 0 of fd

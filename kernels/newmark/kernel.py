@@ -366,7 +366,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
         for d in range(nd):
             node = m.dropper_node[d]
             el = lane_get(ps.u, pk, 4 * node + 2, l) - lane_get(ps.u, pk, 4 * node, l)
-            c0 = dropper_correction_solve(p.k_d[grp], p.e0[ie, d], el, f64(0.0))
+            c0 = dropper_correction_solve(p.k_d[grp, d], p.e0[ie, d], el, f64(0.0))
             ps.c[v, d] = c0
             ps.c[v, nd + d] = c0
         nz = 8 * f.window[grp] + 16
@@ -415,7 +415,6 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
         reach = f.reach[grp]
         nwin = 4 * (2 * W + 1)
         ikc = v % p.k_c.shape[0]
-        kd = p.k_d[grp]
         ie = p.s1[v]
         iu = v % p.uplift.shape[0]
         nz = 8 * W + 16
@@ -524,7 +523,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
                         if i >= 0 and i < nd and i != d:
                             s_rest = s_rest - f.g[grp, d, k] * ps.c[v, new + i]
                     gdd = f.g[grp, d, reach]
-                    c_new = dropper_correction_solve(kd, p.e0[ie, d], s_rest, gdd)
+                    c_new = dropper_correction_solve(p.k_d[grp, d], p.e0[ie, d], s_rest, gdd)
                     if c_new != ps.c[v, new + d]:
                         dc = wp.abs(c_new - ps.c[v, new + d])
                         worst_f = wp.max(worst_f, dc)

@@ -9,6 +9,7 @@ from warpcat.design.variants import make_variants, variant_data
 from warpcat.fem import assembly as asm
 from warpcat.fem.mesh import CW, MW, build_mesh, dof
 from warpcat.statics.linear import static_state
+from warpcat.statics.own_droppers import with_own_droppers
 
 
 def test_line_55m_holds_the_stated_values():
@@ -39,23 +40,24 @@ def test_line_55m_holds_the_stated_values():
         assert "assumed" in P.ASSUMED_55M[path] or "Bruni" in P.ASSUMED_55M[path]
 
 
-def test_the_mean_dropper_length_behind_its_stiffness_and_mass():
-    """EA / length and 0.117 kg/m x length use the line's own mean dropper length."""
-    d = preset("line-55m").validate()
+def test_each_dropper_takes_ea_over_its_own_length_and_its_own_mass():
+    """EA / length and 0.117 kg/m x length, each dropper its own length (the static state's,
+    warpcat.statics.own_droppers); their mean is close to the single length the line used before."""
+    d = with_own_droppers(preset("line-55m").validate())
     m = build_mesh(d.catenary, 30)
     vd = variant_data(d, make_variants(d, d.catenary.layout().n_droppers), 0)
     st = static_state(m, d.catenary, vd, d.span_range()[0])
-    mean = float(np.mean(st.y1[dof(m.dropper_nodes, MW)] - st.y1[dof(m.dropper_nodes, CW)]))
-    assert mean == pytest.approx(P.LINE_55M_MEAN_DROPPER_M, abs=5e-5)
-    assert d.catenary.droppers.stiffness == pytest.approx(P.DROPPER_EA / mean, rel=1e-4)
-    assert d.catenary.droppers.mass == pytest.approx(P.DROPPER_LINEAR_DENSITY * mean, rel=1e-4)
+    ell = st.y1[dof(m.dropper_nodes, MW)] - st.y1[dof(m.dropper_nodes, CW)]
+    np.testing.assert_allclose(vd.k_d, P.DROPPER_EA / ell, rtol=1e-8)
+    np.testing.assert_allclose(d.catenary.droppers.masses(len(ell)), P.DROPPER_LINEAR_DENSITY * ell, rtol=1e-8)
+    assert float(np.mean(ell)) == pytest.approx(P.LINE_55M_MEAN_DROPPER_M, abs=5e-4)
 
 
 def test_elastic_messenger_supports_carry_the_line_in_equilibrium():
     """The messenger's support springs and the CW registration springs at the interior masts,
     with the held ends' reactions, carry every load; a very stiff support gives the rigid
     line's geometry."""
-    d = preset("line-55m").validate()
+    d = with_own_droppers(preset("line-55m").validate())
     m = build_mesh(d.catenary, 6)
     vd = variant_data(d, make_variants(d, d.catenary.layout().n_droppers), 0)
     st = static_state(m, d.catenary, vd, d.span_range()[0])
@@ -75,12 +77,13 @@ def test_elastic_messenger_supports_carry_the_line_in_equilibrium():
     registration = 2673.58 * (0.0 - st.y1[dof(m.mast_nodes[1:-1], CW)])  # the CW registration springs
     assert np.sum(spring) + np.sum(registration) + np.sum(r[held]) == pytest.approx(weight, rel=1e-9)
     dm = d.catenary.droppers
-    span_weight = 9.81 * (55.0 * (1.35 + 1.08) + 9 * (dm.mass + dm.clamp_mass_contact + dm.clamp_mass_messenger))
+    one_span = np.mean(dm.masses(180)) * 9  # the droppers' own masses, a span's worth
+    span_weight = 9.81 * (55.0 * (1.35 + 1.08) + one_span + 9 * (dm.clamp_mass_contact + dm.clamp_mass_messenger))
     assert 0.97 < spring.mean() / span_weight < 1.0  # each support carries about a span (its registration the rest)
-    stiff = preset("line-55m")
+    stiff = with_own_droppers(preset("line-55m"))
     stiff.catenary.messenger_support = 1e13
     stiff.validate()
-    rigid = preset("line-55m")
+    rigid = with_own_droppers(preset("line-55m"))
     rigid.catenary.messenger_support = None
     rigid.validate()
     y = [

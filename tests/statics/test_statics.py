@@ -92,7 +92,7 @@ def test_step2_contact_force_is_the_series_spring_closed_form(presag, x0, uplift
     taut2 = st.e0 + B @ st.u2 > 0
     if uplift == 300.0 and x0 == 30.0:
         assert not taut2[4] and st.e0[4] > 0  # the u_s path is exercised
-    Ka = (asm.stiffness(m, vd) + vd.k_d * B.T @ sp.diags(taut2.astype(float)) @ B).tocsr()
+    Ka = (asm.stiffness(m, vd) + B.T @ sp.diags(vd.k_d * taut2) @ B).tocsr()
     free = np.setdiff1d(np.arange(m.ndof), m.fixed_dofs)
     lu = spla.splu(Ka[free][:, free].tocsc())
     n = asm.contact_vector(m, x0)  # CW displacement at x0, and the nodal loads of a point load

@@ -77,11 +77,12 @@ def run(args) -> int:
         f"{'force [N]':>9s}"
     )
     print(f"{'':7s} {'':7s} {'length':>9s} {'length':>9s} {'':7s} {'unstr.':>9s} {'unstr.':>9s}")
+    unstressed = a.unstressed(c.droppers.stiffnesses(len(a.force)))
     for i in range(min(5, nd)):
         j = j0 + i
         print(
             f"{i + 1:7d} {pos[i]:7.2f} {1000 * a.geometric[j]:9.2f} {1000 * geo[j]:9.2f} "
-            f"{1000 * (geo[j] - a.geometric[j]):7.2f} {1000 * a.unstressed(c.droppers.stiffness)[j]:9.2f} "
+            f"{1000 * (geo[j] - a.geometric[j]):7.2f} {1000 * unstressed[j]:9.2f} "
             f"{1000 * r.lengths[j]:9.2f} {forces[j]:9.2f}"
         )
     print(

@@ -64,9 +64,8 @@ DROPPER_LINEAR_DENSITY = 0.117
 """Mass per length of the line-55m droppers [kg/m] (assumed, LINE_55M_SOURCE)."""
 LINE_55M_MEAN_DROPPER_M = 0.8585
 """Mean dropper length of the line-55m step-1 state [m], y_MW - y_CW at the droppers at 30
-elements, a fixed point of the stiffness and mass it sets (tests/design/test_presets.py
-recomputes it): the model has one dropper stiffness, EA / length, and one dropper mass,
-0.117 kg/m x length."""
+elements, when every dropper took the stiffness EA / 0.8585 m and the mass 0.117 kg/m x 0.8585 m
+(the line's single values until each dropper took its own, warpcat.statics.own_droppers)."""
 
 ASSUMED_55M: dict[str, str] = {
     "catenary.span_length": LINE_55M_SOURCE,
@@ -84,9 +83,10 @@ ASSUMED_55M: dict[str, str] = {
     "catenary.messenger_wire.bending_stiffness": LINE_55M_SOURCE,
     "catenary.messenger_wire.axial_stiffness": "assumed: as en50318-2002 (CuMg, 65 mm^2); not given",
     "catenary.messenger_support": LINE_55M_SOURCE,
-    "catenary.droppers.stiffness": "assumed: EA 200 kN (" + LINE_55M_SOURCE.split(": ", 1)[1] + ") over the mean "
-    f"dropper length {LINE_55M_MEAN_DROPPER_M} m of the static state (one stiffness for every dropper)",
-    "catenary.droppers.mass": "assumed: 0.117 kg/m times the mean dropper length (one mass for every dropper)",
+    "catenary.droppers.axial_stiffness": "assumed: EA 200 kN (" + LINE_55M_SOURCE.split(": ", 1)[1] + "); each "
+    "dropper's stiffness is EA over its own length in the static state",
+    "catenary.droppers.linear_density": "assumed: 0.117 kg/m (" + LINE_55M_SOURCE.split(": ", 1)[1] + "); each "
+    "dropper's mass is this times its own length",
     "catenary.droppers.clamp_mass_contact": LINE_55M_SOURCE,
     "catenary.droppers.clamp_mass_messenger": LINE_55M_SOURCE,
     "catenary.steady_arm.stiffness": "contact-wire registration spring; " + LINE_55M_SOURCE,
@@ -103,7 +103,6 @@ ASSUMED_55M: dict[str, str] = {
 def line_55m() -> Design:
     """A second reference line, 20 spans of 55 m under the three-stage pantograph; every value
     assumed (ASSUMED_55M)."""
-    ell = LINE_55M_MEAN_DROPPER_M
     catenary = Catenary(
         n_spans=20,
         span_length=55.0,
@@ -114,8 +113,8 @@ def line_55m() -> Design:
         messenger_wire=Wire(tension=16000.0, linear_density=1.08, bending_stiffness=131.7, axial_stiffness=7.8e6),
         droppers=Droppers(
             positions=[4.5 + 5.75 * k for k in range(9)],
-            stiffness=round(DROPPER_EA / ell, 1),
-            mass=round(DROPPER_LINEAR_DENSITY * ell, 5),
+            axial_stiffness=DROPPER_EA,
+            linear_density=DROPPER_LINEAR_DENSITY,
             clamp_mass_contact=0.165,
             clamp_mass_messenger=0.195,
         ),

@@ -66,9 +66,23 @@ class Droppers:
     """Dropper positions measured from the span's first mast [m], the same in every span (the
     uniform shorthand); None with `catenary.spans`, whose span types give their own."""
     stiffness: float = 1.0e5
-    """Stiffness in tension [N/m]; zero in compression (tension-only)."""
+    """Stiffness in tension [N/m], the same for every dropper; zero in compression
+    (tension-only). Unused where `axial_stiffness` or `stiffness_each` is given."""
     mass: float = 0.0
-    """Mass of one dropper [kg], shared half and half by its two clamps' nodes."""
+    """Mass of one dropper [kg], shared half and half by its two clamps' nodes, the same for
+    every dropper. Unused where `linear_density` or `mass_each` is given."""
+    axial_stiffness: float | None = None
+    """EA of a dropper [N]: each dropper's stiffness is EA over its own length (its length in
+    the static state, warpcat.statics.own_droppers); None: `stiffness`."""
+    linear_density: float | None = None
+    """Mass per length of a dropper [kg/m]: each dropper's mass is this times its own length;
+    None: `mass`."""
+    stiffness_each: list[float] | None = None
+    """Each dropper's stiffness [N/m], one per dropper of the line (span by span); filled from
+    `axial_stiffness` when that is given; None: `stiffness` for every dropper."""
+    mass_each: list[float] | None = None
+    """Each dropper's mass [kg], one per dropper of the line; filled from `linear_density`
+    when that is given; None: `mass` for every dropper."""
     clamp_mass_contact: float = 0.0
     """Mass of the clamp on the contact wire [kg]."""
     clamp_mass_messenger: float = 0.0
@@ -78,9 +92,48 @@ class Droppers:
     from form-finding; None: chosen by the linear statics so the contact wire meets
     the pre-sag targets."""
 
+    @property
+    def own(self) -> bool:
+        """Whether a dropper's stiffness or mass follows from its own length (EA or a
+        density given) and is not yet filled in (warpcat.statics.own_droppers fills it)."""
+        return (self.axial_stiffness is not None and self.stiffness_each is None) or (
+            self.linear_density is not None and self.mass_each is None
+        )
+
+    def stiffnesses(self, n: int) -> np.ndarray:
+        """Each of the line's n droppers' stiffness [N/m], shape (n,)."""
+        if self.axial_stiffness is not None and self.stiffness_each is None:
+            raise ValueError("dropper stiffness from EA: fill stiffness_each first (warpcat.statics.own_droppers)")
+        each = self.stiffness_each
+        return np.full(n, float(self.stiffness)) if each is None else np.asarray(each, dtype=np.float64)
+
+    def masses(self, n: int) -> np.ndarray:
+        """Each of the line's n droppers' mass [kg], shape (n,)."""
+        if self.linear_density is not None and self.mass_each is None:
+            raise ValueError("dropper mass from a density: fill mass_each first (warpcat.statics.own_droppers)")
+        each = self.mass_each
+        return np.full(n, float(self.mass)) if each is None else np.asarray(each, dtype=np.float64)
+
     def validate(self, path: str, n_droppers: int) -> None:
         _positive(f"{path}.stiffness", self.stiffness, "N/m")
         _nonnegative(f"{path}.mass", self.mass, "kg")
+        if self.axial_stiffness is not None:
+            _positive(f"{path}.axial_stiffness", self.axial_stiffness, "N")
+        if self.linear_density is not None:
+            _nonnegative(f"{path}.linear_density", self.linear_density, "kg/m")
+        for given, each in (("axial_stiffness", "stiffness_each"), ("linear_density", "mass_each")):
+            if getattr(self, given) is not None and getattr(self, each) is not None:
+                raise DesignError(f"{path}.{each}", "<given>", f"give {given} or {each}, not both")
+        for name, check, unit in (("stiffness_each", _positive, "N/m"), ("mass_each", _nonnegative, "kg")):
+            each = getattr(self, name)
+            if each is None:
+                continue
+            if len(each) != n_droppers:
+                raise DesignError(
+                    f"{path}.{name}", f"<{len(each)} values>", f"needs one value per dropper of the line: {n_droppers}"
+                )
+            for i, x in enumerate(each):
+                check(f"{path}.{name}[{i}]", x, unit)
         _nonnegative(f"{path}.clamp_mass_contact", self.clamp_mass_contact, "kg")
         _nonnegative(f"{path}.clamp_mass_messenger", self.clamp_mass_messenger, "kg")
         if self.unstressed_lengths is not None:

@@ -22,7 +22,11 @@ PARAMETERS: dict[str, tuple[str, str, str]] = {
     "mw_tension": ("", "N", "messenger-wire tension"),
     "cw_density": ("", "kg/m", "contact-wire linear density"),
     "mw_density": ("", "kg/m", "messenger-wire linear density"),
-    "dropper_stiffness": ("", "N/m", "dropper stiffness in tension"),
+    "dropper_stiffness": (
+        "dropper",
+        "N/m",
+        "each dropper's stiffness in tension (an override of one value per variant sets every dropper's)",
+    ),
     "dropper_offset": ("dropper", "m", "change of each dropper's unstressed length"),
     "steady_arm_mass": ("", "kg", "steady-arm mass"),
     "stage_mass": ("stage", "kg", "pantograph stage masses, head first, pantograph by pantograph"),
@@ -42,6 +46,9 @@ PARAMETERS: dict[str, tuple[str, str, str]] = {
     "irregularity": ("irregularity", "m, rad/m, rad", "contact-wire irregularity: amplitude, wavenumber, phase"),
 }
 
+PER_VARIANT_SCALAR = ("dropper_stiffness",)
+"""Per-dropper parameters whose one-dimensional override holds one value per variant (every
+dropper alike); a two-dimensional one, shape (nvariant, ndropper), gives each its own."""
 MATRIX_KEYS = ("cw_tension", "mw_tension", "cw_density", "mw_density", "dropper_stiffness", "steady_arm_mass")
 """Parameters that change the matrices (with the design's damping and the batch's dt)."""
 STEP1_KEYS = MATRIX_KEYS + ("dropper_offset",)
@@ -60,7 +67,7 @@ def nominal(design: Design, ndropper: int) -> dict[str, np.ndarray]:
         "mw_tension": c.messenger_wire.tension,
         "cw_density": c.contact_wire.linear_density,
         "mw_density": c.messenger_wire.linear_density,
-        "dropper_stiffness": c.droppers.stiffness,
+        "dropper_stiffness": c.droppers.stiffnesses(ndropper),
         "dropper_offset": np.zeros(ndropper),
         "steady_arm_mass": c.steady_arm.mass,
         "stage_mass": [s.mass for s in st],
@@ -116,6 +123,8 @@ def make_variants(design: Design, ndropper: int, overrides: dict | None = None) 
         trail = values[name].shape[1:]
         if PARAMETERS[name][0] == "pantograph" and trail == (1,) and arr.ndim <= 1:
             arr = arr.reshape(-1, 1)  # one pantograph: one value per variant
+        if name in PER_VARIANT_SCALAR and arr.ndim <= 1:
+            arr = np.repeat(arr.reshape(-1, 1), trail[0], axis=1)  # one value per variant: every dropper's
         if arr.ndim == len(trail):
             arr = arr[None, ...]
         if arr.shape[1:] != trail:
@@ -221,8 +230,8 @@ class VariantData:
     """Linear density of (CW, MW) [kg/m]."""
     EI: tuple[float, float]
     """Bending stiffness of (CW, MW) [N m^2]."""
-    k_d: float
-    """Dropper stiffness [N/m]."""
+    k_d: np.ndarray
+    """Each dropper's stiffness [N/m], shape (ndropper,)."""
     offset: np.ndarray
     """Dropper unstressed-length offsets [m], shape (ndropper,)."""
     m_sa: float
@@ -276,7 +285,7 @@ def variant_data(
         T=(g("cw_tension", v), g("mw_tension", v)),
         rho=(g("cw_density", v), g("mw_density", v)),
         EI=(c.contact_wire.bending_stiffness, c.messenger_wire.bending_stiffness),
-        k_d=g("dropper_stiffness", v),
+        k_d=np.atleast_1d(g("dropper_stiffness", v)),
         offset=np.atleast_1d(g("dropper_offset", v)),
         m_sa=g("steady_arm_mass", v),
         k_sa=c.steady_arm.stiffness,

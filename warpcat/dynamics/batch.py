@@ -26,6 +26,7 @@ from warpcat.dynamics.slots import PAD
 from warpcat.dynamics.snapshots import attach_snapshots, snapshot_statics
 from warpcat.errors import DesignError
 from warpcat.kernels.common import structs as ks
+from warpcat.statics.own_droppers import with_own_droppers
 
 MAST_CHOICES = ("all", "analysis")
 """run_batch(masts=...): the CW recorded at every mast, or at the analysis section's only."""
@@ -84,6 +85,7 @@ def run_batch(
     """
     init_warp()
     t_prep = time.perf_counter()
+    design = with_own_droppers(design)  # each dropper's EA / L and mass, where the design gives EA or a density
     opts = _check(design, integrator, dt, elements, threads, lanes, mixed, masts, max_steps)
     prep = _prepare(design, overrides, opts, device)
     step = opts.integrator(design)

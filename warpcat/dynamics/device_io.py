@@ -76,7 +76,7 @@ def put_params(prep: Prepared, order: np.ndarray, device) -> ks.Params:
     p.group = arr(np.maximum(prep.groups[order], 0).astype(np.int32), int)
     p.s1 = arr(np.maximum(prep.step1[order], 0).astype(np.int32), int)
     p.speed = arr(per_variant("speed_kmh") / 3.6)
-    p.k_d = arr(np.array([g.data.k_d for g in prep.group]))
+    p.k_d = arr(np.array([g.data.k_d for g in prep.group]))  # (ngroup, ndropper)
     p.e0 = arr(prep.e0)
     # step-1 heights and slopes of every step-1 row (read at the contact point only): on a CPU
     # the host's array itself, not a second copy of it

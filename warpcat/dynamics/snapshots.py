@@ -27,8 +27,8 @@ class VariantStatics:
     """Step-1 geometry [m, rad], shape (ndof,); the recorded displacements are from it."""
     e0: np.ndarray
     """Step-1 dropper elongations [m], shape (ndropper,)."""
-    k_d: float
-    """Dropper stiffness [N/m]."""
+    k_d: np.ndarray
+    """Each dropper's stiffness [N/m], shape (ndropper,)."""
     speed_ms: float
     """Pantograph speed [m/s]."""
     nsteps: int
@@ -223,7 +223,7 @@ def snapshot_statics(request: SnapshotRequest | None, prep, plan) -> list:
                 variant=v,
                 y1=prep.y1[prep.step1[v]],
                 e0=prep.e0[prep.step1[v]],
-                k_d=float(prep.group[prep.groups[v]].data.k_d),
+                k_d=np.asarray(prep.group[prep.groups[v]].data.k_d),
                 speed_ms=float(speeds[v]) / 3.6,
                 nsteps=int(nsteps[v]),
                 u2=state.u2.copy(),

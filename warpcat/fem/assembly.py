@@ -75,9 +75,10 @@ def dropper_masses(mesh: Mesh, catenary: Catenary) -> np.ndarray:
     """Dropper and clamp masses on vertical dofs [kg], shape (ndof,): each dropper half on each
     of its nodes, the clamps on theirs."""
     d = catenary.droppers
+    half = d.masses(len(mesh.dropper_nodes)) / 2
     m = np.zeros(mesh.ndof)
-    m[dof(mesh.dropper_nodes, CW)] += d.clamp_mass_contact + d.mass / 2
-    m[dof(mesh.dropper_nodes, MW)] += d.clamp_mass_messenger + d.mass / 2
+    m[dof(mesh.dropper_nodes, CW)] += d.clamp_mass_contact + half
+    m[dof(mesh.dropper_nodes, MW)] += d.clamp_mass_messenger + half
     return m
 
 

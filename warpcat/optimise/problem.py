@@ -33,6 +33,7 @@ from warpcat.optimise.spec import OptimiseSpec, check_presag_bounds
 from warpcat.post import en50318 as en
 from warpcat.statics.groups import make_group
 from warpcat.statics.linear import design_lengths, step1
+from warpcat.statics.own_droppers import with_own_droppers
 
 
 @dataclass
@@ -70,7 +71,7 @@ class Problem:
 
     def __init__(self, spec: OptimiseSpec, progress=None):
         self.spec = spec
-        self.design = spec.design
+        self.design = with_own_droppers(spec.design)  # every candidate takes the nominal droppers' own EA / L
         self.progress = progress
         n = spec.elements or self.design.run.elements_between_droppers or DEFAULT_ELEMENTS[spec.integrator]
         self.mesh = build_mesh(self.design.catenary, n)

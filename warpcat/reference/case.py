@@ -18,6 +18,7 @@ from warpcat.dynamics.result import BatchResult, train_result
 from warpcat.errors import DesignError
 from warpcat.post.window import answer_steps
 from warpcat.statics.linear import StaticState
+from warpcat.statics.own_droppers import with_own_droppers
 
 
 @dataclass
@@ -112,6 +113,7 @@ def reference_case(
     it stops where its answer is complete (warpcat.post.window) unless `whole`."""
     t_start = time.perf_counter()
     design.validate()
+    design = with_own_droppers(design)
     run, cls = design.run, scheme(integrator)
     ov = dict(overrides or {})
     if speed_kmh is not None:

@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
 
 from warpcat.design.irregularity import profile
 from warpcat.design.spec import Design
@@ -57,11 +58,11 @@ def reference_run(
 
     free = np.setdiff1d(np.arange(mesh.ndof), mesh.fixed_dofs)
     K = asm.stiffness(mesh, vd)[free][:, free]
-    M = asm.mass(mesh, design.catenary, vd, lumped=False)[free][:, free]
+    M = asm.mass(mesh, case.prep.design.catenary, vd, lumped=False)[free][:, free]
     B = asm.dropper_incidence(mesh)[:, free]
     C = vd.alpha * M + vd.beta * K
     a0, a1, a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
-    chol = _cholesky_banded(K + vd.k_d * (B.T @ B) + a0 * M + a1 * C)
+    chol = _cholesky_banded(K + B.T @ sp.diags(vd.k_d) @ B + a0 * M + a1 * C)
     npanto, heads, offsets = vd.npanto, vd.first[:-1], vd.offsets
     Kp, Cp, Mp = laws.train_chain(vd.stage_k, vd.first), laws.train_chain(vd.stage_r, vd.first), np.diag(vd.stage_m)
     ns = len(vd.stage_m)
@@ -106,8 +107,8 @@ def reference_run(
         rhs = np.zeros(len(cols))
         BS = B[S]
         if m:
-            Mx[:m] += kd * (BS @ Z)
-            rhs[:m] = -kd * np.maximum(e0[S], 0.0) - kd * (BS @ w_b)
+            Mx[:m] += kd[S, None] * (BS @ Z)
+            rhs[:m] = -kd[S] * np.maximum(e0[S], 0.0) - kd[S] * (BS @ w_b)
         for k, q in enumerate(T):
             Mx[m + k] = nrow[q] @ Z
             Mx[m + k, m + k] += 1.0 / vd.k_c[q] + head_resp[heads[q], q]

@@ -15,6 +15,7 @@ from warpcat.fem.mesh import HALF_BANDWIDTH, Mesh, build_mesh
 from warpcat.kernels.common.statics import static_lengths
 from warpcat.statics import linear as lin
 from warpcat.statics.groups import MatrixGroup, make_group
+from warpcat.statics.own_droppers import with_own_droppers
 
 WORKSPACE_BYTES_CPU = 256 * 2**20
 """Band factors and solutions one launch of the step-1 kernel may hold on a CPU (a few hundred
@@ -65,7 +66,7 @@ def step1_rows(
                 device=dev,
                 inputs=[
                     *shared,
-                    wp.float64(grp.data.k_d),
+                    wp.array(np.asarray(grp.data.k_d, dtype=np.float64), dtype=wp.float64, device=dev),
                     ell,
                     band,
                     y,
@@ -121,6 +122,7 @@ def static_states(
     nv, nd = lengths.shape
     if nd != len(mesh.dropper_nodes):
         raise ValueError(f"lengths has {nd} droppers per variant, the line has {len(mesh.dropper_nodes)}")
+    design = with_own_droppers(design)
     grp = make_group(mesh, design.catenary, variant_data(design, make_variants(design, nd), 0), design.span_range()[0])
     y1, e0, _, passes = step1_rows(mesh, design.catenary, [grp], np.zeros(nv, dtype=int), lengths, device)
     return y1, e0, passes

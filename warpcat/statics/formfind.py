@@ -39,6 +39,7 @@ from warpcat.fem import laws
 from warpcat.fem.mesh import CW, MW, Mesh, build_mesh, dof
 from warpcat.statics import linear as lin
 from warpcat.statics import nonlinear as nl
+from warpcat.statics.own_droppers import with_own_droppers
 
 FD_STEP_MM = 1e-4
 """Forward-difference step of the fd gradient [mm]."""
@@ -64,8 +65,9 @@ class Analytic:
         """Dropper lengths y_mw - y_cw [m]."""
         return self.mw - self.cw
 
-    def unstressed(self, k_d: float) -> np.ndarray:
-        """Unstressed dropper lengths: geometric minus the elongation F / k_d [m]."""
+    def unstressed(self, k_d) -> np.ndarray:
+        """Unstressed dropper lengths: geometric minus the elongation F / k_d [m] (k_d [N/m]:
+        one, or each dropper's)."""
         return self.geometric - self.force / k_d
 
 
@@ -90,6 +92,7 @@ def analytic_lengths(design: Design, vd: VariantData, bending: bool = True) -> A
     Tc, Tm = vd.T
     wc, wm = vd.rho[0] * GRAVITY, vd.rho[1] * GRAVITY
     d = c.droppers
+    half = d.masses(len(xs)) / 2  # each dropper's mass, half on each clamp
     P = laws.steady_arm_weight(vd.m_sa)  # steady arm weight on the CW
     # CW points: line end, droppers, line end; segments between them
     px = np.concatenate([[0.0], xs, [c.length]])
@@ -115,13 +118,13 @@ def analytic_lengths(design: Design, vd: VariantData, bending: bool = True) -> A
             F[j - 1] += left
         if j + 1 <= len(xs):
             F[j] += right
-    F += GRAVITY * (d.clamp_mass_contact + d.mass / 2)
+    F += GRAVITY * (d.clamp_mass_contact + half)
     # MW: simply supported string per span under its weight and the dropper pulls
     ym = np.zeros(len(xs))
     reaction = np.zeros(ns + 1)  # support reactions of the string spans
     for k in range(ns):
         L, pos, j0 = lay.lengths[k], lay.positions[k], first[k]
-        f_k = F[j0 : first[k + 1]] + GRAVITY * (d.clamp_mass_messenger + d.mass / 2)
+        f_k = F[j0 : first[k + 1]] + GRAVITY * (d.clamp_mass_messenger + half[j0 : first[k + 1]])
         reaction[k] += wm * L / 2 + np.sum(f_k * (L - pos) / L)
         reaction[k + 1] += wm * L / 2 + np.sum(f_k * pos / L)
         for i, xi in enumerate(pos):
@@ -136,7 +139,7 @@ def analytic_lengths(design: Design, vd: VariantData, bending: bool = True) -> A
         for k in range(ns):
             pos = lay.positions[k]
             ym[first[k] : first[k + 1]] += lift[k] + (lift[k + 1] - lift[k]) * pos / lay.lengths[k]
-        ym += lam * (F + GRAVITY * (d.clamp_mass_messenger + d.mass / 2)) / (2 * Tm)
+        ym += lam * (F + GRAVITY * (d.clamp_mass_messenger + half)) / (2 * Tm)
     return Analytic(x=xs, cw=yc, force=F, mw=ym, cw_mast=cw_mast)
 
 
@@ -166,6 +169,7 @@ class FormfindProblem:
     """Objective, adjoint and finite-difference gradients for one design."""
 
     def __init__(self, design: Design, elements: int = 8, targets: str = "design", bending: bool = True):
+        design = with_own_droppers(design)
         self.design = design
         self.mesh: Mesh = build_mesh(design.catenary, elements)
         var = make_variants(design, len(self.mesh.dropper_nodes))
@@ -340,6 +344,7 @@ def formfind(
 def linear_check(design: Design, result: FormFindResult, elements: int = 8) -> dict:
     """The linearised vertical model with the form-found lengths against the nonlinear state:
     largest CW height difference over all nodes [mm] and largest dropper-force difference [%]."""
+    design = with_own_droppers(design)
     mesh = build_mesh(design.catenary, elements)
     vd = variant_data(design, make_variants(design, len(mesh.dropper_nodes)), 0)
     y1, e0 = lin.step1(mesh, design.catenary, vd, result.lengths)

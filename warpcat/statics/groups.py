@@ -48,8 +48,8 @@ class MatrixGroup:
     """Explicit stability: cached (largest eigenvalue of M^-1 K, contact mass term)."""
 
     def taut_stiffness(self) -> sp.csr_matrix:
-        """K with every dropper taut: K + k_d BᵀB."""
-        return self.K + self.data.k_d * (self.B.T @ self.B)
+        """K with every dropper taut: K + Bᵀ diag(k_d) B."""
+        return self.K + self.B.T @ sp.diags(self.data.k_d) @ self.B
 
     def step_matrix(self, mesh: Mesh, dt: float) -> sp.csr_matrix:
         """The Newmark step matrix K + K_d (all droppers taut) + a0 M + a1 C, with
@@ -62,7 +62,7 @@ def step_matrix(
 ) -> sp.csr_matrix:
     """K + K_d (all droppers taut) + a0 M + a1 C, C = alpha M + beta K, fixed dofs as identity."""
     a0, a1 = 4.0 / dt**2, 2.0 / dt
-    A = K * (1.0 + a1 * vd.beta) + vd.k_d * (B.T @ B) + M * (a0 + a1 * vd.alpha)
+    A = K * (1.0 + a1 * vd.beta) + B.T @ sp.diags(vd.k_d) @ B + M * (a0 + a1 * vd.alpha)
     return hold_fixed(mesh, A)
 
 

@@ -54,7 +54,7 @@ class StaticState:
     contact_force: np.ndarray
     """Step-2 contact force of each pantograph [N], shape (npanto,)."""
 
-    def dropper_forces(self, k_d: float) -> np.ndarray:
+    def dropper_forces(self, k_d) -> np.ndarray:
         """Step-1 dropper tensions [N]."""
         return laws.dropper_tension(k_d, self.e0)
 
@@ -208,9 +208,9 @@ def step1(
     fixed, fvals = mesh.fixed_dofs, _fixed_values(mesh, catenary)
 
     def solve(active):
-        Ka = K + vd.k_d * B.T @ sp.diags(active.astype(float)) @ B
-        # taut dropper force k_d (B y - l0) on the nodes is -B^T F: moves k_d B^T l0 to the load
-        y = _solve_fixed(Ka.tocsr(), f + vd.k_d * B.T @ (active * lengths), fixed, fvals)
+        Ka = K + B.T @ sp.diags(vd.k_d * active) @ B
+        # taut dropper force k_d (B y - l0) on the nodes is -B^T F: moves B^T k_d l0 to the load
+        y = _solve_fixed(Ka.tocsr(), f + B.T @ (vd.k_d * active * lengths), fixed, fvals)
         return y, laws.dropper_is_taut(B @ y - lengths)
 
     y1, _ = _active_set(solve, np.ones(len(lengths), bool), "step 1 (gravity and tension)")
@@ -258,7 +258,7 @@ def step2(
         c[q, :ndof], c[q, ndof + heads[q]] = -n[q], 1.0
 
     def factor(drop, contact):
-        Ka = K + vd.k_d * B.T @ sp.diags(drop.astype(float)) @ B
+        Ka = K + B.T @ sp.diags(vd.k_d * drop) @ B
         Kfull = sp.bmat([[Ka, None], [None, sp.csr_matrix(Kp)]]).tocsr()
         for q in np.flatnonzero(contact):
             cs = sp.csr_matrix(c[q])

@@ -28,6 +28,7 @@ from warpcat.post import spread
 from warpcat.post.criteria import CriteriaTable
 from warpcat.post.statistics import STATISTICS, sigma_over_fm
 from warpcat.publish.tables import markdown_table
+from warpcat.statics.own_droppers import with_own_droppers
 
 SHIPPED = ("line-55m-ac-320", "en50318-2002-ac-250")
 """The assessments docs/acceptance.md shows (results/assess-NAME.json, block assess-NAME):
@@ -66,6 +67,7 @@ def follow_curve(design: Design, table: CriteriaTable, system: str, device: str 
     nd = design.catenary.layout().n_droppers
     trial = np.array([[100.0 if up else 0.0 for up in raised], [200.0 if up else 0.0 for up in raised]])
     elements = design.run.elements_between_droppers or scheme(design.run.integrator).default_elements
+    design = with_own_droppers(design)
     prep = prepare(design, make_variants(design, nd, {"uplift_force": trial}), design.run.integrator, elements, device)
     if any(s is None for s in prep.states):
         raise DesignError("--uplift", "curve", f"the statics failed: {prep.errors}")

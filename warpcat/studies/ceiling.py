@@ -45,6 +45,7 @@ from warpcat.fem import laws
 from warpcat.fem.band import to_band
 from warpcat.fem.mesh import CW, build_mesh, dof
 from warpcat.statics.groups import step_matrix
+from warpcat.statics.own_droppers import with_own_droppers
 
 CSRC = Path(__file__).parent / "csrc"
 CACHE = Path.home() / ".cache" / "warpcat"
@@ -202,7 +203,7 @@ def build_system(
     """Mesh, Newmark matrix, its band LDL^T factor and the element tables of `design`
     (default: the en50318-2002 preset), variant 0; alpha, beta override the Rayleigh damping."""
 
-    d = design if design is not None else preset("en50318-2002")
+    d = with_own_droppers(design if design is not None else preset("en50318-2002"))
     mesh = build_mesh(d.catenary, elements)
     var = params.make_variants(d, len(mesh.dropper_nodes))
     vd = variant_data(d, var, 0)

@@ -17,6 +17,7 @@ from warpcat.statics import linear as lin
 from warpcat.statics import nonlinear as nl
 from warpcat.statics.batched import static_states
 from warpcat.statics.formfind import analytic_lengths, formfind, linear_check
+from warpcat.statics.own_droppers import with_own_droppers
 
 PRESAGS = (0.0, 0.055)
 """Pre-sags of the study [m]."""
@@ -99,6 +100,7 @@ def _batch_statics(design: Design, found, elements: int, nvar: int = 4, offset_m
     lengths = found.lengths[None] + rng.uniform(-offset_m, offset_m, (nvar, nd))
     y1, _, passes = static_states(design, lengths, elements=elements)
     mesh = build_mesh(design.catenary, elements)
+    design = with_own_droppers(design)
     vd = variant_data(design, make_variants(design, nd), 0)
     model = nl.make_model(mesh, design, vd)
     nodes = np.arange(mesh.nnode)

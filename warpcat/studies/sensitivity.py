@@ -27,6 +27,7 @@ from warpcat.post import en50318 as en
 from warpcat.post.en50318 import SPEEDS
 from warpcat.publish.results import fmt
 from warpcat.publish.tables import markdown_table
+from warpcat.statics.own_droppers import with_own_droppers
 
 SHOWN = ("mean_N", "std_N", "min_N", "max_N", "uplift_mm")
 
@@ -103,6 +104,7 @@ def working_height_uplift(design: Design, elements: int, iterations: int = 4) ->
     nd = design.catenary.layout().n_droppers
     k_roof = design.pantograph.stages[-1].stiffness
     f = design.pantograph.uplift_force
+    design = with_own_droppers(design)
     for _ in range(iterations):
         prep = mdl.prepare(design, make_variants(design, nd, {"uplift_force": [f]}), "newmark", elements)
         if prep.states[0] is None:
