@@ -99,3 +99,19 @@ def test_bad_per_dropper_values_name_the_field():
     e.catenary.droppers.mass_each = [0.1] * (nd - 1) + [-0.1]
     with pytest.raises(DesignError, match=rf"mass_each\[{nd - 1}\]"):
         e.validate()
+
+
+def test_a_campaign_cannot_vary_the_single_stiffness_of_droppers_with_their_own(tmp_path):
+    from warpcat.campaigns.files import load
+
+    path = tmp_path / "c.toml"
+    body = '[campaign]\nname = "c"\ndesign = "{d}"\nsamples = 2\nseed = 1\n\n[[vary]]\npath = "catenary.droppers.{f}"\n'
+    body += 'distribution = "uniform"\nlow = 0.1\nhigh = 0.2\n'
+    path.write_text(body.format(d="line-55m", f="stiffness"))
+    with pytest.raises(DesignError, match="not used.*catenary.droppers.axial_stiffness"):
+        load(path)
+    path.write_text(body.format(d="line-55m", f="mass"))
+    with pytest.raises(DesignError, match="not used.*catenary.droppers.linear_density"):
+        load(path)
+    path.write_text(body.format(d="en50318-2002", f="mass"))
+    assert load(path).name == "c"  # one mass for every dropper: varied as before

@@ -42,6 +42,7 @@ from warpcat.design.spec import Design, Run
 from warpcat.design.variants import MATRIX_KEYS, nominal
 from warpcat.dynamics.integrators import scheme
 from warpcat.errors import DesignError
+from warpcat.statics.own_droppers import with_own_droppers
 
 TOP_KEYS = ("campaign", "run", "set", "grid", "vary", "acceptance", "repeats")
 CAMPAIGN_KEYS = ("name", "description", "design", "samples", "sampling", "seed", "chunk", "nominal")
@@ -317,6 +318,7 @@ class Campaign:
         split = {i.path for i in self.inputs if i.kernel is None}
         first = self.values_of(table, int(chunk.variants[0]))
         design = fl.with_values(self.design, {p: x for p, x in first.items() if p in split}).validate()
+        design = with_own_droppers(design)  # each dropper's EA / L and mass, taken by every variant
         params = sorted({i.kernel for i in self.inputs if i.kernel is not None})
         nd = design.catenary.layout().n_droppers
         overrides: dict[str, list] = {p: [] for p in params}
@@ -407,6 +409,21 @@ class Job:
     """[repeats] (warpcat.campaigns.repeats), or None."""
     source: str = ""
     """The campaign's design source (preset name or file): whose discretisation uncertainty applies."""
+
+
+def _check_single_dropper_value(design, path: str, where: str) -> None:
+    """Refuse varying the one stiffness or mass of every dropper where the design gives each
+    dropper its own (EA or a density, or a value per dropper): the field would not be used."""
+    d = design.catenary.droppers
+    own_values = {"stiffness": ("axial_stiffness", "stiffness_each"), "mass": ("linear_density", "mass_each")}
+    for field_, own in own_values.items():
+        given = [o for o in own if getattr(d, o) is not None]
+        if path == f"catenary.droppers.{field_}" and given:
+            raise DesignError(
+                where,
+                path,
+                f"is not used: the design gives each dropper its own {field_} (catenary.droppers.{given[0]})",
+            )
 
 
 def _grid_values(entry: dict, where: str, tp) -> list:
@@ -508,6 +525,7 @@ def parse(data: dict, folder: Path | str = ".", source: str = "<campaign>") -> C
                     f"{where}.path", path, "the base design has no [catenary.irregularity] (set its rms and band)"
                 )
             tp = fl.check_path(design, path, f"{where}.path")
+            _check_single_dropper_value(design, path, f"{where}.path")
             if path in seen:
                 raise DesignError(f"{where}.path", path, f"is varied already by {seen[path]}")
             if path in fixed:

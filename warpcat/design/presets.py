@@ -83,6 +83,8 @@ ASSUMED_55M: dict[str, str] = {
     "catenary.messenger_wire.bending_stiffness": LINE_55M_SOURCE,
     "catenary.messenger_wire.axial_stiffness": "assumed: as en50318-2002 (CuMg, 65 mm^2); not given",
     "catenary.messenger_support": LINE_55M_SOURCE,
+    "catenary.droppers.stiffness": "not used: each dropper's own EA / length (axial_stiffness, assumed) replaces it",
+    "catenary.droppers.mass": "not used: each dropper's own 0.117 kg/m x length (linear_density, assumed) replaces it",
     "catenary.droppers.axial_stiffness": "assumed: EA 200 kN (" + LINE_55M_SOURCE.split(": ", 1)[1] + "); each "
     "dropper's stiffness is EA over its own length in the static state",
     "catenary.droppers.linear_density": "assumed: 0.117 kg/m (" + LINE_55M_SOURCE.split(": ", 1)[1] + "); each "
