@@ -92,14 +92,6 @@ class Droppers:
     from form-finding; None: chosen by the linear statics so the contact wire meets
     the pre-sag targets."""
 
-    @property
-    def own(self) -> bool:
-        """Whether a dropper's stiffness or mass follows from its own length (EA or a
-        density given) and is not yet filled in (warpcat.statics.own_droppers fills it)."""
-        return (self.axial_stiffness is not None and self.stiffness_each is None) or (
-            self.linear_density is not None and self.mass_each is None
-        )
-
     def stiffnesses(self, n: int) -> np.ndarray:
         """Each of the line's n droppers' stiffness [N/m], shape (n,)."""
         if self.axial_stiffness is not None and self.stiffness_each is None:
