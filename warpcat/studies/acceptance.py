@@ -67,8 +67,8 @@ def follow_curve(design: Design, table: CriteriaTable, system: str, device: str 
     nd = design.catenary.layout().n_droppers
     trial = np.array([[100.0 if up else 0.0 for up in raised], [200.0 if up else 0.0 for up in raised]])
     elements = design.run.elements_between_droppers or scheme(design.run.integrator).default_elements
-    design = with_own_droppers(design)
-    prep = prepare(design, make_variants(design, nd, {"uplift_force": trial}), design.run.integrator, elements, device)
+    own = with_own_droppers(design)  # a copy where it fills in the droppers: the uplifts are set on `design`
+    prep = prepare(own, make_variants(own, nd, {"uplift_force": trial}), design.run.integrator, elements, device)
     if any(s is None for s in prep.states):
         raise DesignError("--uplift", "curve", f"the statics failed: {prep.errors}")
     f1, f2 = (np.asarray(prep.states[v].contact_force, dtype=float) for v in (0, 1))
