@@ -115,3 +115,26 @@ def test_a_campaign_cannot_vary_the_single_stiffness_of_droppers_with_their_own(
         load(path)
     path.write_text(body.format(d="en50318-2002", f="mass"))
     assert load(path).name == "c"  # one mass for every dropper: varied as before
+
+
+def test_the_uplift_following_the_curve_is_set_on_a_line_whose_droppers_are_filled_in():
+    from warpcat.design.variants import make_variants
+    from warpcat.dynamics.prepare import prepare
+    from warpcat.post.statistics import SHIPPED_CRITERIA
+    from warpcat.studies import acceptance
+
+    d = preset("line-55m")
+    before = d.pantograph.uplift_force
+    acceptance.follow_curve(d, SHIPPED_CRITERIA, "ac")
+    p = d.pantograph
+    assert p.uplift_force != before  # set on the design itself, not on a copy
+    curve = SHIPPED_CRITERIA.systems["ac"].mean_force
+    own = with_own_droppers(d)
+    nd = d.catenary.layout().n_droppers
+    v = 320.0
+    ov = {"uplift_force": [p.uplift_force], "speed_kmh": [v]}  # the batch adds c v^2 at the variant's speed
+    prep = prepare(own, make_variants(own, nd, ov), "newmark", 30)
+    # on the curve up to the affine fit's error (two trial uplifts, 100 and 200 N; droppers that
+    # slacken make the statics piecewise affine): 138.24 against 138.13 N when written; the
+    # preset's own uplift would give 117.5 N
+    assert prep.states[0].contact_force[0] == pytest.approx(curve.f0 + curve.c * v**2, abs=0.5)
