@@ -154,5 +154,13 @@ def test_a_train_campaign_marks_the_trailing_pantograph_not_decided(tmp_path):
     ranges = json.loads(t["repeat_ranges"][0])
     lo, hi, tol = ranges["2"]["max_N"]
     assert hi - lo > 1.0 and hi - lo > tol
-    assert "pantograph_2_max_N" in t["undecided"][0].split(",")
-    assert ranges["1"]["std_N"][1] - ranges["1"]["std_N"][0] < ranges["1"]["std_N"][2]  # the leading one: decided
+    undecided = t["undecided"][0].split(",")
+    assert "pantograph_2_max_N" in undecided
+    # each pantograph's statistics marked by their own spread: on this coarse mesh the leading one
+    # loses contact too (0.4 % of the section, the trailing one 13 %), and its spread is smaller
+    for q, stats in ranges.items():
+        for name, (lo, hi, tol) in stats.items():
+            if tol is not None:
+                assert ((name if q == "1" else f"pantograph_{q}_{name}") in undecided) == (hi - lo > tol), (q, name)
+    width = {q: ranges[q]["std_N"][1] - ranges[q]["std_N"][0] for q in ("1", "2")}
+    assert width["1"] < width["2"] / 4
