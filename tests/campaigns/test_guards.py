@@ -268,3 +268,26 @@ def test_the_plan_counts_the_steps_to_each_answer():
     assert np.all(steps == 46688) and np.all(line == 62208)  # 250 km/h, reference line
     p = CampaignPlan(1, 1, 1, 1, 1, 1, 0, 4, float(steps.sum()), 1e-5, 0.0, "test", line_steps=float(line.sum()))
     assert "25 % fewer than to the line's end" in p.describe("x")
+
+
+def test_the_plan_warms_the_kernels_up_on_the_variants_it_times(tmp_path, monkeypatch):
+    """The kernel that runs depends on the packs the variants make: a warm-up on other variants
+    can leave a compile inside the timed run (a train campaign was estimated 28x too slow)."""
+    from warpcat.campaigns import plan as pl
+
+    camp = cp_files.load(write(tmp_path, chunk=12))
+    tab = camp.table()
+    chunk = camp.chunks(tab)[0]
+    calls = []
+    real = pl.run_batch
+
+    def spy(design, overrides, **kw):
+        calls.append((design, {k: np.asarray(v).copy() for k, v in overrides.items()}, kw.get("max_steps")))
+        return real(design, overrides, **kw)
+
+    monkeypatch.setattr(pl, "run_batch", spy)
+    step_s, _, _ = pl.calibrate(camp, tab, chunk)
+    (warm_d, warm, warm_steps), (timed_d, timed, timed_steps) = calls
+    assert warm_steps < timed_steps and warm_d == timed_d
+    assert warm.keys() == timed.keys() and all(np.array_equal(warm[k], timed[k]) for k in warm)
+    assert len(timed["dropper_offset"]) == min(len(chunk.variants), pl.CALIBRATION_VARIANTS) and step_s > 0

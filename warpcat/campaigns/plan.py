@@ -154,10 +154,13 @@ def from_log(out: Path) -> tuple[float, set[int]] | None:
 def calibrate(camp: cp.Campaign, table: dict, chunk: cp.Chunk, device: str = "cpu") -> tuple[float, float, float]:
     """(seconds per variant-step, seconds of statics per variant, time step) from a short run of
     the first variants of `chunk`."""
-    one = camp.job(cp.Chunk(index=chunk.index, variants=chunk.variants[:1]), table, device)
-    run_batch(one.design, one.overrides, device=device, max_steps=2)  # load the kernels: not part of the rate
     sub = cp.Chunk(index=chunk.index, variants=chunk.variants[:CALIBRATION_VARIANTS])
     job = camp.job(sub, table, device)
+    # load (or compile) the kernels first, not part of the rate: with the same variants, since the
+    # packs they make (one group or mixed, lanes, pantographs) choose the kernel that runs; warmed
+    # up on one variant, a train campaign compiled a second kernel inside the timed run and was
+    # estimated at 1.36 ms a variant-step instead of 49 µs
+    run_batch(job.design, job.overrides, device=device, max_steps=2)
     t0 = time.perf_counter()
     r = run_batch(job.design, job.overrides, device=device, max_steps=CALIBRATION_STEPS)
     total = time.perf_counter() - t0
