@@ -324,12 +324,13 @@ class WireSink(SnapshotSink):
             last = np.flatnonzero(mm[:k] == self.opening_mm[f.variant])
             if len(last):  # what the wire view shows at start_mm: the latest frame before it
                 j = slice(int(last[0]), int(last[0]) + 1)
-                self._log_frames(_part(f, j), xp[j], [rr.TimeColumn(POSITION, sequence=[start])])
+                self._log_frames(_part(f, j), xp[j], [rr.TimeColumn(POSITION, sequence=[start])], copy=True)
         if k < len(t):
             self._log_frames(_part(f, slice(k, None)), xp[k:], time_columns(t[k:], xp[k:]))
 
-    def _log_frames(self, f: Frames, xp: np.ndarray, idx: list) -> None:
-        """Send frames f, the pantograph at xp [m], at the time-line indexes idx."""
+    def _log_frames(self, f: Frames, xp: np.ndarray, idx: list, copy: bool = False) -> None:
+        """Send frames f, the pantograph at xp [m], at the time-line indexes idx (`copy`: frames
+        sent already, not counted again in frames_logged)."""
         import rerun as rr  # lazy: rerun only for a recording (warpcat report imports this module)
 
         st = self.statics[f.variant]
@@ -431,7 +432,7 @@ class WireSink(SnapshotSink):
             columns=rr.LineStrips2D.columns(strips=masts, colors=[MAST_COLOR] * len(masts)).partition(mast_n),
             recording=self.rec,
         )
-        self.frames_logged += n
+        self.frames_logged += 0 if copy else n
 
     def droppers(self, d: DropperSamples) -> None:
         """Dropper forces while the pantograph is near, held per dropper until it has passed
