@@ -165,22 +165,37 @@ def test_explicit_stable_step_estimate_is_sharp(design, monkeypatch):
     assert above.status[0] & STATUS_DIVERGED
 
 
+def _damped(d):
+    d.catenary.damping.alpha, d.catenary.damping.beta = 0.5, 1e-4
+
+
+def _own_droppers(d):
+    d.catenary.droppers.axial_stiffness, d.catenary.droppers.linear_density = 2.0e5, 0.117
+
+
 @pytest.mark.parametrize("integrator", ["newmark", "explicit"])
-def test_rayleigh_damped_kernels_match_their_references(design, integrator):
-    """Mass- and stiffness-proportional damping (the Newmark kernel compiles the stiffness
-    term only when beta > 0): the kernels and the float64 references agree to round-off."""
+@pytest.mark.parametrize(
+    "change, steps", [(_damped, (1500, 3000)), (_own_droppers, (3000, 4000))], ids=["damped", "own droppers"]
+)
+def test_kernels_match_their_references_with_damping_and_with_each_dropper_its_own(design, integrator, change, steps):
+    """Mass- and stiffness-proportional damping (the Newmark kernel compiles the stiffness term
+    only when beta > 0), and each dropper its own stiffness and mass (EA / L, rho L: every dropper
+    different; warpcat.statics.own_droppers): the kernels and the float64 references agree to
+    round-off over (Newmark, explicit) `steps`. Measured when written: own droppers 9.9e-12 and
+    2.0e-13; damped 3.9e-11 (Newmark, 1500 steps; 1.5e-10 over 3000: the difference grows with
+    the run) and 2.5e-14 (explicit)."""
     from warpcat.reference.numpy_explicit import reference_explicit_run
 
     d = copy.deepcopy(design)
-    d.catenary.damping.alpha, d.catenary.damping.beta = 0.5, 1e-4
+    change(d)
     if integrator == "newmark":
-        w = run_batch(d, integrator="newmark", elements=15, dt=2.5e-4, max_steps=1500)
-        r = reference_run(d, elements=15, dt=2.5e-4, max_steps=1500)
+        w = run_batch(d, integrator="newmark", elements=15, dt=2.5e-4, max_steps=steps[0])
+        r = reference_run(d, elements=15, dt=2.5e-4, max_steps=steps[0])
     else:
-        w = run_batch(d, integrator="explicit", elements=15, max_steps=3000)
-        r = reference_explicit_run(d, elements=15, max_steps=3000)
+        w = run_batch(d, integrator="explicit", elements=15, max_steps=steps[1])
+        r = reference_explicit_run(d, elements=15, max_steps=steps[1])
     n = r.nrec(0)
     assert w.ok(0) and r.ok(0) and w.nrec(0) == n
     err = np.max(np.abs(w.fc[0, :n] - r.fc[0, :n])) / np.max(np.abs(r.fc[0, :n]))
-    print(integrator, "damped agreement", err)
+    print(integrator, change.__name__, "agreement", err)
     assert err < 1e-10

@@ -1,6 +1,7 @@
 """Each dropper its own stiffness (EA over its own length) and mass (a density times it):
-the fixed point of the lengths, the kernels against the float64 references with droppers that
-all differ, and one value for every dropper given dropper by dropper is today's model bitwise."""
+the fixed point of the lengths, and one value for every dropper given dropper by dropper is
+today's model bitwise. The kernels against the float64 references with droppers that all differ:
+tests/dynamics/test_dynamics.py."""
 
 import copy
 
@@ -10,8 +11,6 @@ import pytest
 from warpcat.design.presets import DROPPER_EA, DROPPER_LINEAR_DENSITY, LINE_55M_MEAN_DROPPER_M, preset
 from warpcat.dynamics.batch import run_batch
 from warpcat.errors import DesignError
-from warpcat.reference.numpy_explicit import reference_explicit_run
-from warpcat.reference.scipy_newmark import reference_run
 from warpcat.statics.own_droppers import TOLERANCE_M, own_lengths, with_own_droppers
 
 
@@ -49,22 +48,6 @@ def test_one_value_given_dropper_by_dropper_is_the_single_value_bitwise():
             a = run_batch(d, {"speed_kmh": [250.0, 300.0]}, integrator=integrator, elements=6, max_steps=2000)
             b = run_batch(e, {"speed_kmh": [250.0, 300.0]}, integrator=integrator, elements=6, max_steps=2000)
             assert np.array_equal(a.fc, b.fc) and np.array_equal(a.mast, b.mast), (name, integrator)
-
-
-@pytest.mark.parametrize("integrator", ["newmark", "explicit"])
-def test_kernels_match_the_float64_references_with_every_dropper_its_own(integrator):
-    d = _own("en50318-2002")
-    if integrator == "newmark":
-        w = run_batch(d, integrator="newmark", elements=15, dt=2.5e-4, max_steps=3000)
-        r = reference_run(d, elements=15, dt=2.5e-4, max_steps=3000)
-    else:
-        w = run_batch(d, integrator="explicit", elements=15, max_steps=4000)
-        r = reference_explicit_run(d, elements=15, max_steps=4000)
-    n = r.nrec(0)
-    assert w.ok(0) and r.ok(0) and w.nrec(0) == n
-    err = np.max(np.abs(w.fc[0, :n] - r.fc[0, :n])) / np.max(np.abs(r.fc[0, :n]))
-    print(integrator, "own droppers agreement", err)
-    assert err < 1e-10
 
 
 def test_per_dropper_stiffness_per_variant_in_a_batch_equals_each_alone():

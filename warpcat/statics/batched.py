@@ -57,6 +57,7 @@ def step1_rows(
         f0 = grp.gravity - grp.K[:, fixed] @ fvals
         f0[fixed] = fvals
         shared = _put_group(mesh, grp, f0, dev)
+        k_d = wp.array(np.asarray(grp.data.k_d, dtype=np.float64), dtype=wp.float64, device=dev)  # each dropper's
         for chunk in np.array_split(rows, -(-len(rows) // rows_per_launch)):
             n = len(chunk)
             band, y, active, status, ell = _put_rows(mesh, lengths[chunk], dev)
@@ -66,7 +67,7 @@ def step1_rows(
                 device=dev,
                 inputs=[
                     *shared,
-                    wp.array(np.asarray(grp.data.k_d, dtype=np.float64), dtype=wp.float64, device=dev),
+                    k_d,
                     ell,
                     band,
                     y,

@@ -212,9 +212,9 @@ def _part(f: Frames, rows: slice) -> Frames:
 class WireSink(SnapshotSink):
     """Logs the snapshots of a run to a rerun RecordingStream; `labels` maps a batch variant
     to its entity path prefix. `dropper_max` holds the largest logged dropper force of each
-    variant (for the plot's range), `start_mm` where its position timeline begins (the analysis
-    section's start `opens_at` [m], in mm; absent: at its run's start) and `opening_mm` the
-    position of its last frame at or before it, also logged at start_mm."""
+    variant (for the plot's range); `start_mm` is where the position timeline begins (the analysis
+    section's start `opens_at` [m], in mm; None: at the run's start) and `opening_mm` each
+    variant's last frame at or before it, also logged at start_mm."""
 
     def __init__(
         self,
@@ -230,7 +230,7 @@ class WireSink(SnapshotSink):
         self.frames_logged = 0
         self.pending: dict[tuple[int, int], list] = {}
         self.dropper_max: dict[int, float] = {}
-        self.start_mm: dict[int, int] = {}
+        self.start_mm: int | None = None
         self.opening_mm: dict[int, int] = {}
 
     def start(self, mesh, dt, record_dt, statics: list[VariantStatics], frame_every: int = 1) -> None:
@@ -239,8 +239,7 @@ class WireSink(SnapshotSink):
         self.mesh, self.dt, self.record_dt = mesh, dt, record_dt
         self.statics = {s.variant: s for s in statics}
         if self.opens_at is not None:
-            start = int(np.rint(self.opens_at * 1000.0))
-            self.start_mm = {s.variant: start for s in statics}
+            self.start_mm = int(np.rint(self.opens_at * 1000.0))
             self.opening_mm = {
                 s.variant: opening_mm(self.x0, s.speed_ms, dt, frame_every, self.opens_at) for s in statics
             }
@@ -313,7 +312,7 @@ class WireSink(SnapshotSink):
         st = self.statics[f.variant]
         t = (f.step + 1) * self.dt
         xp = self.x0 + st.speed_ms * t
-        start = self.start_mm.get(f.variant)
+        start = self.start_mm
         if start is None:
             self._log_frames(f, xp, time_columns(t, xp))
             return
@@ -462,7 +461,7 @@ class WireSink(SnapshotSink):
         color = DROPPER_COLORS[j % len(DROPPER_COLORS)]  # neighbours apart: the plot shows a few at a time
         self.rec.log(path, rr.SeriesLines(names=self.dropper_names[j], colors=[color]), static=True)
         xp = self.x0 + self.statics[v].speed_ms * t
-        send_rows(self.rec, path, t, xp, lambda r: rr.Scalars.columns(scalars=force[r]), self.start_mm.get(v))
+        send_rows(self.rec, path, t, xp, lambda r: rr.Scalars.columns(scalars=force[r]), self.start_mm)
 
     def finish(self) -> None:
         for key in list(self.pending):
