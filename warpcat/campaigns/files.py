@@ -136,7 +136,7 @@ class Campaign:
     @property
     def sobol_groups(self) -> list:
         """The groups of the Saltelli plan (warpcat.campaigns.sobol.groups)."""
-        return groups(self.vary, self.design.catenary.layout().dropper_span)
+        return groups(self.vary, self.design.catenary.line().dropper_span)
 
     @property
     def grid_points(self) -> int:
@@ -149,7 +149,7 @@ class Campaign:
     @property
     def ndropper(self) -> int:
         c = self.design.catenary
-        return c.layout().n_droppers
+        return c.line().n_droppers
 
     def digest(self) -> str:
         """Hash of the resolved campaign (the same content gives the same hash, wherever the file is)."""
@@ -320,7 +320,7 @@ class Campaign:
         design = fl.with_values(self.design, {p: x for p, x in first.items() if p in split}).validate()
         design = with_own_droppers(design)  # each dropper's EA / L and mass, taken by every variant
         params = sorted({i.kernel for i in self.inputs if i.kernel is not None})
-        nd = design.catenary.layout().n_droppers
+        nd = design.catenary.line().n_droppers
         overrides: dict[str, list] = {p: [] for p in params}
         inputs: dict[str, list] = {i.path: [] for i in self.inputs}
         for k in chunk.variants:
@@ -355,13 +355,13 @@ class Campaign:
 def _check_dropper_count(design: Design, grid: list[Input]) -> None:
     """Per-dropper draws need the same droppers in every variant: refuse a grid value (of
     n_spans, a spans entry, a span type's positions ...) that changes their number."""
-    nd = design.catenary.layout().n_droppers
+    nd = design.catenary.line().n_droppers
     for g in grid:
         if not g.path.startswith("catenary."):
             continue  # only the catenary holds droppers
         for j, x in enumerate(g.values):
             try:
-                n = fl.with_values(design, {g.path: g.resolve(x)}).catenary.layout().n_droppers
+                n = fl.with_values(design, {g.path: g.resolve(x)}).catenary.line().n_droppers
             except (KeyError, IndexError, TypeError, ValueError):
                 continue  # an invalid value: refused by the checks that follow, in its own words
             if n != nd:

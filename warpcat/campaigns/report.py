@@ -110,7 +110,7 @@ def _dropper_label(name: str, manifest: dict) -> str:
     if not name.startswith(LENGTH_ERROR + "["):
         return name
     j = int(name[len(LENGTH_ERROR) + 1 : -1])
-    lay = design_from_dict(tomllib.loads(manifest["design_toml"])).catenary.layout()
+    lay = design_from_dict(tomllib.loads(manifest["design_toml"])).catenary.line()
     return f"dropper {j} (span {lay.dropper_span[j] + 1}, x = {lay.dropper_x[j]:g} m)"
 
 

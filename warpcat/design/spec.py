@@ -16,6 +16,8 @@ from warpcat.checks import check_count, check_int_range
 from warpcat.checks import check_nonnegative as _nonnegative
 from warpcat.checks import check_positive as _positive
 from warpcat.design.irregularity import Irregularity
+from warpcat.design.sections import Line, Overlap
+from warpcat.design.sections import line as sections_line
 from warpcat.design.spans import Layout, SpanType, check_positions, check_presag, check_spans
 from warpcat.design.spans import layout as spans_layout
 from warpcat.errors import DesignError
@@ -215,6 +217,9 @@ class Catenary:
     shorthand (n_spans, span_length, presag, droppers.positions)."""
     span_types: list[SpanType] | None = None
     """The span types `spans` names: each with its length, dropper positions and pre-sag."""
+    overlap: Overlap | None = None
+    """Several tension sections, each these spans, joined by overlaps (warpcat.design.sections);
+    None: one section between two held ends."""
 
     SHORTHAND = ("n_spans", "span_length", "presag")
 
@@ -246,7 +251,10 @@ class Catenary:
             check_spans(path, self.span_types, self.spans, self.encumbrance)
         self.contact_wire.validate(f"{path}.contact_wire")
         self.messenger_wire.validate(f"{path}.messenger_wire")
-        self.droppers.validate(f"{path}.droppers", self.layout().n_droppers)
+        if self.overlap is not None:
+            lay = self.layout()
+            self.overlap.validate(f"{path}.overlap", lay.n_spans, lay.lengths)
+        self.droppers.validate(f"{path}.droppers", self.line().n_droppers)
         self.steady_arm.validate(f"{path}.steady_arm")
         self.damping.validate(f"{path}.damping")
         if self.irregularity is not None:
@@ -257,6 +265,10 @@ class Catenary:
         return spans_layout(
             self.n_spans, self.span_length, self.droppers.positions, self.presag, self.span_types, self.spans
         )
+
+    def line(self) -> Line:
+        """The line's tension sections: one, or the layout repeated as `overlap` says."""
+        return sections_line(self.layout(), self.overlap)
 
     def set_presag(self, presag: float) -> None:
         """The same pre-sag [m] in every span."""
@@ -269,7 +281,7 @@ class Catenary:
     @property
     def length(self) -> float:
         """Line length [m]."""
-        return self.layout().length
+        return self.line().length
 
 
 @dataclass
@@ -401,6 +413,13 @@ class Run:
                     f", with the last pantograph {behind} m behind the first on the line at the start" if behind else ""
                 ),
             )
+        line = catenary.line()
+        if len(line.sections) > 1 and not x0 < line.sections[1].x0:
+            raise DesignError(
+                f"{path}.start_position",
+                self.start_position,
+                f"the train must start on the first tension section alone, before the overlap at {line.sections[1].x0} m",
+            )
         a0, a1 = self.analysis_range(catenary)
         if self.analysis_start is None and self.analysis_end is None and self.end_position is None and n_spans < 7:
             raise DesignError(
@@ -435,7 +454,7 @@ class Run:
         last starts there) to the middle of the last span."""
         lay = catenary.layout()
         x0 = float(lay.lengths[0] / 2 + behind) if self.start_position is None else self.start_position
-        x1 = float(lay.length - lay.lengths[-1] / 2) if self.end_position is None else self.end_position
+        x1 = float(catenary.length - lay.lengths[-1] / 2) if self.end_position is None else self.end_position
         return x0, x1
 
     def steps(self, catenary: Catenary, speed_kmh, dt: float, behind: float = 0.0):

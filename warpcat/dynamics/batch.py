@@ -14,6 +14,7 @@ import numpy as np
 import warp as wp
 
 from warpcat.checks import check_choice, check_count, check_positive
+from warpcat.design.sections import one_section_only
 from warpcat.design.spec import Design, check_elements
 from warpcat.design.variants import make_variants
 from warpcat.device import get_device, init_warp
@@ -107,6 +108,7 @@ def run_batch(
 def _check(design: Design, integrator, dt, elements, threads, lanes, mixed, masts, max_steps) -> Options:
     """The options checked against their ranges (a DesignError names the option)."""
     design.validate()
+    one_section_only(design.catenary.overlap, "the Warp integrators")
     check_elements("elements", elements)
     threads = (os.cpu_count() or 1) if threads is None else threads
     if lanes is not None:
@@ -134,7 +136,7 @@ def _check(design: Design, integrator, dt, elements, threads, lanes, mixed, mast
 def _prepare(design: Design, overrides: dict | None, opts: Options, device: str) -> Prepared:
     """The variants and the shared tables (matrix groups, step-1 and step-2 rows); a
     DesignError when no variant can run."""
-    variants = make_variants(design, design.catenary.layout().n_droppers, overrides)
+    variants = make_variants(design, design.catenary.line().n_droppers, overrides)
     prep = prepare(design, variants, opts.integrator.name, opts.elements, device)
     if len(prep.runnable()) == 0:
         why = prep.errors[0]

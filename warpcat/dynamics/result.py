@@ -73,6 +73,10 @@ class BatchResult:
     (nv, npanto), 'static_contact_force' (nv, npanto) of every pantograph; None: one."""
     offset: float = 0.0
     """Distance of this result's pantograph behind the first [m] (pantograph(q))."""
+    wires: np.ndarray | None = None
+    """A line of several tension sections: each pantograph's contact force on each section's
+    contact wire, averaged over each record interval [N], shape (nv, npanto, nsection, nrec)
+    (their sum over the sections is `fc`); None: one section."""
 
     def __post_init__(self):
         if self.masts is None:

@@ -55,7 +55,7 @@ def beam_gravity(h: np.ndarray, rho: float) -> np.ndarray:
 
 
 def _element_dofs(mesh: Mesh, wire: int) -> np.ndarray:
-    e = np.arange(mesh.nelem)
+    e = mesh.elements
     return np.stack([dof(e, wire), dof(e, wire, True), dof(e + 1, wire), dof(e + 1, wire, True)], axis=1)
 
 
@@ -67,8 +67,23 @@ def _scatter(mesh: Mesh, wire: int, ke: np.ndarray) -> sp.coo_matrix:
 
 
 def interior_masts(mesh: Mesh) -> np.ndarray:
-    """Node indices of the masts with a steady arm (all but the two line ends)."""
-    return mesh.mast_nodes[1:-1]
+    """Node indices of the masts with a steady arm (all but the two ends of each section)."""
+    if mesh.chains is None:
+        return mesh.mast_nodes[1:-1]
+    return np.setdiff1d(mesh.mast_nodes, mesh.ends)
+
+
+def interior_lift(mesh: Mesh) -> np.ndarray:
+    """Contact-wire lift at each of interior_masts [m] (zeros on a line of one section)."""
+    if mesh.chains is None:
+        return np.zeros(len(mesh.mast_nodes) - 2)
+    keep = ~np.isin(mesh.mast_nodes, mesh.ends)
+    return mesh.lift[keep]
+
+
+def mast_heights(mesh: Mesh, nodes: np.ndarray) -> np.ndarray:
+    """Contact-wire lift at the masts among `nodes` [m] (nodes that are masts)."""
+    return mesh.lift[np.searchsorted(mesh.mast_nodes, nodes)]
 
 
 def dropper_masses(mesh: Mesh, catenary: Catenary) -> np.ndarray:
@@ -115,13 +130,17 @@ def mass(mesh: Mesh, catenary: Catenary, vd: VariantData, lumped: bool) -> sp.cs
 def gravity(mesh: Mesh, catenary: Catenary, vd: VariantData) -> np.ndarray:
     """Static load vector [N], shape (ndof,): the self-weight of the wires, the point masses and
     the steady arms' share (laws.steady_arm_weight), and on an elastic messenger support
-    k_ms times the encumbrance (the spring is unstretched there; K holds k_ms)."""
+    k_ms times the encumbrance (the spring is unstretched there; K holds k_ms). In a line of
+    several sections the masts of an overlap carry their lift: a steady arm registers its wire
+    that high (k_sa times the lift), the messenger's support stands that much higher."""
     f = np.zeros(mesh.ndof)
     if len(mesh.mw_sprung):
-        f[dof(mesh.mw_sprung, MW)] += vd.k_ms * catenary.encumbrance
+        f[dof(mesh.mw_sprung, MW)] += vd.k_ms * (catenary.encumbrance + mast_heights(mesh, mesh.mw_sprung))
     for w in (CW, MW):
         np.add.at(f, _element_dofs(mesh, w), beam_gravity(mesh.h, vd.rho[w]))
     f[dof(interior_masts(mesh), CW)] -= laws.steady_arm_weight(vd.m_sa)
+    if mesh.chains is not None:  # the steady arm registers the wire at its mast's lift
+        f[dof(interior_masts(mesh), CW)] -= laws.steady_arm_force(vd.k_sa, interior_lift(mesh))
     return f - GRAVITY * dropper_masses(mesh, catenary)
 
 
@@ -134,9 +153,10 @@ def dropper_incidence(mesh: Mesh) -> sp.csr_matrix:
     return sp.csr_matrix((vals, (rows, cols)), shape=(nd, mesh.ndof))
 
 
-def contact_vector(mesh: Mesh, xp: float) -> np.ndarray:
-    """Vector n with n @ u = CW vertical displacement at x = xp (Hermite interpolation)."""
-    e = mesh.element_at(xp)
+def contact_vector(mesh: Mesh, xp: float, chain: int = 0) -> np.ndarray:
+    """Vector n with n @ u = the vertical displacement of `chain`'s CW at x = xp (Hermite
+    interpolation)."""
+    e = mesh.element_at(xp, chain)
     h = mesh.x[e + 1] - mesh.x[e]
     n = np.zeros(mesh.ndof)
     n[[dof(e, CW), dof(e, CW, True), dof(e + 1, CW), dof(e + 1, CW, True)]] = hermite((xp - mesh.x[e]) / h, h)

@@ -118,7 +118,7 @@ def reference_case(
     ov = dict(overrides or {})
     if speed_kmh is not None:
         ov["speed_kmh"] = [speed_kmh]
-    var = make_variants(design, design.catenary.layout().n_droppers, ov)
+    var = make_variants(design, design.catenary.line().n_droppers, ov)
     n = next(x for x in (elements, run.elements_between_droppers, cls.default_elements) if x is not None)
     prep = prepare(design, var, integrator, n)
     why = prep.errors[variant]

@@ -24,6 +24,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from warpcat.design.irregularity import profile
+from warpcat.design.sections import one_section_only
 from warpcat.design.spec import Design
 from warpcat.design.variants import VariantData
 from warpcat.dynamics.result import BatchResult
@@ -110,6 +111,7 @@ def reference_explicit_run(
     the design). Mesh: `elements` between droppers (default ExplicitIntegrator.default_elements);
     dt [s]: as warpcat.dynamics.batch.run_batch chooses it for that batch (requested steps above the
     stability limit are refused); `max_steps` caps the steps."""
+    one_section_only(design.catenary.overlap, "the explicit reference")
     case = reference_case(
         design,
         "explicit",

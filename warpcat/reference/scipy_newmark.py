@@ -76,19 +76,25 @@ def reference_run(
     y1_cw = st.y1  # full dof vector; the fixed dofs carry the step-1 heights
     kd, e0 = vd.k_d, st.e0
 
-    def contact_rows(xp: float) -> tuple[np.ndarray, np.ndarray]:
-        """Each pantograph's contact row (free dofs) and the height it meets, the first at xp: the
-        step-1 CW height plus the installed wire's irregularity."""
-        nv = np.array([asm.contact_vector(mesh, xp - o) for o in offsets])
-        return nv[:, free], nv @ y1_cw + profile(vd.irregularity, xp - offsets)
+    reach = np.array([mesh.chain_reach(c) for c in range(mesh.nchain)])
 
-    def contact(q: int, y: np.ndarray, u: np.ndarray, nrow: np.ndarray, ycw0: np.ndarray) -> float:
-        return vd.k_c[q] * max(0.0, y[heads[q]] - (ycw0[q] + nrow[q] @ u))
+    def contact_rows(xp: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The contacts at xp (the first pantograph's position): each pantograph with each
+        section's CW over it (one section: each pantograph once), their pantograph and
+        section, contact rows (free dofs) and the heights they meet (the step-1 CW height
+        plus the installed wire's irregularity)."""
+        at = xp - offsets
+        q, c = np.nonzero((reach[None, :, 0] <= at[:, None]) & (at[:, None] <= reach[None, :, 1]))
+        nv = np.array([asm.contact_vector(mesh, at[a], b) for a, b in zip(q, c)])
+        return q, c, nv[:, free], nv @ y1_cw + profile(vd.irregularity, at[q])
+
+    def contact(k: int, q: int, y: np.ndarray, u: np.ndarray, nrow: np.ndarray, ycw0: np.ndarray) -> float:
+        return vd.k_c[q] * max(0.0, y[heads[q]] - (ycw0[k] + nrow[k] @ u))
 
     def solve(x):
         return sla.cho_solve_banded((chol, False), x)
 
-    def step_solution(b, bp, nrow, ycw0, slack, touching):
+    def step_solution(b, bp, who, nrow, ycw0, slack, touching):
         """The step's equations with the droppers in `slack` slack and the contacts in
         `touching` closed, exactly: the matrix holds every dropper taut, a slack dropper's
         correction c_j = -k_d max(e0, 0) - k_d s_j and the closed contacts' forces are the
@@ -109,14 +115,18 @@ def reference_run(
         if m:
             Mx[:m] += kd[S, None] * (BS @ Z)
             rhs[:m] = -kd[S] * np.maximum(e0[S], 0.0) - kd[S] * (BS @ w_b)
-        for k, q in enumerate(T):
-            Mx[m + k] = nrow[q] @ Z
+        # a pantograph's head moves under the sum of its contacts' forces
+        qt = who[T]
+        for k, (i, q) in enumerate(zip(T, qt)):
+            Mx[m + k] = nrow[i] @ Z
             Mx[m + k, m + k] += 1.0 / vd.k_c[q] + head_resp[heads[q], q]
-            rhs[m + k] = y_b[heads[q]] - ycw0[q] - nrow[q] @ w_b
+            same = np.flatnonzero((qt == q) & (np.arange(len(T)) != k))  # its other wires
+            Mx[m + k, m + same] += head_resp[heads[q], q]
+            rhs[m + k] = y_b[heads[q]] - ycw0[i] - nrow[i] @ w_b
         x = np.linalg.solve(Mx, rhs) if cols else np.zeros(0)
         w = w_b + Z @ x
         fc = np.zeros(npanto)
-        fc[T] = x[m:]
+        np.add.at(fc, qt, x[m:])
         return w, y_b - head_resp @ fc
 
     u, v, a = st.u2[free].copy(), np.zeros(len(free)), np.zeros(len(free))
@@ -124,21 +134,25 @@ def reference_run(
     speed, nsteps, every, nrec = vd.speed, case.nsteps, case.every, case.nrec
     fc_rec, pan_rec, mast_rec = case.records(len(mesh.mast_nodes))
     fsum, n_an, n_loss = np.zeros(npanto), np.zeros(npanto, int), np.zeros(npanto, int)
+    wire_sum, wire_rec = np.zeros((npanto, mesh.nchain)), np.zeros((1, npanto, mesh.nchain, nrec))
     worst_iter, status, bad_step = 0, 0, -1
     slack = ~laws.dropper_is_taut(e0 + B @ u)
-    touching = vd.k_c > 0.0
+    # contacts closed, by pantograph and section (the first guess: every raised pantograph on
+    # every wire in reach)
+    closed = np.repeat((vd.k_c > 0.0)[:, None], mesh.nchain, axis=1)
     t_loop = time.perf_counter()
     for step in range(nsteps):
         xp = x0 + speed * (step + 1) * dt
-        nrow, ycw0 = contact_rows(xp)
+        who, sec, nrow, ycw0 = contact_rows(xp)
+        touching = closed[who, sec]
         b = M @ (a0 * u + a2 * v + a) + C @ (a1 * u + v)
         bp = Mp @ (a0 * y + a2 * yv + ya) + Cp @ (a1 * y + yv) + fup
         # active set: solve with a guess of the slack droppers and the contacts, take the set
         # the solution implies, until it stops changing
         for it in range(1, run.max_iterations + 1):  # noqa: B007  (read after the loop)
-            w, z = step_solution(b, bp, nrow, ycw0, slack, touching)
+            w, z = step_solution(b, bp, who, nrow, ycw0, slack, touching)
             new_slack = ~laws.dropper_is_taut(e0 + B @ w)
-            new_touching = (z[heads] - (ycw0 + nrow @ w) > 0.0) & (vd.k_c > 0.0)  # a lowered one never touches
+            new_touching = (z[heads[who]] - (ycw0 + nrow @ w) > 0.0) & (vd.k_c[who] > 0.0)  # a lowered one never touches
             if np.array_equal(new_slack, slack) and np.array_equal(new_touching, touching):
                 break
             slack, touching = new_slack, new_touching
@@ -146,30 +160,37 @@ def reference_run(
             status |= ks.STATUS_NOT_CONVERGED
             bad_step = step if bad_step < 0 else bad_step
         worst_iter = max(worst_iter, it)
+        closed[who, sec] = touching
         a_new = a0 * (w - u - dt * v) - a
         v = a1 * (w - u) - v
         u, a = w, a_new
         ya_new = a0 * (z - y - dt * yv) - ya
         yv = a1 * (z - y) - yv
         y, ya = z, ya_new
+        fc = np.zeros(npanto)
+        for k, (q, c) in enumerate(zip(who, sec)):
+            f = contact(k, q, y, u, nrow, ycw0)
+            fc[q] += f
+            wire_sum[q, c] += f
         for q in range(npanto):
-            fc = contact(q, y, u, nrow, ycw0)
-            fsum[q] += fc
+            fsum[q] += fc[q]
             if a_start <= xp - offsets[q] <= a_end:
                 n_an[q] += 1
-                n_loss[q] += fc <= 0.0
+                n_loss[q] += fc[q] <= 0.0
         if (step + 1) % every == 0:
             j = (step + 1) // every - 1
             if j < nrec:
                 fc_rec[0, :, j] = fsum / every
                 pan_rec[0, j] = y
                 mast_rec[0, j] = _mast_values(u, mesh, free)
+                wire_rec[0, :, :, j] = wire_sum / every
             fsum[:] = 0.0
+            wire_sum[:] = 0.0
             if not np.all(np.isfinite(y[heads])) or np.max(np.abs(y[heads])) > ks.DIVERGENCE_LIMIT:
                 status |= ks.STATUS_DIVERGED
                 break
     wall = time.perf_counter() - t_loop
-    return case.result(
+    out = case.result(
         "reference",
         (fc_rec, pan_rec, mast_rec),
         n_an,
@@ -180,6 +201,9 @@ def reference_run(
         prepare_s=t_loop - case.t_start,
         bad_step=bad_step,
     )
+    if mesh.nchain > 1:
+        out.wires = wire_rec
+    return out
 
 
 def _cholesky_banded(A) -> np.ndarray:

@@ -32,6 +32,7 @@ import numpy as np
 import scipy.optimize as so
 import scipy.sparse.linalg as spla
 
+from warpcat.design.sections import one_section_only
 from warpcat.design.spec import GRAVITY, Design
 from warpcat.design.variants import VariantData, make_variants, variant_data
 from warpcat.errors import DesignError, SolveError
@@ -300,6 +301,7 @@ def formfind(
 ) -> FormFindResult:
     """Minimise eq. (1) with BFGS; returns the lengths, the state and the convergence summary.
     `bending` selects the analytic method's beam corrections (see analytic_lengths)."""
+    one_section_only(design.catenary.overlap, "form-finding")
     if design.catenary.messenger_support is not None:
         raise DesignError(
             "catenary.messenger_support",

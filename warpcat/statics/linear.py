@@ -61,8 +61,11 @@ class StaticState:
 
 def presag_targets(mesh: Mesh, catenary: Catenary) -> np.ndarray:
     """Target CW height at each dropper node [m]: -presag on a parabola through zero at
-    the first and last dropper of every span (docs/model.md §5)."""
-    return catenary.layout().presag_targets()
+    the first and last dropper of every span (docs/model.md §5), plus the lift of an overlap
+    (warpcat.design.sections), section by section."""
+    if catenary.overlap is None:
+        return catenary.layout().presag_targets()
+    return catenary.line().cw_targets()
 
 
 def _solve_fixed(K: sp.csr_matrix, b: np.ndarray, fixed: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -114,10 +117,14 @@ class Factors:
 
 
 def _fixed_values(mesh: Mesh, catenary: Catenary) -> np.ndarray:
-    """Step-1 heights of the fixed dofs: CW ends at 0, MW masts at the encumbrance."""
+    """Step-1 heights of the fixed dofs: CW ends at 0, MW masts at the encumbrance; each raised
+    by its mast's lift in a line of several sections."""
     fixed = mesh.fixed_dofs
     mw = np.isin(fixed, dof(mesh.mast_nodes, MW))
-    return np.where(mw, catenary.encumbrance, 0.0)
+    values = np.where(mw, catenary.encumbrance, 0.0)
+    if mesh.chains is not None:
+        values = values + asm.mast_heights(mesh, fixed // 4)
+    return values
 
 
 def design_lengths(
@@ -156,7 +163,13 @@ def design_lengths(
         raise DesignError(
             "catenary.droppers",
             f"dropper {i} force {F[i]:.1f} N",
-            "pre-sag targets need a dropper in compression; reduce the pre-sag",
+            "pre-sag targets need a dropper in compression; reduce the pre-sag"
+            + (
+                ""
+                if catenary.overlap is None
+                else " or change the overlap's lifts (catenary.overlap: over a mast the lift's slope may grow, "
+                "not fall, or the wire bends down on its droppers)"
+            ),
         )
     loads = np.zeros(mesh.ndof)
     loads[cw_drop] += F

@@ -61,7 +61,7 @@ def with_own_droppers(design: Design) -> Design:
         return design
     key = repr(design)
     if key not in _cache:
-        nd = design.catenary.layout().n_droppers
+        nd = design.catenary.line().n_droppers
         ell = np.full(nd, design.catenary.encumbrance)
         for _ in range(MAX_PASSES):
             k = d.axial_stiffness / ell if d.axial_stiffness is not None else d.stiffnesses(nd)

@@ -64,7 +64,7 @@ def follow_curve(design: Design, table: CriteriaTable, system: str, device: str 
     if sysm is None or sysm.mean_force is None:
         raise DesignError("--system", system, f"the criteria table {table.path} gives no mean-force curve for it")
     raised = [p.uplift_force > 0.0 for p in design.train]
-    nd = design.catenary.layout().n_droppers
+    nd = design.catenary.line().n_droppers
     trial = np.array([[100.0 if up else 0.0 for up in raised], [200.0 if up else 0.0 for up in raised]])
     elements = design.run.elements_between_droppers or scheme(design.run.integrator).default_elements
     own = with_own_droppers(design)  # a copy where it fills in the droppers: the uplifts are set on `design`

@@ -65,7 +65,7 @@ def default_batches(is_cuda: bool) -> list[int]:
 def monte_carlo_overrides(design, nv: int, seed: int = MONTE_CARLO_SEED) -> dict:
     """The Monte Carlo case: N(0, 5 mm) dropper-length errors, one draw per dropper and
     variant, at 250 km/h. The same seed gives the same first variants at every batch size."""
-    nd = design.catenary.layout().n_droppers
+    nd = design.catenary.line().n_droppers
     rng = np.random.default_rng(seed)
     return {"dropper_offset": rng.normal(0.0, MONTE_CARLO_SIGMA_M, (nv, nd)), "speed_kmh": [MONTE_CARLO_SPEED_KMH]}
 

@@ -101,7 +101,7 @@ def working_height_uplift(design: Design, elements: int, iterations: int = 4) ->
     equal one whose roof spring is unstretched at the working height: F' = F + k_roof y_frame,
     with y_frame the step-2 frame height under F' (a fixed point; k_roof times the catenary's
     compliance is about 0.02, so a few passes settle it)."""
-    nd = design.catenary.layout().n_droppers
+    nd = design.catenary.line().n_droppers
     k_roof = design.pantograph.stages[-1].stiffness
     f = design.pantograph.uplift_force
     design = with_own_droppers(design)

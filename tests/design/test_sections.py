@@ -1,0 +1,140 @@
+"""Tension sections and overlaps: the line they make, the mesh a chain a section, the statics
+that bring each contact wire to its overlap profile, and what refuses them."""
+
+import copy
+import tomllib
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from warpcat.design.io import design_from_dict, design_to_toml
+from warpcat.design.presets import preset
+from warpcat.design.sections import Overlap
+from warpcat.design.variants import make_variants, stage_first, variant_data
+from warpcat.dynamics.batch import run_batch
+from warpcat.errors import DesignError
+from warpcat.fem import assembly as asm
+from warpcat.fem.mesh import CW, MW, build_mesh, dof
+from warpcat.statics.linear import static_state
+
+L = 60.0
+"""Span length of the reference line [m]."""
+
+
+def overlapped(**fields) -> object:
+    """The reference line (10 spans) as two tension sections joined by a 3-span overlap."""
+    d = preset("en50318-2002")
+    d.catenary.overlap = Overlap(**fields)
+    return d.validate()
+
+
+def test_two_sections_make_one_line_with_a_shared_overlap():
+    d = overlapped()
+    line = d.catenary.line()
+    a, b = line.sections
+    assert b.x0 == 7 * L and line.length == 17 * L == d.catenary.length
+    assert line.n_droppers == 2 * d.catenary.layout().n_droppers
+    np.testing.assert_array_equal(a.lift[-4:], [0.0, 0.0, 0.15, 0.5])
+    np.testing.assert_array_equal(b.lift[:4], [0.5, 0.15, 0.0, 0.0])
+    assert not a.lift[:-4].any() and not b.lift[4:].any()
+    span = line.dropper_span
+    # the overlap's spans 8-10 of the line hold droppers of both sections
+    assert set(span[line.dropper_section == 0]) == set(range(10))
+    assert set(span[line.dropper_section == 1]) == set(range(7, 17))
+    # the file form reads back as the same line
+    again = design_from_dict(tomllib.loads(design_to_toml(d)))
+    assert again.catenary.overlap == d.catenary.overlap
+
+
+@pytest.mark.parametrize(
+    "fields, path, words",
+    [
+        ({"spans": 6}, "catenary.overlap.spans", "integer 2..5"),
+        ({"spans": 2}, "catenary.overlap.leaving_lift", "3 values"),
+        ({"leaving_lift": [0.0, 0.0, 0.1, 3.0]}, "catenary.overlap.leaving_lift[3]", "[0, 2.0] m"),
+        ({"sections": 3, "spans": 5, "leaving_lift": [0.0] * 6, "entering_lift": [0.0] * 6}, "catenary.overlap.spans", "middle section"),
+    ],
+)
+def test_a_bad_overlap_is_refused_by_its_field(fields, path, words):
+    d = preset("en50318-2002")
+    d.catenary.overlap = Overlap(**fields)
+    with pytest.raises(DesignError) as e:
+        d.validate()
+    assert e.value.field == path and words in str(e.value)
+
+
+def test_each_section_is_a_chain_of_its_own_held_at_its_anchors():
+    d = overlapped()
+    one = build_mesh(preset("en50318-2002").catenary, 4)
+    m = build_mesh(d.catenary, 4)
+    assert one.chains is None and one.nchain == 1
+    n = one.nnode
+    np.testing.assert_array_equal(m.chains, [0, n, 2 * n])
+    # section 1's nodes are section 0's, 7 spans along
+    np.testing.assert_array_equal(m.x[:n], one.x)
+    np.testing.assert_allclose(m.x[n:], one.x + 7 * L, rtol=0, atol=1e-12)
+    assert m.nelem == 2 * one.nelem and n - 1 not in m.elements
+    # the CW is held at each section's two anchors, the MW at every mast of both
+    held_cw = m.fixed_dofs[m.fixed_dofs % 4 == 0] // 4
+    np.testing.assert_array_equal(held_cw, [0, n - 1, n, 2 * n - 1])
+    assert len(asm.interior_masts(m)) == 2 * 9
+
+
+def test_the_statics_bring_each_contact_wire_to_its_overlap_profile():
+    d = overlapped()
+    m = build_mesh(d.catenary, 4)
+    var = make_variants(d, d.catenary.line().n_droppers, {})
+    vd = variant_data(d, var, 0, stage_first(d.train), np.zeros(1))
+    st = static_state(m, d.catenary, vd, x0=L / 2)
+    y = st.y1
+    target = d.catenary.line().cw_targets()
+    np.testing.assert_allclose(y[dof(m.dropper_nodes, CW)], target, rtol=0, atol=1e-9)
+    # the lift at an overlap mast raises the whole catenary there: the MW's support and the
+    # anchors of the CW
+    lift = m.lift
+    np.testing.assert_allclose(y[dof(m.mast_nodes, MW)], d.catenary.encumbrance + lift, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(y[dof(m.ends, CW)], lift[np.isin(m.mast_nodes, m.ends)], rtol=0, atol=1e-12)
+    # the leaving wire climbs from its working height to its anchor over the overlap
+    n = m.chains[1]
+    x = m.x[:n]
+    over = x >= 8 * L
+    cw = y[dof(np.arange(n), CW)]
+    assert cw[over].max() == pytest.approx(0.5) and cw[x <= 8 * L].max() < 0.01
+
+
+def test_a_symmetric_overlap_offers_the_pantograph_both_wires_alike_at_its_centre():
+    """Mirror lifts: at the overlap's centre both wires stand at the same height and are as stiff,
+    so a static pantograph there shares its force half and half."""
+    d = overlapped(leaving_lift=[0.0, 0.0, 0.1, 0.5], entering_lift=[0.5, 0.1, 0.0, 0.0])
+    m = build_mesh(d.catenary, 4)
+    var = make_variants(d, d.catenary.line().n_droppers, {})
+    vd = variant_data(d, var, 0, stage_first(d.train), np.zeros(1))
+    st = static_state(m, d.catenary, vd, x0=L / 2)
+    centre = 8.5 * L
+    n0, n1 = (asm.contact_vector(m, centre, c) for c in (0, 1))
+    assert n0 @ st.y1 == pytest.approx(n1 @ st.y1, abs=1e-9)
+    B = asm.dropper_incidence(m)
+    K = (asm.stiffness(m, vd) + B.T @ sp.diags(vd.k_d) @ B).toarray()
+    free = np.setdiff1d(np.arange(m.ndof), m.fixed_dofs)
+    Kf = K[np.ix_(free, free)]
+    c0, c1 = (v[free] @ np.linalg.solve(Kf, v[free]) for v in (n0, n1))
+    assert c0 == pytest.approx(c1, rel=1e-9)
+    # before the centre the leaving wire is the lower one (it only starts to climb), after it the
+    # entering one, by as much
+    before = [asm.contact_vector(m, centre - 10.0, c) @ st.y1 for c in (0, 1)]
+    after = [asm.contact_vector(m, centre + 10.0, c) @ st.y1 for c in (0, 1)]
+    assert before[0] < before[1] - 0.01 and after[1] < after[0] - 0.01
+    assert before[1] - before[0] == pytest.approx(after[0] - after[1], abs=1e-9)
+
+
+def test_where_several_sections_are_not_taken_yet_they_are_refused_by_name():
+    d = overlapped()
+    with pytest.raises(DesignError) as e:
+        run_batch(d, {}, elements=4, max_steps=10)
+    assert e.value.field == "catenary.overlap" and "reference" in str(e.value)
+    late = copy.deepcopy(d)
+    late.run.start_position = 7 * L + 10.0
+    with pytest.raises(DesignError) as e:
+        late.validate()
+    assert e.value.field == "run.start_position" and "first tension section" in str(e.value)
