@@ -53,7 +53,11 @@ def test_two_sections_make_one_line_with_a_shared_overlap():
         ({"spans": 6}, "catenary.overlap.spans", "integer 2..5"),
         ({"spans": 2}, "catenary.overlap.leaving_lift", "3 values"),
         ({"leaving_lift": [0.0, 0.0, 0.1, 3.0]}, "catenary.overlap.leaving_lift[3]", "[0, 2.0] m"),
-        ({"sections": 3, "spans": 5, "leaving_lift": [0.0] * 6, "entering_lift": [0.0] * 6}, "catenary.overlap.spans", "middle section"),
+        (
+            {"sections": 3, "spans": 5, "leaving_lift": [0.0] * 6, "entering_lift": [0.0] * 6},
+            "catenary.overlap.spans",
+            "middle section",
+        ),
     ],
 )
 def test_a_bad_overlap_is_refused_by_its_field(fields, path, words):

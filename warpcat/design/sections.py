@@ -49,7 +49,9 @@ class Overlap:
         m = self.spans
         if self.sections > 2 and n_spans < 2 * m + 1:
             raise DesignError(
-                f"{path}.spans", m, f"leaves a middle section of {n_spans} spans no span of its own (at most {(n_spans - 1) // 2})"
+                f"{path}.spans",
+                m,
+                f"leaves a middle section of {n_spans} spans no span of its own (at most {(n_spans - 1) // 2})",
             )
         if n_spans < m + 1:
             raise DesignError(f"{path}.spans", m, f"must be below the section's {n_spans} spans")

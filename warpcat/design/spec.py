@@ -418,7 +418,8 @@ class Run:
             raise DesignError(
                 f"{path}.start_position",
                 self.start_position,
-                f"the train must start on the first tension section alone, before the overlap at {line.sections[1].x0} m",
+                "the train must start on the first tension section alone, before the overlap at "
+                f"{line.sections[1].x0} m",
             )
         a0, a1 = self.analysis_range(catenary)
         if self.analysis_start is None and self.analysis_end is None and self.end_position is None and n_spans < 7:

@@ -152,7 +152,8 @@ def reference_run(
         for it in range(1, run.max_iterations + 1):  # noqa: B007  (read after the loop)
             w, z = step_solution(b, bp, who, nrow, ycw0, slack, touching)
             new_slack = ~laws.dropper_is_taut(e0 + B @ w)
-            new_touching = (z[heads[who]] - (ycw0 + nrow @ w) > 0.0) & (vd.k_c[who] > 0.0)  # a lowered one never touches
+            # a lowered pantograph never touches
+            new_touching = (z[heads[who]] - (ycw0 + nrow @ w) > 0.0) & (vd.k_c[who] > 0.0)
             if np.array_equal(new_slack, slack) and np.array_equal(new_touching, touching):
                 break
             slack, touching = new_slack, new_touching
