@@ -98,8 +98,9 @@ class Mesh:
 
     @property
     def fixed_dofs(self) -> np.ndarray:
-        """Dofs held at their static value: CW vertical at both line ends, MW vertical at every mast
-        (at the line ends only where the messenger's supports are elastic)."""
+        """Dofs held at their static value: CW vertical at both ends of each section (the line's
+        two ends where it has one), MW vertical at every mast (at those ends only where the
+        messenger's supports are elastic)."""
         ends = self.ends
         held = self.mast_nodes if self.mw_held is None else self.mw_held
         return np.sort(np.concatenate([dof(ends, CW), dof(held, MW)]))

@@ -39,14 +39,14 @@ def settle_time(filter_hz: float, record_dt: float, order: int = 6) -> float:
     return float((above[-1] + 1) * record_dt)
 
 
-def margin(run, catenary, speed_kmh: float) -> float:
+def margin(run, catenary, speed_kmh):
     """Distance the last pantograph runs past the analysis section's end before the answer is
-    complete [m] (`run`, `catenary`: a design's): the filter's settle time at the speed, and at
-    least the span after the section's last mast."""
+    complete [m] (`run`, `catenary`: a design's; speed_kmh: a number or an array): the filter's
+    settle time at the speed, and at least the span after the section's last mast."""
     a1 = run.analysis_range(catenary)[1]
     lay = catenary.layout()
     span = next((float(b - a) for a, b in zip(lay.masts[:-1], lay.masts[1:]) if a >= a1 - 1e-9), 0.0)
-    return max(speed_kmh / 3.6 * settle_time(run.filter_hz, run.record_dt), span)
+    return np.maximum(np.asarray(speed_kmh, dtype=float) / 3.6 * settle_time(run.filter_hz, run.record_dt), span)
 
 
 def answer_steps(run, catenary, behind: float, speed_kmh, dt: float) -> np.ndarray:
@@ -56,6 +56,6 @@ def answer_steps(run, catenary, behind: float, speed_kmh, dt: float) -> np.ndarr
     x0, x1 = run.span_range(catenary, behind)
     a1 = run.analysis_range(catenary)[1]
     speeds = np.atleast_1d(np.asarray(speed_kmh, dtype=float))
-    end = np.array([min(x1, a1 + behind + margin(run, catenary, s)) for s in speeds])
+    end = np.minimum(x1, a1 + behind + margin(run, catenary, speeds))
     line = run.steps(catenary, speeds, dt, behind)
     return np.minimum(line, np.ceil((end - x0) / (speeds / 3.6 * dt))).astype(np.int64).reshape(np.shape(speed_kmh))
