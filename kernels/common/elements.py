@@ -134,3 +134,21 @@ def locate(x: wp.array(dtype=f64), e: int, xp: f64) -> int:
     while k < n - 1 and x[k + 1] <= xp:
         k += 1
     return k
+
+
+@wp.func
+def locate_in(x: wp.array(dtype=f64), e: int, xp: f64, last: int) -> int:
+    """locate within one chain of nodes: element (its first node) containing xp, searching
+    forward from e up to the chain's last element `last`."""
+    k = e
+    while k < last and x[k + 1] <= xp:
+        k += 1
+    return k
+
+
+@wp.func
+def chain_reaches(x: wp.array(dtype=f64), chain_first: wp.array(dtype=int), c: int, xp: f64) -> int:
+    """1 where xp lies on chain c (from its first node to its last), else 0."""
+    if xp >= x[chain_first[c]] and xp <= x[chain_first[c + 1] - 1]:
+        return 1
+    return 0

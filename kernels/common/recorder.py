@@ -71,7 +71,8 @@ def record_step(m: Model, s: State, r: Record, u: Any, pk: int, l: int, v: int, 
         for q in range(npanto):
             s.fc_sum[v, q] = f64(0.0)
         snap_droppers(m, r, u, pk, l, v, (step + 1) // r.every - 1)
+        sections = s.elem.shape[1] // npanto
         for q in range(npanto):
-            y = wp.abs(s.yp[v, m.panto_first[q]]) + wp.abs(u[pk, 4 * s.elem[v, q]][l])
+            y = wp.abs(s.yp[v, m.panto_first[q]]) + wp.abs(u[pk, 4 * s.elem[v, q * sections]][l])
             if not wp.isfinite(y) or y > f64(DIVERGENCE_LIMIT):
                 s.status[v] = s.status[v] | STATUS_DIVERGED

@@ -54,6 +54,8 @@ class Model:
     (npanto + 1,)."""
     panto_offset: wp.array(dtype=f64)
     """Each pantograph's distance behind the first [m], shape (npanto,)."""
+    chain_first: wp.array(dtype=int)
+    """First node of each tension section's chain and nnode last, shape (nsection + 1,)."""
 
 
 @wp.struct
@@ -109,7 +111,8 @@ class State:
     nsteps: wp.array(dtype=int)
     """Steps of each variant's run, shape (nslot,)."""
     elem: wp.array2d(dtype=int)
-    """Element under each pantograph, shape (nslot, npanto)."""
+    """Element under each contact, the first node of its element (contact k: pantograph
+    k // nsection on section k % nsection's CW), shape (nslot, npanto nsection)."""
     status: wp.array(dtype=int)
     """STATUS_* bit flags, shape (nslot,)."""
     fc_sum: wp.array2d(dtype=f64)
@@ -134,6 +137,9 @@ class Record:
     """CW displacement from step 1 at the recorded masts [m], shape (nslot, nrec, len(mast_node))."""
     mast_node: wp.array(dtype=int)
     """Node of each recorded mast, shape (nmast recorded,)."""
+    wire: wp.array3d(dtype=f64)
+    """A line of several sections: the force of each contact (State.elem) averaged over each
+    sample interval [N], shape (nslot, npanto nsection, nrec); (1, 1, 1) on one section."""
     snap_every: int
     """Steps per geometry frame of the logged variants (0: none logged)."""
     snap_slot: wp.array(dtype=int)

@@ -18,7 +18,15 @@ import functools
 
 import warp as wp
 
-from ..common.elements import chain_apply, contact_force, dropper_tension_change, hermite, irregularity, locate
+from ..common.elements import (
+    chain_apply,
+    chain_reaches,
+    contact_force,
+    dropper_tension_change,
+    hermite,
+    irregularity,
+    locate_in,
+)
 from ..common.lanes import lane_add, lane_get, wire_row
 from ..common.recorder import record_contact, record_step
 from ..common.structs import CPU_OPTIONS, STATUS_DIVERGED, Model, Params, Record, State
@@ -27,10 +35,13 @@ f64 = wp.float64
 
 
 @functools.cache
-def explicit_kernel(lanes: int, damped: bool = True):
+def explicit_kernel(lanes: int, damped: bool = True, sections: int = 1):
     """The explicit kernel and its pack-state struct for packs of `lanes` variants; `damped`
     False (alpha = beta = 0) drops the Rayleigh terms: the pass reads no velocity ahead of its
-    row and multiplies none by 1 - dt alpha (the same result: u + 0 v == u, 1 v == v)."""
+    row and multiplies none by 1 - dt alpha (the same result: u + 0 v == u, 1 v == v).
+    `sections`: the line's tension sections; each pantograph has a contact with each section's
+    CW (contact k: pantograph k // sections on section k % sections), its head pushed down by
+    their sum; a contact whose section does not reach the pantograph carries nothing."""
     vec = wp.types.vector(length=lanes, dtype=f64)
 
     @wp.struct
@@ -49,7 +60,7 @@ def explicit_kernel(lanes: int, damped: bool = True):
         nsteps: wp.array(dtype=int)
         """Steps of the pack's longest run, shape (npack,)."""
         fc: wp.array2d(dtype=f64)
-        """Work: each lane's contact force of each pantograph in the step [N], shape (nslot, npanto)."""
+        """Work: each lane's force of each contact in the step [N], shape (nslot, npanto nsection)."""
         fd: wp.array2d(dtype=vec)
         """Work: slot 0 zero, slot d + 1 dropper d's force change of the step [N], shape
         (npack, 1 + ndropper)."""
@@ -119,14 +130,19 @@ def explicit_kernel(lanes: int, damped: bool = True):
             for l in range(lanes):
                 v = pk * lanes + l
                 speed = p.speed[v % p.speed.shape[0]]
-                for q in range(npanto):
+                for k in range(npanto * wp.static(sections)):  # contact k: pantograph q on section c
+                    q = k // wp.static(sections)
+                    c = k % wp.static(sections)
                     xp = (p.x0 - m.panto_offset[q]) + speed * f64(step) * dt
-                    e = locate(m.x, s.elem[v, q], xp)
-                    s.elem[v, q] = e
-                    h = m.x[e + 1] - m.x[e]
-                    n = hermite((xp - m.x[e]) / h, h)
-                    cw = cw_height(m, p, ps, pk, l, v, e, n) + irregularity(p.irr, v % p.irr.shape[0], xp)
-                    ps.fc[v, q] = contact_force(p.k_c[v % p.k_c.shape[0], q], s.yp[v, m.panto_first[q]] - cw)
+                    fk = f64(0.0)
+                    if chain_reaches(m.x, m.chain_first, c, xp) != 0:
+                        e = locate_in(m.x, s.elem[v, k], xp, m.chain_first[c + 1] - 2)
+                        s.elem[v, k] = e
+                        h = m.x[e + 1] - m.x[e]
+                        n = hermite((xp - m.x[e]) / h, h)
+                        cw = cw_height(m, p, ps, pk, l, v, e, n) + irregularity(p.irr, v % p.irr.shape[0], xp)
+                        fk = contact_force(p.k_c[v % p.k_c.shape[0], q], s.yp[v, m.panto_first[q]] - cw)
+                    ps.fc[v, k] = fk
             # the droppers' force changes from the old state (their rows are still unvisited): slot
             # d + 1 of fd, added to the CW row of their node and taken from its MW row
             for d in range(m.dropper_node.shape[0]):
@@ -184,12 +200,12 @@ def explicit_kernel(lanes: int, damped: bool = True):
             for l in range(lanes):
                 v = pk * lanes + l
                 speed = p.speed[v % p.speed.shape[0]]
-                for q in range(npanto):
-                    fc = ps.fc[v, q]
-                    e = s.elem[v, q]
+                for k in range(npanto * wp.static(sections)):
+                    fc = ps.fc[v, k]
+                    e = s.elem[v, k]
                     if fc != f64(0.0):
                         h = m.x[e + 1] - m.x[e]
-                        xp = (p.x0 - m.panto_offset[q]) + speed * f64(step) * dt
+                        xp = (p.x0 - m.panto_offset[k // wp.static(sections)]) + speed * f64(step) * dt
                         n = hermite((xp - m.x[e]) / h, h)
                         for j in range(4):
                             i = 4 * e + j + 2 * (j // 2)
@@ -210,16 +226,26 @@ def explicit_kernel(lanes: int, damped: bool = True):
                                 p.stage_k, ipk, s.yp, f64(1.0), s.vp, f64(0.0), v, k, k0, k1
                             ) - chain_apply(p.stage_r, ipr, s.yp, f64(0.0), s.vp, f64(1.0), v, k, k0, k1)
                             if k == k0:
-                                fk = fk - ps.fc[v, q]
+                                for c in range(wp.static(sections)):
+                                    fk = fk - ps.fc[v, q * wp.static(sections) + c]
                             if k == k1 - 1:
                                 fk = fk + p.uplift[iu, q]
                             s.ap[v, k] = fk / p.stage_m[ipm, k]
                     for k in range(s.yp.shape[1]):
                         s.vp[v, k] = s.vp[v, k] + dt * s.ap[v, k]
                         s.yp[v, k] = s.yp[v, k] + dt * s.vp[v, k]
+                    j = step // r.every
                     for q in range(npanto):
                         xq = (p.x0 - m.panto_offset[q]) + speed * f64(step) * dt
-                        record_contact(p, s, v, q, xq, ps.fc[v, q])
+                        fq = ps.fc[v, q * wp.static(sections)]
+                        for c in range(1, wp.static(sections)):
+                            fq = fq + ps.fc[v, q * wp.static(sections) + c]
+                        if wp.static(sections > 1):
+                            if j < r.wire.shape[2]:
+                                for c in range(wp.static(sections)):
+                                    kq = q * wp.static(sections) + c
+                                    r.wire[v, kq, j] = r.wire[v, kq, j] + ps.fc[v, kq]
+                        record_contact(p, s, v, q, xq, fq)
                     record_step(m, s, r, ps.u, pk, l, v, step)
 
     return vec, Pack, explicit_steps

@@ -44,12 +44,13 @@ import warp as wp
 from ..common.elements import (
     chain_apply,
     chain_diagonal,
+    chain_reaches,
     chain_upper,
     contact_force,
     dropper_correction_solve,
     hermite,
     irregularity,
-    locate,
+    locate_in,
 )
 from ..common.lanes import lane_add, lane_get, wire_row, wire_row_lanes
 from ..common.recorder import record_contact, record_step
@@ -111,7 +112,7 @@ MIXED_ALL = 2
 
 
 @functools.cache
-def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs: int = 1):
+def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs: int = 1, sections: int = 1):
     """The Newmark kernel and its pack-state struct for packs of `lanes` variants; `damped`:
     with the stiffness-proportional damping term (beta > 0) in the right-hand side; `mixed`
     (MIXED_FACTOR, MIXED_ALL): the lanes of a pack may belong to different matrix groups, so
@@ -119,8 +120,12 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
     (Pack.band, Pack.mass) instead of the group's shared ones (the same arithmetic per lane;
     undamped only). `pantographs`: the train's size, a constant of the kernel, so that the
     local solve's loops over the contacts compile to straight code (with the count read at run
-    time, one pantograph ran 18 % slower than this)."""
+    time, one pantograph ran 18 % slower than this). `sections`: the line's tension sections;
+    each pantograph has a contact with each section's CW (contact k: pantograph k // sections,
+    section k % sections), resolved as an unknown of its own, and its head moves under their
+    sum; a contact whose section does not reach the pantograph carries nothing."""
     vec = wp.types.vector(length=lanes, dtype=f64)
+    contacts = pantographs * sections
     if mixed and damped:
         raise ValueError("mixed packs are built for undamped (beta = 0) designs only")
     own_mass = mixed == MIXED_ALL
@@ -154,8 +159,9 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
         """Dropper corrections [N] of the last two steps: step k's at (k % 2) ndropper + j,
         shape (nslot, 2 ndropper)."""
         h: wp.array2d(dtype=f64)
-        """Work: n_q^T t_j, the CW under pantograph q per unit c_j [m/N], at q ndropper + j,
-        shape (nslot, npanto ndropper)."""
+        """Work: n_q^T t_j, the CW under contact q per unit c_j [m/N], at q ndropper + j,
+        shape (nslot, ncontact ndropper) (ncontact = npanto nsection; one section: a contact a
+        pantograph)."""
         z: wp.array2d(dtype=f64)
         """Each pantograph's contact window, 3 nz entries a pantograph: the forward values, then
         the responses z = A^-1 n of the last two steps (step k's at (1 + k % 2) nz); shape
@@ -232,8 +238,10 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
         return n
 
     @wp.func
-    def cw_at(m: Model, p: Params, ps: Pack, pk: int, l: int, v: int, e: int, n: wp.vec4d, step1: int) -> f64:
-        """n^T (u [+ y1 when step1 = 1]) at element e of lane l."""
+    def cw_at(m: Model, p: Params, ps: Pack, pk: int, l: int, v: int, e: int, n: wp.vec4d, step1: int, xq: f64) -> f64:
+        """n^T u [+ N^T y1 when step1 = 1] at element e of lane l, xq in it: N the element's
+        shapes at xq whole (at a held end of a wire too, where n has zeros: its step-1 height
+        counts; its displacement is zero)."""
         i0 = 4 * e
         out = (
             n[0] * lane_get(ps.u, pk, i0, l)
@@ -243,8 +251,14 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
         )
         if step1 == 1:
             iy = p.s1[v]
+            h = m.x[e + 1] - m.x[e]
+            nf = hermite((xq - m.x[e]) / h, h)
             out = (
-                out + n[0] * p.y1[iy, i0] + n[1] * p.y1[iy, i0 + 1] + n[2] * p.y1[iy, i0 + 4] + n[3] * p.y1[iy, i0 + 5]
+                out
+                + nf[0] * p.y1[iy, i0]
+                + nf[1] * p.y1[iy, i0 + 1]
+                + nf[2] * p.y1[iy, i0 + 4]
+                + nf[3] * p.y1[iy, i0 + 5]
             )
         return out
 
@@ -357,11 +371,11 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
         """Step 0: the step-2 equilibrium's dropper corrections and contact forces (with their
         responses) as the loads of steps 0 and -1, so that the first step is Newmark's from rest."""
         grp = ps.lane_group[v]
-        npanto = wp.static(pantographs)
+        ncon = wp.static(contacts)
         nd = m.dropper_node.shape[0]
         ikc = v % p.k_c.shape[0]
         ie = p.s1[v]
-        zs = ps.z.shape[1] // npanto
+        zs = ps.z.shape[1] // ncon
         zmax = zs // 3
         for d in range(nd):
             node = m.dropper_node[d]
@@ -370,16 +384,21 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
             ps.c[v, d] = c0
             ps.c[v, nd + d] = c0
         nz = 8 * f.window[grp] + 16
-        for q in range(npanto):
-            xq = p.x0 - m.panto_offset[q]
-            e = locate(m.x, s.elem[v, q], xq)
-            n = contact_shape(m, e, xq)
-            cw = cw_at(m, p, ps, pk, l, v, e, n, 1) + irregularity(p.irr, v % p.irr.shape[0], xq)
-            fc = contact_force(p.k_c[ikc, q], s.yp[v, m.panto_first[q]] - cw)
-            zo = q * zs
-            rb = contact_window(m, f, ps, grp, v, e, n, zo, zo + zmax)
-            for k in range(nz):
-                ps.z[v, zo + 2 * zmax + k] = ps.z[v, zo + zmax + k]
+        for q in range(ncon):  # contact q: pantograph qp on section c
+            qp = q // wp.static(sections)
+            c = q % wp.static(sections)
+            xq = p.x0 - m.panto_offset[qp]
+            fc = f64(0.0)
+            rb = int(0)
+            if chain_reaches(m.x, m.chain_first, c, xq) != 0:
+                e = locate_in(m.x, s.elem[v, q], xq, m.chain_first[c + 1] - 2)
+                n = contact_shape(m, e, xq)
+                cw = cw_at(m, p, ps, pk, l, v, e, n, 1, xq) + irregularity(p.irr, v % p.irr.shape[0], xq)
+                fc = contact_force(p.k_c[ikc, qp], s.yp[v, m.panto_first[qp]] - cw)
+                zo = q * zs
+                rb = contact_window(m, f, ps, grp, v, e, n, zo, zo + zmax)
+                for k in range(nz):
+                    ps.z[v, zo + 2 * zmax + k] = ps.z[v, zo + zmax + k]
             for k in range(2):
                 ps.hf[v, 4 * q + 2 * k] = fc
                 ps.hf[v, 4 * q + 2 * k + 1] = f64(rb)
@@ -409,6 +428,8 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
         Returns the sweeps (negative when not converged)."""
         grp = ps.lane_group[v]
         npanto = wp.static(pantographs)
+        ncon = wp.static(contacts)
+        nsec = wp.static(sections)
         nd = m.dropper_node.shape[0]
         ndof = 4 * m.x.shape[0]
         W = f.window[grp]
@@ -418,7 +439,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
         ie = p.s1[v]
         iu = v % p.uplift.shape[0]
         nz = 8 * W + 16
-        zs = ps.z.shape[1] // npanto
+        zs = ps.z.shape[1] // ncon
         zmax = zs // 3
         now = nd * (step % 2)  # this step's loads (the last two steps': now and new)
         new = nd * ((step + 1) % 2)
@@ -428,7 +449,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
             coef = f64(2.0) * ps.c[v, now + d] + ps.c[v, new + d]
             if coef != f64(0.0):
                 add_dropper(m, f, ps, grp, pk, l, d, coef)
-        for q in range(npanto):
+        for q in range(ncon):
             for k in range(2):
                 slot = (step + k) % 2
                 coef = f64(2 - k) * ps.hf[v, 4 * q + 2 * slot]
@@ -440,55 +461,65 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
             ps.s0[v, d] = lane_get(ps.u, pk, 4 * node + 2, l) - lane_get(ps.u, pk, 4 * node, l)
             ps.c[v, new + d] = f64(0.0)
         for q in range(npanto):
-            k0 = m.panto_first[q]
-            k1 = m.panto_first[q + 1]
-            ns = k1 - k0
-            pantograph_free(p, s, v, a0, a1, a2, p.uplift[iu, q], k0, k1)
-            xq = xp - m.panto_offset[q]
-            e = locate(m.x, s.elem[v, q], xq)
-            s.elem[v, q] = e
-            n = contact_shape(m, e, xq)
-            zo = q * zs
-            zf = zo + znew
-            rb = contact_window(m, f, ps, grp, v, e, n, zo, zf)
-            i0 = 4 * e
-            ps.pc[v, 7 * q] = (
-                n[0] * ps.z[v, zf + i0 - rb]
-                + n[1] * ps.z[v, zf + i0 + 1 - rb]
-                + n[2] * ps.z[v, zf + i0 + 4 - rb]
-                + n[3] * ps.z[v, zf + i0 + 5 - rb]
-            )
-            r_q = irregularity(p.irr, v % p.irr.shape[0], xq)
-            ps.pc[v, 7 * q + 6] = r_q  # the record at the step's end meets the wire at the same xq
-            ps.pc[v, 7 * q + 1] = cw_at(m, p, ps, pk, l, v, e, n, 1) + r_q
-            ps.pc[v, 7 * q + 2] = s.pw[v, 4 * k0 + 2 * ns]
-            ps.pc[v, 7 * q + 3] = s.pw[v, 4 * k0 + 3 * ns]
-            ps.pc[v, 7 * q + 4] = f64(0.0)
-            ps.pc[v, 7 * q + 5] = f64(rb)
-            # t_j holds e's four dofs for nodes e - W + 1 .. e + W (droppers sorted by node)
-            lo = first_dropper(m, e - W + 1)
-            hi = first_dropper(m, e + W + 1)
-            ps.near[v, 2 * q] = lo
-            ps.near[v, 2 * q + 1] = hi
-            for d in range(lo, hi):
-                node = m.dropper_node[d]
-                hd = f64(0.0)
-                off = 4 * (e - node + W)
-                if off >= 0 and off + 5 < nwin:
-                    hd = (
-                        n[0] * f.t[grp, d, off]
-                        + n[1] * f.t[grp, d, off + 1]
-                        + n[2] * f.t[grp, d, off + 4]
-                        + n[3] * f.t[grp, d, off + 5]
-                    )
-                ps.h[v, q * nd + d] = hd
+            pantograph_free(p, s, v, a0, a1, a2, p.uplift[iu, q], m.panto_first[q], m.panto_first[q + 1])
+        for q in range(ncon):  # contact q: pantograph qp on section c
+            qp = q // nsec
+            c = q % nsec
+            k0 = m.panto_first[qp]
+            ns = m.panto_first[qp + 1] - k0
+            xq = xp - m.panto_offset[qp]
+            if chain_reaches(m.x, m.chain_first, c, xq) == 0:
+                # out of this section's reach: no force, no window (rb -1), no droppers near
+                for k in range(7):
+                    ps.pc[v, 7 * q + k] = f64(0.0)
+                ps.pc[v, 7 * q + 5] = f64(-1.0)
+                ps.near[v, 2 * q] = 0
+                ps.near[v, 2 * q + 1] = 0
+            else:
+                e = locate_in(m.x, s.elem[v, q], xq, m.chain_first[c + 1] - 2)
+                s.elem[v, q] = e
+                n = contact_shape(m, e, xq)
+                zo = q * zs
+                zf = zo + znew
+                rb = contact_window(m, f, ps, grp, v, e, n, zo, zf)
+                i0 = 4 * e
+                ps.pc[v, 7 * q] = (
+                    n[0] * ps.z[v, zf + i0 - rb]
+                    + n[1] * ps.z[v, zf + i0 + 1 - rb]
+                    + n[2] * ps.z[v, zf + i0 + 4 - rb]
+                    + n[3] * ps.z[v, zf + i0 + 5 - rb]
+                )
+                r_q = irregularity(p.irr, v % p.irr.shape[0], xq)
+                ps.pc[v, 7 * q + 6] = r_q  # the record at the step's end meets the wire at the same xq
+                ps.pc[v, 7 * q + 1] = cw_at(m, p, ps, pk, l, v, e, n, 1, xq) + r_q
+                ps.pc[v, 7 * q + 2] = s.pw[v, 4 * k0 + 2 * ns]
+                ps.pc[v, 7 * q + 3] = s.pw[v, 4 * k0 + 3 * ns]
+                ps.pc[v, 7 * q + 4] = f64(0.0)
+                ps.pc[v, 7 * q + 5] = f64(rb)
+                # t_j holds e's four dofs for nodes e - W + 1 .. e + W (droppers sorted by node)
+                lo = first_dropper(m, e - W + 1)
+                hi = first_dropper(m, e + W + 1)
+                ps.near[v, 2 * q] = lo
+                ps.near[v, 2 * q + 1] = hi
+                for d in range(lo, hi):
+                    node = m.dropper_node[d]
+                    hd = f64(0.0)
+                    off = 4 * (e - node + W)
+                    if off >= 0 and off + 5 < nwin:
+                        hd = (
+                            n[0] * f.t[grp, d, off]
+                            + n[1] * f.t[grp, d, off + 1]
+                            + n[2] * f.t[grp, d, off + 4]
+                            + n[3] * f.t[grp, d, off + 5]
+                        )
+                    ps.h[v, q * nd + d] = hd
         # the contacts' couplings where one's window holds another's element
-        for q in range(npanto):
-            for r in range(npanto):
+        for q in range(ncon):
+            for r in range(ncon):
                 g = f64(0.0)
-                if r != q:
+                if r != q and ps.pc[v, 7 * q + 5] >= f64(0.0) and ps.pc[v, 7 * r + 5] >= f64(0.0):
                     e = s.elem[v, q]
-                    n = contact_shape(m, e, xp - m.panto_offset[q])
+                    n = contact_shape(m, e, xp - m.panto_offset[q // nsec])
                     rb = int(ps.pc[v, 7 * r + 5])
                     rt = wp.min(ndof - 1, rb + nz - 1)
                     i0 = 4 * e
@@ -500,7 +531,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
                             + n[2] * ps.z[v, zo + i0 + 4]
                             + n[3] * ps.z[v, zo + i0 + 5]
                         )
-                ps.gq[v, q * npanto + r] = g
+                ps.gq[v, q * ncon + r] = g
         for d in range(nd):
             ps.stale[v, d] = 1
         # Each sweep solves only the droppers whose inputs changed since it last solved them: the
@@ -515,7 +546,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
                 if ps.stale[v, d] != 0:
                     ps.stale[v, d] = 0
                     s_rest = ps.s0[v, d]
-                    for q in range(npanto):
+                    for q in range(ncon):
                         if d >= ps.near[v, 2 * q] and d < ps.near[v, 2 * q + 1]:
                             s_rest = s_rest - ps.h[v, q * nd + d] * ps.pc[v, 7 * q + 4]
                     for k in range(2 * reach + 1):
@@ -533,23 +564,30 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
                             i = d - reach + k
                             if i >= 0 and i < nd and i != d:
                                 ps.stale[v, i] = 1
-            for q in range(npanto):
-                cw = ps.pc[v, 7 * q + 1]
-                for d in range(ps.near[v, 2 * q], ps.near[v, 2 * q + 1]):
-                    cw = cw + ps.h[v, q * nd + d] * ps.c[v, new + d]
-                for r in range(npanto):
-                    if r != q:
-                        cw = cw + ps.gq[v, q * npanto + r] * ps.pc[v, 7 * r + 4]
-                kc = p.k_c[ikc, q]
-                comply = ps.pc[v, 7 * q + 3] + ps.pc[v, 7 * q]
-                fc_new = contact_force(kc, ps.pc[v, 7 * q + 2] - cw) / (f64(1.0) + kc * comply)
-                if fc_new != ps.pc[v, 7 * q + 4]:
-                    dfc = wp.abs(fc_new - ps.pc[v, 7 * q + 4])
-                    worst_f = wp.max(worst_f, dfc)
-                    worst_w = wp.max(worst_w, comply * dfc)
-                    ps.pc[v, 7 * q + 4] = fc_new
+            for q in range(ncon):
+                if ps.pc[v, 7 * q + 5] >= f64(0.0):
+                    cw = ps.pc[v, 7 * q + 1]
                     for d in range(ps.near[v, 2 * q], ps.near[v, 2 * q + 1]):
-                        ps.stale[v, d] = 1
+                        cw = cw + ps.h[v, q * nd + d] * ps.c[v, new + d]
+                    for r in range(ncon):
+                        if r != q:
+                            cw = cw + ps.gq[v, q * ncon + r] * ps.pc[v, 7 * r + 4]
+                    kc = p.k_c[ikc, q // nsec]
+                    head = ps.pc[v, 7 * q + 2]
+                    if wp.static(sections > 1):  # the head also moves under its other wires' forces
+                        for c in range(nsec):
+                            r = (q // nsec) * nsec + c
+                            if r != q:
+                                head = head - ps.pc[v, 7 * q + 3] * ps.pc[v, 7 * r + 4]
+                    comply = ps.pc[v, 7 * q + 3] + ps.pc[v, 7 * q]
+                    fc_new = contact_force(kc, head - cw) / (f64(1.0) + kc * comply)
+                    if fc_new != ps.pc[v, 7 * q + 4]:
+                        dfc = wp.abs(fc_new - ps.pc[v, 7 * q + 4])
+                        worst_f = wp.max(worst_f, dfc)
+                        worst_w = wp.max(worst_w, comply * dfc)
+                        ps.pc[v, 7 * q + 4] = fc_new
+                        for d in range(ps.near[v, 2 * q], ps.near[v, 2 * q + 1]):
+                            ps.stale[v, d] = 1
             if worst_f <= tol_f and worst_w <= tol_w:
                 done = 1
         # sum_j c_j t_j + sum_q fc_q z_q of the new step on (u, d)
@@ -558,13 +596,17 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
             if cd != f64(0.0):
                 add_dropper(m, f, ps, grp, pk, l, d, cd)
         dt = f64(2.0) / a1
-        for q in range(npanto):
+        for q in range(ncon):
             fc = ps.pc[v, 7 * q + 4]
-            rb = int(ps.pc[v, 7 * q + 5])
+            rb = wp.max(int(ps.pc[v, 7 * q + 5]), 0)
             if fc != f64(0.0):
                 add_contact(m, f, ps, grp, pk, l, v, q * zs + znew, rb, fc)
             ps.hf[v, 4 * q + 2 * ((step + 1) % 2)] = fc
             ps.hf[v, 4 * q + 2 * ((step + 1) % 2) + 1] = f64(rb)
+        for q in range(npanto):
+            fc = ps.pc[v, 7 * q * nsec + 4]
+            for c in range(1, nsec):
+                fc = fc + ps.pc[v, 7 * (q * nsec + c) + 4]
             k0 = m.panto_first[q]
             ns = m.panto_first[q + 1] - k0
             b = 4 * k0
@@ -582,15 +624,31 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
 
     @wp.func
     def record(m: Model, p: Params, s: State, ps: Pack, r: Record, pk: int, l: int, v: int, step: int, xp: f64):
-        """Every pantograph's contact force at the step's end into the recorder."""
+        """Every pantograph's contact force at the step's end (the sum over the wires it touches)
+        into the recorder; on a line of several sections each contact's force into Record.wire
+        (summed over the interval; the host divides)."""
         ikc = v % p.k_c.shape[0]
+        nsec = wp.static(sections)
+        j = step // r.every
         for q in range(wp.static(pantographs)):
-            e = s.elem[v, q]
             xq = xp - m.panto_offset[q]
-            n = contact_shape(m, e, xq)
-            cw = cw_at(m, p, ps, pk, l, v, e, n, 1) + ps.pc[v, 7 * q + 6]  # resolve's r(xq)
-            fc = contact_force(p.k_c[ikc, q], s.yp[v, m.panto_first[q]] - cw)
-            record_contact(p, s, v, q, xq, fc)
+            fq = f64(0.0)
+            for c in range(nsec):
+                k = q * nsec + c
+                fc = f64(0.0)
+                if ps.pc[v, 7 * k + 5] >= f64(0.0):
+                    e = s.elem[v, k]
+                    n = contact_shape(m, e, xq)
+                    cw = cw_at(m, p, ps, pk, l, v, e, n, 1, xq) + ps.pc[v, 7 * k + 6]  # resolve's r(xq)
+                    fc = contact_force(p.k_c[ikc, q], s.yp[v, m.panto_first[q]] - cw)
+                if c == 0:
+                    fq = fc
+                else:
+                    fq = fq + fc
+                if wp.static(sections > 1):
+                    if j < r.wire.shape[2]:
+                        r.wire[v, k, j] = r.wire[v, k, j] + fc
+            record_contact(p, s, v, q, xq, fq)
         record_step(m, s, r, ps.u, pk, l, v, step)
 
     @wp.kernel(module="unique", enable_backward=False, module_options=CPU_OPTIONS)

@@ -1,7 +1,6 @@
 """Tension sections and overlaps: the line they make, the mesh a chain a section, the statics
 that bring each contact wire to its overlap profile, and what refuses them."""
 
-import copy
 import tomllib
 
 import numpy as np
@@ -12,7 +11,6 @@ from warpcat.design.io import design_from_dict, design_to_toml
 from warpcat.design.presets import preset
 from warpcat.design.sections import Overlap
 from warpcat.design.variants import make_variants, stage_first, variant_data
-from warpcat.dynamics.batch import run_batch
 from warpcat.errors import DesignError
 from warpcat.fem import assembly as asm
 from warpcat.fem.mesh import CW, MW, build_mesh, dof
@@ -132,12 +130,8 @@ def test_a_symmetric_overlap_offers_the_pantograph_both_wires_alike_at_its_centr
     assert before[1] - before[0] == pytest.approx(after[0] - after[1], abs=1e-9)
 
 
-def test_where_several_sections_are_not_taken_yet_they_are_refused_by_name():
-    d = overlapped()
-    with pytest.raises(DesignError) as e:
-        run_batch(d, {}, elements=4, max_steps=10)
-    assert e.value.field == "catenary.overlap" and "reference" in str(e.value)
-    late = copy.deepcopy(d)
+def test_a_train_must_start_on_the_first_section_alone():
+    late = overlapped()
     late.run.start_position = 7 * L + 10.0
     with pytest.raises(DesignError) as e:
         late.validate()

@@ -1,12 +1,15 @@
-"""A pantograph through an overlap on the float64 Newmark reference: a contact on every wire in
-reach, the force on each wire recorded, their sum the pantograph's."""
+"""A pantograph through an overlap: a contact on every wire in reach, the force on each wire
+recorded, their sum the pantograph's; the Newmark kernel against the float64 reference."""
 
 import copy
 
 import numpy as np
+import pytest
 
 from warpcat.design.presets import preset
 from warpcat.design.sections import Overlap
+from warpcat.dynamics.batch import run_batch
+from warpcat.reference.numpy_explicit import reference_explicit_run
 from warpcat.reference.scipy_newmark import reference_run
 
 SPEED = 250.0
@@ -53,3 +56,55 @@ def test_the_pantograph_passes_from_the_leaving_wire_to_the_entering_one():
     both = (w[0] > 0) & (w[1] > 0)
     assert both.any() and np.all((x[both] > 370.0) & (x[both] < 400.0))
     assert w[0, x < 370.0].mean() > 50.0 and w[1, x > 400.0].mean() > 50.0
+
+
+@pytest.mark.parametrize(
+    "offsets, measured", [((0.0,), (1.9e-11,)), ((0.0, 20.0), (5.1e-11, 1.0e-10))], ids=["one", "two pantographs"]
+)
+def test_the_newmark_kernel_matches_the_reference_through_an_overlap(offsets, measured):
+    """From 280 m (the first section alone) through the crossing to 430 m, 8 elements, 0.5 ms:
+    the kernel's force on each wire and its sum agree with the float64 reference to round-off
+    (`measured` when written, relative to each pantograph's largest force: one pantograph 1.9e-11,
+    75 records touching both wires, and the same run without the overlap 2.1e-11; two, 20 m
+    apart, 5.1e-11 and 1.0e-10, the trailing one losing contact in 17 records)."""
+    d = short_line()
+    d.catenary.overlap = Overlap()
+    if len(offsets) > 1:
+        d.pantographs = [copy.deepcopy(d.pantograph) for _ in offsets]
+        for p, o in zip(d.pantographs, offsets):
+            p.offset = o
+        d.pantograph = None
+    d.run.start_position = 280.0 + offsets[-1] / 2  # the first on the first section alone
+    d.run.analysis_start, d.run.analysis_end = 300.0, 420.0
+    d.validate()
+    dt = 5e-4
+    steps = int(150.0 / (SPEED / 3.6 * dt))
+    w = run_batch(d, {}, elements=8, dt=dt, max_steps=steps)
+    r = reference_run(d, elements=8, dt=dt, speed_kmh=SPEED, max_steps=steps)
+    n = r.fc.shape[1]
+    assert w.ok(0) and r.ok(0) and w.wires.shape[:3] == (1, len(offsets), 2)
+    for q, m in enumerate(measured):
+        scale = np.max(np.abs(r.pantograph(q).fc[0]))
+        err = np.max(np.abs(w.pantograph(q).fc[0, :n] - r.pantograph(q).fc[0])) / scale
+        wires = np.max(np.abs(w.wires[0, q, :, :n] - r.wires[0, q])) / scale
+        print("pantograph", q, "agreement", err, "wires", wires, "lost", int((r.pantograph(q).fc[0] <= 0).sum()))
+        assert err < 3 * m and wires < 3 * m
+        assert ((r.wires[0, q] > 0).all(axis=0)).sum() > 20  # both wires carry this pantograph a while
+
+
+def test_the_explicit_kernel_matches_its_reference_through_an_overlap():
+    """The same passage on the explicit kernel and the NumPy explicit reference, 6 elements at the
+    stable step: each wire's force agreed to 2.5e-14 relative when written (67 records on both)."""
+    d = short_line()
+    d.catenary.overlap = Overlap()
+    d.run.start_position = 280.0
+    d.run.analysis_start, d.run.analysis_end = 300.0, 420.0
+    d.validate()
+    w = run_batch(d, {}, integrator="explicit", elements=6)
+    r = reference_explicit_run(d, elements=6)
+    n = r.fc.shape[1]
+    scale = np.max(np.abs(r.fc[0]))
+    assert w.ok(0) and r.ok(0) and (w.dt, w.nsteps[0]) == (r.dt, r.nsteps[0])
+    assert np.max(np.abs(w.fc[0, :n] - r.fc[0])) < 3 * 2.5e-14 * scale
+    assert np.max(np.abs(w.wires[0, 0, :, :n] - r.wires[0, 0])) < 3 * 2.5e-14 * scale
+    assert ((r.wires[0, 0] > 0).all(axis=0)).sum() > 20

@@ -14,7 +14,6 @@ import numpy as np
 import warp as wp
 
 from warpcat.checks import check_choice, check_count, check_positive
-from warpcat.design.sections import one_section_only
 from warpcat.design.spec import Design, check_elements
 from warpcat.design.variants import make_variants
 from warpcat.device import get_device, init_warp
@@ -108,7 +107,6 @@ def run_batch(
 def _check(design: Design, integrator, dt, elements, threads, lanes, mixed, masts, max_steps) -> Options:
     """The options checked against their ranges (a DesignError names the option)."""
     design.validate()
-    one_section_only(design.catenary.overlap, "the Warp integrators")
     check_elements("elements", elements)
     threads = (os.cpu_count() or 1) if threads is None else threads
     if lanes is not None:
@@ -223,7 +221,7 @@ def _collect(prep: Prepared, step: Integrator, batch: DeviceBatch, plan: StepPla
         messages.setdefault(int(v), f"diverged (NaN or displacement above {ks.DIVERGENCE_LIMIT} m)")
     for v in np.flatnonzero(status & ks.STATUS_NOT_CONVERGED):
         messages.setdefault(int(v), not_converged_message(run, int(bad_step[v]), plan.dt, prep.x0, plan.speeds[v]))
-    return train_result(
+    out = train_result(
         fc=gather(rec.fc.numpy()),
         n_analysis=gather(st.n_analysis.numpy()),
         n_loss=gather(st.n_loss.numpy()),
@@ -246,6 +244,10 @@ def _collect(prep: Prepared, step: Integrator, batch: DeviceBatch, plan: StepPla
         u_end=u_end,
         masts=plan.mast_ids,
     )
+    if prep.mesh.nchain > 1:  # each contact's force summed over its interval, by pantograph and section
+        w = gather(rec.wire.numpy()) / plan.every
+        out.wires = w.reshape(nv, -1, prep.mesh.nchain, w.shape[-1])
+    return out
 
 
 def _progress_printer(enabled: bool):

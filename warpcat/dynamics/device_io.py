@@ -55,6 +55,7 @@ def put_model(mesh: Mesh, first: np.ndarray, offsets: np.ndarray, device) -> ks.
     dm.dropper_node = wp.array(mesh.dropper_nodes.astype(np.int32), dtype=int, device=device)
     dm.mast_node = wp.array(mesh.mast_nodes.astype(np.int32), dtype=int, device=device)
     dm.fixed = wp.array(fixed, dtype=int, device=device)
+    dm.chain_first = wp.array(mesh.chain_starts.astype(np.int32), dtype=int, device=device)
     return dm
 
 
@@ -111,7 +112,7 @@ def put_state(prep: Prepared, plan: StepPlan, device) -> ks.State:
     st.ap = wp.zeros((nslot, ns), dtype=wp.float64, device=device)
     st.pw = wp.zeros((nslot, 4 * ns), dtype=wp.float64, device=device)
     st.nsteps = wp.array(plan.nsteps[order], dtype=int, device=device)
-    elem = np.array([mesh.element_at(x0 - o) for o in offsets], dtype=np.int32)
+    elem = np.array([mesh.element_at(x0 - o, c) for o in offsets for c in range(mesh.nchain)], dtype=np.int32)
     st.elem = wp.array(np.tile(elem, (nslot, 1)), dtype=int, device=device)
     st.status = wp.array(status[order], dtype=int, device=device)
     st.fc_sum = wp.zeros((nslot, npanto), dtype=wp.float64, device=device)
@@ -132,6 +133,8 @@ def put_record(
     rec.panto = wp.zeros((nslot, nrec, nstage), dtype=wp.float32, device=device)
     rec.mast = wp.zeros((nslot, nrec, len(mast_ids)), dtype=wp.float32, device=device)
     rec.mast_node = wp.array(mesh.mast_nodes[mast_ids].astype(np.int32), dtype=int, device=device)
+    wires = (nslot, npanto * mesh.nchain, nrec) if mesh.nchain > 1 else (1, 1, 1)
+    rec.wire = wp.zeros(wires, dtype=wp.float64, device=device)
     rec.snap_every = 0
     rec.snap_slot = wp.array(np.array([-1], dtype=np.int32), dtype=int, device=device)
     rec.snap_w = rec.snap_yp = rec.snap_drop = wp.zeros((1, 1, 1), dtype=wp.float64, device=device)

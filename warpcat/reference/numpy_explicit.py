@@ -24,7 +24,6 @@ import numpy as np
 import scipy.sparse as sp
 
 from warpcat.design.irregularity import profile
-from warpcat.design.sections import one_section_only
 from warpcat.design.spec import Design
 from warpcat.design.variants import VariantData
 from warpcat.dynamics.result import BatchResult
@@ -111,7 +110,6 @@ def reference_explicit_run(
     the design). Mesh: `elements` between droppers (default ExplicitIntegrator.default_elements);
     dt [s]: as warpcat.dynamics.batch.run_batch chooses it for that batch (requested steps above the
     stability limit are refused); `max_steps` caps the steps."""
-    one_section_only(design.catenary.overlap, "the explicit reference")
     case = reference_case(
         design,
         "explicit",
@@ -135,13 +133,21 @@ def reference_explicit_run(
     u, v = st.u2.copy(), np.zeros(mesh.ndof)
     y, yv = st.y_panto.copy(), np.zeros(ns)
     fsum, n_an, n_loss, status = np.zeros(npanto), np.zeros(npanto, int), np.zeros(npanto, int), 0
+    reach = np.array([mesh.chain_reach(c) for c in range(mesh.nchain)])
+    wire_sum, wire_rec = np.zeros((npanto, mesh.nchain)), np.zeros((1, npanto, mesh.nchain, case.nrec))
     prepare_s = time.perf_counter() - case.t_start
     t0 = time.perf_counter()
     for step in range(nsteps):
         xp = x0 + vd.speed * step * dt
-        n = np.array([asm.contact_vector(mesh, xp - o) for o in offsets])
-        fc = vd.k_c * np.maximum(0.0, y[heads] - (n @ (st.y1 + u) + profile(vd.irregularity, xp - offsets)))
-        a = _catenary_acceleration(s, u, v, fc, n)
+        # a contact for each pantograph and each section's CW over it (one section: each pantograph)
+        at = xp - offsets
+        who, sec = np.nonzero((reach[None, :, 0] <= at[:, None]) & (at[:, None] <= reach[None, :, 1]))
+        n = np.array([asm.contact_vector(mesh, at[q], c) for q, c in zip(who, sec)])
+        fk = vd.k_c[who] * np.maximum(0.0, y[heads[who]] - (n @ (st.y1 + u) + profile(vd.irregularity, at[who])))
+        fc = np.zeros(npanto)
+        np.add.at(fc, who, fk)
+        np.add.at(wire_sum, (who, sec), fk)
+        a = _catenary_acceleration(s, u, v, fk, n)
         yv = yv + dt * _pantograph_acceleration(s, y, yv, fc)
         y = y + dt * yv
         v[free] += dt * a[free]
@@ -155,14 +161,16 @@ def reference_explicit_run(
             fc_rec[0, :, j] = fsum / every
             pan_rec[0, j] = y
             mast_rec[0, j] = u[mast_cw]
+            wire_rec[0, :, :, j] = wire_sum / every
             fsum[:] = 0.0
+            wire_sum[:] = 0.0
             # as the kernel: each head and the CW at the left node of the element under it
-            size = np.abs(y[heads]) + np.abs(u[[dof(mesh.element_at(xp - o), CW) for o in offsets]])
+            size = np.abs(y[heads]) + np.abs(u[[dof(mesh.element_at(xp - o, 0), CW) for o in offsets]])
             if not np.all(np.isfinite(size)) or np.max(size) > ks.DIVERGENCE_LIMIT:
                 status |= ks.STATUS_DIVERGED
                 break
     wall = time.perf_counter() - t0
-    return case.result(
+    out = case.result(
         "reference-explicit",
         (fc_rec, pan_rec, mast_rec),
         n_an,
@@ -172,3 +180,6 @@ def reference_explicit_run(
         wall_s=wall,
         prepare_s=prepare_s,
     )
+    if mesh.nchain > 1:
+        out.wires = wire_rec
+    return out

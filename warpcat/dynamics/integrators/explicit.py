@@ -62,7 +62,7 @@ class ExplicitIntegrator(Integrator):
         """The packs' state and the groups' gains, stiffness rows and dropper slots."""
         lay, dev, ndof = batch.slots, batch.device, prep.mesh.ndof
         npack, lanes, run_ok, dt = lay.npack, lay.lanes, plan.run_ok, plan.dt
-        self.vec, Pack, self.kernel = self.kernel_factory(lanes, self.damped)
+        self.vec, Pack, self.kernel = self.kernel_factory(lanes, self.damped, prep.mesh.nchain)
         ps = Pack()
         ps.u = put_displacements(prep, lay, run_ok, self.vec, dev)
         ps.v = wp.zeros((npack, ndof + PAD), dtype=self.vec, device=dev)
@@ -71,7 +71,8 @@ class ExplicitIntegrator(Integrator):
             np.ascontiguousarray(e0.reshape(npack, lanes, -1).transpose(0, 2, 1)), dtype=self.vec, device=dev
         )
         ps.group, ps.nsteps = batch.pack_group, batch.pack_steps
-        ps.fc = wp.zeros((lay.nslot, batch.model.panto_offset.shape[0]), dtype=wp.float64, device=dev)
+        ncon = batch.model.panto_offset.shape[0] * prep.mesh.nchain  # a contact per pantograph and section
+        ps.fc = wp.zeros((lay.nslot, ncon), dtype=wp.float64, device=dev)
         ps.fd = wp.zeros((npack, 1 + len(prep.mesh.dropper_nodes)), dtype=self.vec, device=dev)
         tables = self.tables(prep, dt)
         ps.gain = wp.array(tables["gain"], dtype=wp.float64, device=dev)

@@ -74,7 +74,9 @@ class NewmarkIntegrator(Integrator):
             )
             mode = MIXED_FACTOR if same else MIXED_ALL
         npanto = batch.model.panto_offset.shape[0]
-        vec, Pack, self.kernel = self.kernel_factory(lanes, self.stiffness_damped, mode, npanto)
+        nsec = mesh.nchain
+        vec, Pack, self.kernel = self.kernel_factory(lanes, self.stiffness_damped, mode, npanto, nsec)
+        ncon = npanto * nsec  # a contact per pantograph and section
         nd = len(mesh.dropper_nodes)
         ps = Pack()
         ps.u = put_displacements(prep, lay, run_ok, vec, dev)
@@ -91,12 +93,12 @@ class NewmarkIntegrator(Integrator):
             ps.mass = wp.array(interleave(masses, slot_group, lanes), dtype=vec, device=dev)
         ps.s0 = wp.zeros((nslot, nd), dtype=wp.float64, device=dev)
         ps.c = wp.zeros((nslot, 2 * nd), dtype=wp.float64, device=dev)
-        ps.h = wp.zeros((nslot, npanto * nd), dtype=wp.float64, device=dev)
-        ps.z = wp.zeros((nslot, npanto * 3 * (8 * wmax + 16)), dtype=wp.float64, device=dev)
-        ps.hf = wp.zeros((nslot, 4 * npanto), dtype=wp.float64, device=dev)
-        ps.pc = wp.zeros((nslot, 7 * npanto), dtype=wp.float64, device=dev)
-        ps.gq = wp.zeros((nslot, npanto * npanto), dtype=wp.float64, device=dev)
-        ps.near = wp.zeros((nslot, 2 * npanto), dtype=int, device=dev)
+        ps.h = wp.zeros((nslot, ncon * nd), dtype=wp.float64, device=dev)
+        ps.z = wp.zeros((nslot, ncon * 3 * (8 * wmax + 16)), dtype=wp.float64, device=dev)
+        ps.hf = wp.zeros((nslot, 4 * ncon), dtype=wp.float64, device=dev)
+        ps.pc = wp.zeros((nslot, 7 * ncon), dtype=wp.float64, device=dev)
+        ps.gq = wp.zeros((nslot, ncon * ncon), dtype=wp.float64, device=dev)
+        ps.near = wp.zeros((nslot, 2 * ncon), dtype=int, device=dev)
         ps.stale = wp.zeros((nslot, nd), dtype=int, device=dev)
         ps.max_iter = wp.zeros(nslot, dtype=int, device=dev)
         ps.bad_step = wp.array(np.full(nslot, -1, dtype=np.int32), dtype=int, device=dev)
