@@ -35,6 +35,7 @@ from warpcat.studies import (
 )
 
 _LINE = convergence.SECOND_LINE
+_SECTIONS = convergence.SECTIONS_LINE
 
 BLOCKS: dict[str, tuple[str, res.Render]] = {
     "validation-newmark": ("validation-newmark", validation.render_newmark),
@@ -46,6 +47,7 @@ BLOCKS: dict[str, tuple[str, res.Render]] = {
     f"{_LINE}-convergence-mesh": (f"convergence-{_LINE}", convergence.render_mesh),
     f"{_LINE}-convergence-dt": (f"convergence-{_LINE}", convergence.render_dt),
     f"{_LINE}-convergence-uncertainty": (f"convergence-{_LINE}", convergence.render_uncertainty),
+    f"{_SECTIONS}-convergence-overlap": (f"convergence-{_SECTIONS}", convergence.render_second),
     "assumptions": ("sensitivity", assumptions.render),
     "sensitivity": ("sensitivity", sensitivity.render),
     "formfind-runs": ("formfind", formfind.render_runs),

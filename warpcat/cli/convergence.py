@@ -17,6 +17,7 @@ from warpcat.studies.convergence import (
     render_dt,
     render_gap,
     render_mesh,
+    render_second,
     render_uncertainty,
 )
 
@@ -61,7 +62,10 @@ def run(args) -> int:
         )
     name = "convergence" if getattr(args, "preset", None) in (None, "en50318-2002") else f"convergence-{args.preset}"
     blocks.save(args, name, data)  # the figures first: a long study is never lost to a table
-    for render in (render_mesh, render_dt, render_uncertainty, render_gap):
+    renders = (render_mesh, render_dt, render_uncertainty, render_gap)
+    if any("second" in r for rows in data["mesh"].values() for r in rows):
+        renders += (render_second,)
+    for render in renders:
         print(render(data))
         print()
     return 0

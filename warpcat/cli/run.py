@@ -72,6 +72,13 @@ def run(args) -> int:
         out = row(result, 0, stats) | {"ranges": ranges(stats, speed), "first_unconverged_step": bad, "design": source}
         out["spectrum"] = run_spectrum(result, 0)
         out["pantographs"] = [pantograph_entry(result, q) for q in range(result.npanto)]
+        second = design.run.second_analysis
+        if second is not None:  # each pantograph's statistics over the second analysis section
+            out["second_analysis"] = {
+                "start_m": second[0],
+                "end_m": second[1],
+                "pantographs": [en.section_statistics(result.pantograph(q), 0, *second) for q in range(result.npanto)],
+            }
         if tables is not None:
             out["repeats"] = {"runs": args.repeats, "perturbation": spread.PERTURBATION, "spread": tables}
         print(json.dumps(out, indent=2))
@@ -80,6 +87,13 @@ def run(args) -> int:
             if result.npanto > 1:
                 print(f"pantograph {q + 1} of {result.npanto}, {design.train[q].offset:g} m behind the first:")
             print(en.format_table(speed, stats if q == 0 else en.run_statistics(result.pantograph(q), 0)))
+        second = design.run.second_analysis
+        if second is not None:
+            for q in range(result.npanto):
+                r = result.pantograph(q)
+                who = f", pantograph {q + 1}" if result.npanto > 1 else ""
+                title = f"second analysis section {second[0]:g}-{second[1]:g} m{who}, {speed:g} km/h"
+                print(en.values_table(title, en.section_statistics(r, 0, *second)))
         print(
             f"integrator {result.integrator}, dt {result.dt:.3g} s, "
             f"{result.mesh.elements_between_droppers} elements between droppers; "

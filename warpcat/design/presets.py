@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 
 from warpcat.design import pantographs
+from warpcat.design.sections import Overlap
 from warpcat.design.spec import Catenary, Damping, Design, Droppers, Run, SteadyArm, Wire
 from warpcat.errors import DesignError
 
@@ -141,7 +142,27 @@ def line_55m_double() -> Design:
     return d
 
 
-PRESETS = {"en50318-2002": en50318_2002, "line-55m": line_55m, "line-55m-double": line_55m_double}
+SECTION_55M_OVERLAP = (935.0, 1100.0)
+"""The overlap of section-55m: masts 17 to 20 of its first tension section [m]."""
+
+
+def section_55m() -> Design:
+    """Two line-55m tension sections (20 spans each) joined by a three-span overlap, 37 spans in
+    all: the analysis section of line-55m, and a second one over the overlap."""
+    d = line_55m()
+    d.catenary.overlap = Overlap(
+        sections=2, spans=3, leaving_lift=[0.0, 0.0, 0.15, 0.5], entering_lift=[0.5, 0.15, 0.0, 0.0]
+    )
+    d.run.second_analysis = list(SECTION_55M_OVERLAP)
+    return d
+
+
+PRESETS = {
+    "en50318-2002": en50318_2002,
+    "line-55m": line_55m,
+    "line-55m-double": line_55m_double,
+    "section-55m": section_55m,
+}
 ASSUMED_DOUBLE = (
     {k: v for k, v in ASSUMED_55M.items() if not k.startswith("pantograph.")}
     | {
@@ -152,7 +173,20 @@ ASSUMED_DOUBLE = (
     }
     | {"pantographs[1].offset": "assumed: a double-traction spacing"}
 )
-ASSUMED_BY = {"en50318-2002": ASSUMED, "line-55m": ASSUMED_55M, "line-55m-double": ASSUMED_DOUBLE}
+ASSUMED_SECTION = ASSUMED_55M | {
+    "catenary.overlap.sections": "assumed: the fewest sections that make an overlap",
+    "catenary.overlap.spans": "assumed: a three-span overlap, the usual form on lines for 200-300 km/h",
+    "catenary.overlap.leaving_lift": "assumed: at working height to the overlap's middle mast, 150 mm up at "
+    "the next, 500 mm at the anchor; the two wires cross 75 mm up at mid-span of the middle span",
+    "catenary.overlap.entering_lift": "assumed: the mirror of leaving_lift",
+    "run.second_analysis": "assumed: the three overlap spans, from mast 17 to mast 20 of the first section",
+}
+ASSUMED_BY = {
+    "en50318-2002": ASSUMED,
+    "line-55m": ASSUMED_55M,
+    "line-55m-double": ASSUMED_DOUBLE,
+    "section-55m": ASSUMED_SECTION,
+}
 """Each preset's assumed values (dotted path -> reason)."""
 
 

@@ -112,6 +112,12 @@ class Line:
         return float(self.sections[-1].masts[-1])
 
     @property
+    def masts(self) -> np.ndarray:
+        """The line's mast positions, first to last [m]: a mast two sections share once."""
+        x = np.sort(np.concatenate([s.masts for s in self.sections]))
+        return x[np.concatenate([[True], np.diff(x) > 1e-9])]
+
+    @property
     def dropper_x(self) -> np.ndarray:
         """Each dropper's position along the line, section by section [m]."""
         return np.concatenate([s.x0 + s.layout.dropper_x for s in self.sections])

@@ -364,6 +364,9 @@ class Run:
     """Start of the analysis section [m]; None: mast 4 (spans 5 and 6 of 10)."""
     analysis_end: float | None = None
     """End of the analysis section [m]; None: mast 6."""
+    second_analysis: list[float] | None = None
+    """[start, end] of a second analysis section [m], e.g. over an overlap: the run also reports
+    the statistics there (warpcat.post.en50318.section_statistics); None: none."""
     record_dt: float = 1.0e-3
     """Interval of the recorded traces [s]; the contact force is averaged over it."""
     filter_hz: float = 20.0
@@ -436,6 +439,15 @@ class Run:
                 f"the analysis section must lie inside the run [{x0}, {x1 - behind}] m"
                 + (" of every pantograph of the train" if behind else ""),
             )
+        if self.second_analysis is not None:
+            b = self.second_analysis
+            if not (isinstance(b, list) and len(b) == 2 and x0 <= b[0] < b[1] <= x1 - behind):
+                raise DesignError(
+                    f"{path}.second_analysis",
+                    b,
+                    f"must be [start, end] with {x0} <= start < end <= {x1 - behind} m, inside the run"
+                    + (" of every pantograph of the train" if behind else ""),
+                )
         _positive(f"{path}.record_dt", self.record_dt, "s")
         if not (0 < self.filter_hz < 0.5 / self.record_dt):
             raise DesignError(
@@ -463,6 +475,11 @@ class Run:
         an array)."""
         x0, x1 = self.span_range(catenary, behind)
         return np.ceil((x1 - x0) / (np.asarray(speed_kmh, dtype=float) / 3.6 * dt))
+
+    def last_analysis_end(self, catenary: Catenary) -> float:
+        """Where the last analysis section ends [m] (the second one's end where it lies beyond)."""
+        a1 = self.analysis_range(catenary)[1]
+        return a1 if self.second_analysis is None else max(a1, float(self.second_analysis[1]))
 
     def analysis_range(self, catenary: Catenary) -> tuple[float, float]:
         """Analysis section [m]: by default spans 5 and 6, from mast 4 to mast 6."""

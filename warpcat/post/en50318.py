@@ -98,6 +98,25 @@ def run_statistics(result, v: int, zero_phase: bool = True) -> dict[str, float]:
     return out
 
 
+def section_statistics(result, v: int, start: float, end: float) -> dict[str, float]:
+    """The statistics of run_statistics over another section [start, end] [m] of variant v's
+    record (a design's run.second_analysis, e.g. over an overlap): the force's from the filtered
+    record there, the uplift at the masts inside it, and the contact loss as the share of record
+    intervals inside it whose mean force is zero (the step count of run_statistics is kept for
+    the analysis section alone)."""
+    run = result.design.run
+    n = result.answer_nrec(v)
+    filtered = lowpass(result.fc[v, :n], 1.0 / result.record_dt, run.filter_hz)
+    x = result.sample_x(v)[:n]
+    window = (x >= start) & (x <= end)
+    out = force_statistics(filtered[window])
+    xm = result.mesh.x[result.mesh.mast_nodes[result.masts]]
+    inside = (xm >= start - 1e-9) & (xm <= end + 1e-9)
+    out["uplift_mm"] = 1000.0 * float(np.max(result.mast[v, :n][:, inside])) if inside.any() else float("nan")
+    out["contact_loss_pct"] = 100.0 * float(np.mean(result.fc[v, :n][window] <= 0.0))
+    return out
+
+
 @dataclass
 class Check:
     key: str
@@ -152,15 +171,20 @@ def statistics_table(speed_kmh: float, stats: dict[str, float], paper: dict[str,
     return "\n".join([title, "", table])
 
 
+def values_table(title: str, stats: dict[str, float]) -> str:
+    """The statistics alone under `title`: quantity and value (a section the ranges do not
+    cover)."""
+    lines = [title, f"{'quantity':34s} {'warpcat':>10s}", "-" * 45]
+    lines += [f"{STATISTICS[key].titled:34s} {stats[key]:10.2f}" for key in EN50318]
+    return "\n".join(lines)
+
+
 def format_table(speed_kmh: float, stats: dict[str, float], paper: dict[str, float] | None = None) -> str:
     """Validation-1 table: quantity, range, warpcat value, pass/fail (and the paper's value).
     At a speed without ranges: the values alone and a note saying so."""
     checks = check_ranges(stats, speed_kmh)
     if checks is None:
-        lines = [f"EN 50318 statistics, {speed_kmh:g} km/h", f"{'quantity':34s} {'warpcat':>10s}", "-" * 45]
-        lines += [f"{STATISTICS[key].titled:34s} {stats[key]:10.2f}" for key in EN50318]
-        lines.append(no_range_note(speed_kmh))
-        return "\n".join(lines)
+        return values_table(f"EN 50318 statistics, {speed_kmh:g} km/h", stats) + "\n" + no_range_note(speed_kmh)
     head = f"{'quantity':34s} {'range':>14s} {'warpcat':>10s} {'':4s}"
     if paper:
         head += f" {'paper':>8s}"

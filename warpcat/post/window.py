@@ -43,9 +43,9 @@ def margin(run, catenary, speed_kmh):
     """Distance the last pantograph runs past the analysis section's end before the answer is
     complete [m] (`run`, `catenary`: a design's; speed_kmh: a number or an array): the filter's
     settle time at the speed, and at least the span after the section's last mast."""
-    a1 = run.analysis_range(catenary)[1]
-    lay = catenary.layout()
-    span = next((float(b - a) for a, b in zip(lay.masts[:-1], lay.masts[1:]) if a >= a1 - 1e-9), 0.0)
+    a1 = run.last_analysis_end(catenary)
+    masts = catenary.line().masts
+    span = next((float(b - a) for a, b in zip(masts[:-1], masts[1:]) if a >= a1 - 1e-9), 0.0)
     return np.maximum(np.asarray(speed_kmh, dtype=float) / 3.6 * settle_time(run.filter_hz, run.record_dt), span)
 
 
@@ -54,7 +54,7 @@ def answer_steps(run, catenary, behind: float, speed_kmh, dt: float) -> np.ndarr
     (`run`, `catenary`: a design's; `behind`: the train's length from its first pantograph to
     its last [m]; speed_kmh: a number or an array)."""
     x0, x1 = run.span_range(catenary, behind)
-    a1 = run.analysis_range(catenary)[1]
+    a1 = run.last_analysis_end(catenary)
     speeds = np.atleast_1d(np.asarray(speed_kmh, dtype=float))
     end = np.minimum(x1, a1 + behind + margin(run, catenary, speeds))
     line = run.steps(catenary, speeds, dt, behind)

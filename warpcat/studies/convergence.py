@@ -76,6 +76,11 @@ def _run(design: Design, speeds, integrator: str, elements: int, dt=None, safety
         "wall_s": r.wall_s,
         "max_iterations": [int(x) for x in r.max_iterations],
         "stats": [en.run_statistics(r, v) for v in range(len(speeds))],
+        **(
+            {"second": [en.section_statistics(r, v, *d.run.second_analysis) for v in range(len(speeds))]}
+            if d.run.second_analysis is not None
+            else {}
+        ),
         "_head": head,
         "_record_dt": r.record_dt,
     }
@@ -413,6 +418,42 @@ def render_gap(data: dict) -> str:
 
 
 SECOND_LINE = "line-55m"
+SECTIONS_LINE = "section-55m"
+"""The line of two tension sections whose convergence covers its second analysis section, the
+overlap (render_second)."""
+
+
+def render_second(data: dict) -> str:
+    """The second analysis section's σ, actual max and min [N] on every mesh and step of the
+    study (the overlap of section-55m), beside the first section's σ and extremes."""
+    sp = _speeds(data)
+    qs = ("std_N", "max_N", "min_N")
+    head = ["integrator", "n", "dt [ms]"]
+    head += [f"{LABELS[q].split(' [')[0]} {s} (overlap)" for s in sp for q in qs]
+    head += [f"{LABELS[q].split(' [')[0]} {s} (plain spans)" for s in sp for q in qs]
+    body, seen = [], set()
+    for part in ("mesh", "timestep"):
+        for integ, rows in data[part].items():
+            for r in rows:
+                key = (integ, r["elements"], r["dt_s"])
+                if key in seen or "second" not in r:
+                    continue
+                seen.add(key)
+                cells = [integ, str(r["elements"]), f"{r['dt_s'] * 1e3:.4g}"]
+                cells += [fmt(st[q]) for st in r["second"] for q in qs]
+                cells += [fmt(st[q]) for st in r["stats"] for q in qs]
+                body.append(cells)
+    return "\n".join(
+        [
+            markdown_table(head, body),
+            "",
+            "σ, actual max and min [N] of the filtered contact force over the overlap (the design's "
+            "run.second_analysis) and over the plain spans (its analysis section), on every mesh and step of "
+            "the study.",
+        ]
+    )
+
+
 """The second reference line's study (`warpcat convergence --preset line-55m`, results file
 convergence-line-55m, docs/line-55m.md; its blocks LINE-convergence-mesh, -dt and
 -uncertainty)."""

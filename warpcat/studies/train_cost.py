@@ -12,10 +12,15 @@ from warpcat.design.presets import preset
 from warpcat.dynamics.batch import run_batch
 from warpcat.publish.tables import markdown_table
 
-CASES = ("en50318-2002", "line-55m", "line-55m-double")
+CASES = ("en50318-2002", "line-55m", "line-55m-double", "section-55m")
 BASE = "en50318-2002"
 TARGET = 2.2
 """The cost per variant-step of line-55m-double may be at most this times the reference line's."""
+SECTIONS_TARGET = 1.3
+"""The cost per variant-step and degree of freedom of section-55m may be at most this times
+line-55m's."""
+WHOLE_BATCH = 8
+"""Variants of the whole runs that measure section-55m through its overlap against line-55m."""
 
 
 def measure(batch: int = 64, steps: int = 400, repeats: int = 3, log=print) -> dict:
@@ -45,7 +50,47 @@ def measure(batch: int = 64, steps: int = 400, repeats: int = 3, log=print) -> d
     for row in rows:
         row["cost_ratio"] = base["rate"] / row["rate"]
         row["dof_ratio"] = row["ndof"] / base["ndof"]
-    return {"batch": batch, "steps": steps, "repeats": repeats, "target": TARGET, "rows": rows}
+    return {
+        "batch": batch,
+        "steps": steps,
+        "repeats": repeats,
+        "target": TARGET,
+        "rows": rows,
+        "sections": sections_cost(designs["line-55m"], designs["section-55m"], best, log),
+    }
+
+
+def sections_cost(line, sections, best: dict, log=print) -> dict:
+    """section-55m's cost per variant-step and dof against line-55m's: over the first steps (one
+    wire in reach, from `best`) and over whole runs to where each answer is complete (section-55m's
+    through its overlap, where the head meets two wires), WHOLE_BATCH speeds each."""
+    speeds = list(np.linspace(250.0, 300.0, WHOLE_BATCH))
+    whole = {}
+    for name, d in (("line-55m", line), ("section-55m", sections)):
+        r = run_batch(d, {"speed_kmh": speeds}, masts="analysis")
+        whole[name] = {
+            "rate": float(np.sum(r.nsteps) / r.wall_s),
+            "steps": int(np.sum(r.nsteps)),
+            "ndof": int(r.mesh.ndof),
+        }
+        log(f"train cost: {name} whole runs: {whole[name]['rate']:.0f} variant-steps/s")
+
+    def per_dof(a: dict, b: dict) -> float:
+        """b's cost per variant-step and dof over a's."""
+        return (a["rate"] / b["rate"]) / (b["ndof"] / a["ndof"])
+
+    return {
+        "target": SECTIONS_TARGET,
+        "whole_batch": WHOLE_BATCH,
+        "first_steps": per_dof(best["line-55m"], best["section-55m"]),
+        "whole": whole,
+        "whole_runs": per_dof(whole["line-55m"], whole["section-55m"]),
+    }
+
+
+def _grouped(n: int) -> str:
+    """n with thin groups of three digits: 1 234 567."""
+    return f"{n:,}".replace(",", " ")
 
 
 def render(data: dict) -> str:
@@ -73,4 +118,15 @@ def render(data: dict) -> str:
             rows,
         )
     )
+    sec = data.get("sections")
+    if sec:
+        w = sec["whole"]
+        lines += [
+            "",
+            f"`section-55m` against `line-55m`, cost per variant-step and degree of freedom (target at most "
+            f"{sec['target']:g}×): {sec['first_steps']:.2f}× over the steps above (the first section alone in "
+            f"reach), {sec['whole_runs']:.2f}× over whole runs of {sec['whole_batch']} speeds to where each answer "
+            f"is complete (section-55m's through the overlap; {_grouped(w['section-55m']['steps'])} against "
+            f"{_grouped(w['line-55m']['steps'])} variant-steps).",
+        ]
     return "\n".join(lines)

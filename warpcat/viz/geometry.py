@@ -31,6 +31,11 @@ from warpcat.errors import DesignError
 TAUT = (150, 150, 160)
 SLACK = (230, 40, 40)
 CW_COLOR = (240, 180, 40)
+CW_AWAY_COLOR = (200, 190, 160)
+"""A tension section's contact wire while no pantograph touches it (several sections)."""
+CONTACT_GAP_M = 1.0e-3
+"""A section's contact wire is drawn as touched where a head is within this of it [m] (the drawing
+interpolates the nodes linearly; the forces themselves are in the force plots)."""
 MW_COLOR = (90, 160, 230)
 PANTOGRAPH_COLORS = ((213, 94, 0), (0, 114, 178), (204, 121, 167), (0, 158, 115))
 """Each pantograph's colour in every view, first first (Okabe and Ito's colour-blind-safe
@@ -188,14 +193,18 @@ def wire_frame(settings: GeometrySettings, encumbrance: float, line_m: float, be
 
 def dropper_names(mesh) -> list[str]:
     """'span S dropper D' of every dropper (both counted from 1 along the line), with its
-    position [m]."""
-    mast_x = mesh.x[mesh.mast_nodes]
+    position [m]; on a line of several sections 'section C span S dropper D', D counted within
+    the section's span."""
     xd = mesh.x[mesh.dropper_nodes]
+    c = mesh.chain_starts
+    chain = np.searchsorted(c, mesh.dropper_nodes, side="right") - 1
+    mast_x = np.unique(np.round(mesh.x[mesh.mast_nodes], 9))  # the line's masts, shared ones once
     span = np.searchsorted(mast_x, xd, side="right")  # 1 in the first span
     names = []
     for j, (s, x) in enumerate(zip(span, xd)):
-        k = int(np.sum(span[:j] == s)) + 1
-        names.append(f"span {s} dropper {k} ({x:.1f} m)")
+        k = int(np.sum((span[:j] == s) & (chain[:j] == chain[j]))) + 1
+        section = f"section {chain[j] + 1} " if mesh.nchain > 1 else ""
+        names.append(f"{section}span {s} dropper {k} ({x:.1f} m)")
     return names
 
 
@@ -244,6 +253,8 @@ class WireSink(SnapshotSink):
                 s.variant: opening_mm(self.x0, s.speed_ms, dt, frame_every, self.opens_at) for s in statics
             }
         self.x = mesh.x
+        c = mesh.chain_starts
+        self.chains = list(zip(c[:-1], c[1:]))
         self.mast_x = mesh.x[mesh.mast_nodes]
         self.dropper_x = mesh.x[mesh.dropper_nodes]
         self.dropper_names = dropper_names(mesh)
@@ -339,7 +350,7 @@ class WireSink(SnapshotSink):
         mw = st.y1[2::4][None, :] + f.mw
         nodes = self.mesh.dropper_nodes
         nd = len(nodes)
-        cw_strips, mw_strips, drops, drop_colors, drop_n = [], [], [], [], []
+        cw_strips, mw_strips, cw_colors, drops, drop_colors, drop_n = [], [], [], [], [], []
         panto, contact, masts, mast_n, panto_n, panto_colors, contact_colors, names = [], [], [], [], [], [], [], []
         train = len(st.offsets) > 1
         half = self.settings.window_m / 2
@@ -351,9 +362,19 @@ class WireSink(SnapshotSink):
             inside = (
                 (self.x >= xp[k] - half - back) & (self.x <= xp[k] + half) if half > 0 else np.ones(len(self.x), bool)
             )
-            xs = self.x[inside] - ref
-            cw_strips.append(np.column_stack([xs, drawn_y(sc, cw[k, inside])]))
-            mw_strips.append(np.column_stack([xs, drawn_y(sc, mw[k, inside])]))
+            heads = [(xp[k] - off, f.stages[k, hs][0]) for off, hs in zip(st.offsets, st.heads(f.stages.shape[1]))]
+            for a, b in self.chains:  # a strip per wire of each tension section
+                on = inside.copy()
+                on[:a] = on[b:] = False
+                xs = self.x[on] - ref
+                cw_strips.append(np.column_stack([xs, drawn_y(sc, cw[k, on])]))
+                mw_strips.append(np.column_stack([xs, drawn_y(sc, mw[k, on])]))
+                if len(self.chains) > 1:
+                    xc, yc = self.x[a:b], cw[k, a:b]
+                    touched = any(
+                        xc[0] <= xq <= xc[-1] and y >= np.interp(xq, xc, yc) - CONTACT_GAP_M for xq, y in heads
+                    )
+                    cw_colors.append(CW_COLOR if touched else CW_AWAY_COLOR)
             s = f.mw[k, nodes] - f.cw[k, nodes]
             near = (
                 (self.dropper_x >= xp[k] - half - back) & (self.dropper_x <= xp[k] + half)
@@ -390,18 +411,15 @@ class WireSink(SnapshotSink):
             mast_n.append(int(mk.sum()))
         n = len(xp)
         send = rr.send_columns
-        send(
-            f"{name}/wires/contact_wire",
-            indexes=idx,
-            columns=rr.LineStrips2D.columns(strips=cw_strips, colors=[CW_COLOR] * n),
-            recording=self.rec,
-        )
-        send(
-            f"{name}/wires/messenger_wire",
-            indexes=idx,
-            columns=rr.LineStrips2D.columns(strips=mw_strips, colors=[MW_COLOR] * n),
-            recording=self.rec,
-        )
+        nc = len(self.chains)
+        if nc == 1:
+            cw_cols = rr.LineStrips2D.columns(strips=cw_strips, colors=[CW_COLOR] * n)
+            mw_cols = rr.LineStrips2D.columns(strips=mw_strips, colors=[MW_COLOR] * n)
+        else:  # each section's wires, the contact wire the head touches in full colour
+            cw_cols = rr.LineStrips2D.columns(strips=cw_strips, colors=cw_colors).partition([nc] * n)
+            mw_cols = rr.LineStrips2D.columns(strips=mw_strips, colors=[MW_COLOR] * (nc * n)).partition([nc] * n)
+        send(f"{name}/wires/contact_wire", indexes=idx, columns=cw_cols, recording=self.rec)
+        send(f"{name}/wires/messenger_wire", indexes=idx, columns=mw_cols, recording=self.rec)
         send(
             f"{name}/wires/droppers",
             indexes=idx,

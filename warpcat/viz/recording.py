@@ -75,6 +75,9 @@ section's bar (bluish green): apart from every pantograph's colour."""
 PANTO_STAGES = ("head", "frame", "third stage")
 TRAIN = PANTOGRAPH_COLORS[1:]
 """The trailing pantographs' colours (the first's is FILTERED), as in the wire view."""
+WIRES = ((230, 159, 0), (0, 114, 178))
+"""The force on each tension section's contact wire (orange, blue; a third section takes the
+first again)."""
 REFERENCE = "en50318-2002"
 """The preset whose statistics EN 50318:2002's Validation 1 ranges judge."""
 
@@ -347,6 +350,13 @@ def log_traces(
         label = f"{pantograph_name(q, design.train[q].offset)} filtered {run.filter_hz:g} Hz"
         rec.log(path, rr.SeriesLines(names=label, colors=[TRAIN[(q - 1) % len(TRAIN)]], widths=[2.0]), static=True)
         send_rows(rec, path, t_mid, x_mid, lambda r, y=fq: rr.Scalars.columns(scalars=y[r]), start_mm)
+    if result.wires is not None:  # a line of several sections: the first pantograph's force on each wire
+        for c in range(result.wires.shape[2]):
+            fw = en.lowpass(result.wires[v, 0, c, :n], 1.0 / result.record_dt, run.filter_hz)
+            path = f"{name}/force/wires/section_{c + 1}"
+            label = f"on section {c + 1}'s CW, filtered {run.filter_hz:g} Hz"
+            rec.log(path, rr.SeriesLines(names=label, colors=[WIRES[c % len(WIRES)]], widths=[1.5]), static=True)
+            send_rows(rec, path, t_mid, x_mid, lambda r, y=fw: rr.Scalars.columns(scalars=y[r]), start_mm)
     path = f"{name}/force/analysis_section"
     rec.log(
         path, rr.SeriesLines(names=f"analysis section {a0:g}–{a1:g} m", colors=[SECTION], widths=[5.0]), static=True
