@@ -163,23 +163,22 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
         shape (nslot, ncontact ndropper) (ncontact = npanto nsection; one section: a contact a
         pantograph)."""
         z: wp.array2d(dtype=f64)
-        """Each pantograph's contact window, 3 nz entries a pantograph: the forward values, then
-        the responses z = A^-1 n of the last two steps (step k's at (1 + k % 2) nz); shape
-        (nslot, npanto 3 nz)."""
+        """Each contact's window, 3 nz entries a contact: the forward values, then the responses
+        z = A^-1 n of the last two steps (step k's at (1 + k % 2) nz); shape (nslot, ncontact 3 nz)."""
         hf: wp.array2d(dtype=f64)
-        """Each pantograph's contact force [N] and its window's first dof over the last two
-        steps: step k's at 4 q + 2 (k % 2), shape (nslot, 4 npanto)."""
+        """Each contact's force [N] and its window's first dof over the last two steps: step k's
+        at 4 q + 2 (k % 2), shape (nslot, 4 ncontact)."""
         pc: wp.array2d(dtype=f64)
-        """Work, 7 a pantograph: n^T z (its own), the CW there with no contact and dropper
-        corrections, the head with no contact force, the head per unit contact force, the
-        contact force, the window's first dof, the wire's irregularity r(x) there; shape
-        (nslot, 7 npanto)."""
+        """Work, 7 a contact: n^T z (its own), the CW there with no contact and dropper
+        corrections, its pantograph's head with no contact force, the head per unit contact
+        force, the contact force, the window's first dof (-1: its section out of reach), the
+        wire's irregularity r(x) there; shape (nslot, 7 ncontact)."""
         gq: wp.array2d(dtype=f64)
-        """Work: n_q^T z_r, the CW under pantograph q per unit contact force of r (0 where
-        their windows do not meet), at q npanto + r, shape (nslot, npanto^2)."""
+        """Work: n_q^T z_r, the CW under contact q per unit force of contact r (0 where their
+        windows do not meet), at q ncontact + r, shape (nslot, ncontact^2)."""
         near: wp.array2d(dtype=int)
-        """Work: the droppers whose windows hold pantograph q's element (the only ones with
-        n_q^T t_j != 0), indices near[2 q] .. near[2 q + 1] - 1, shape (nslot, 2 npanto)."""
+        """Work: the droppers whose windows hold contact q's element (the only ones with
+        n_q^T t_j != 0), indices near[2 q] .. near[2 q + 1] - 1, shape (nslot, 2 ncontact)."""
         stale: wp.array2d(dtype=int)
         """Work: 1 where a dropper's inputs (its neighbours' corrections, the contact forces
         that reach it) changed since the sweep last solved it, shape (nslot, ndropper)."""

@@ -4,8 +4,11 @@ recorded, their sum the pantograph's; the Newmark kernel against the float64 ref
 import copy
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 
+from warpcat.cli.main import main
+from warpcat.design.io import design_to_toml
 from warpcat.design.presets import preset
 from warpcat.design.sections import Overlap
 from warpcat.dynamics.batch import run_batch
@@ -108,3 +111,44 @@ def test_the_explicit_kernel_matches_its_reference_through_an_overlap():
     assert np.max(np.abs(w.fc[0, :n] - r.fc[0])) < 3 * 2.5e-14 * scale
     assert np.max(np.abs(w.wires[0, 0, :, :n] - r.wires[0, 0])) < 3 * 2.5e-14 * scale
     assert ((r.wires[0, 0] > 0).all(axis=0)).sum() > 20
+
+
+def test_an_overlap_lift_is_a_campaign_axis(tmp_path):
+    """The lift at an overlap mast is a design field: a campaign grid over it runs each value in a
+    batch of its own, and the crossing moves the overlap's force."""
+    d = short_line()
+    d.catenary.overlap = Overlap()
+    d.run.second_analysis = [360.0, 420.0]  # the overlap's middle span, the crossing's
+    (tmp_path / "overlap.toml").write_text(design_to_toml(d.validate()))
+    (tmp_path / "lifts.toml").write_text(
+        """
+[campaign]
+name = "lifts"
+design = "overlap.toml"
+chunk = 2
+
+[run]
+elements_between_droppers = 2
+dt = 1e-3
+start_position = 280.0
+end_position = 440.0
+analysis_start = 300.0
+analysis_end = 420.0
+
+[[grid]]
+path = "catenary.overlap.leaving_lift[2]"
+values = [0.1, 0.25]
+
+[[grid]]
+path = "catenary.overlap.entering_lift[1]"
+values = [0.1, 0.25]
+"""
+    )
+    out = tmp_path / "out"
+    assert main(["sweep", str(tmp_path / "lifts.toml"), "--out", str(out), "--quiet"]) == 0
+    t = pq.read_table(out / "table.parquet").to_pydict()
+    assert t["status"] == ["ok"] * 4
+    assert t["catenary.overlap.leaving_lift[2]"] == [0.1, 0.1, 0.25, 0.25]
+    # the crossing's peak over the second analysis section moves with the lifts, value by value
+    assert len({round(x, 6) for x in t["second_max_N"]}) == 4 and np.all(np.isfinite(t["second_std_N"]))
+    assert np.ptp(t["second_max_N"]) > 20.0

@@ -127,9 +127,18 @@ TRAIN_STATISTICS = ("static_contact_force_N",) + STATISTICS
 """What a campaign row holds of each trailing pantograph (train_columns)."""
 
 
+def _prefix(q: int) -> str:
+    return "" if q == 0 else f"pantograph_{q + 1}_"
+
+
 def train_columns(design) -> list[str]:
-    """Campaign columns of the trailing pantographs: pantograph_Q_<statistic> for Q = 2 .. npanto."""
-    return [f"pantograph_{q + 1}_{k}" for q in range(1, len(design.train)) for k in TRAIN_STATISTICS]
+    """Campaign columns of the trailing pantographs, pantograph_Q_<statistic> for Q = 2 .. npanto,
+    and with a second analysis section (run.second_analysis) every pantograph's statistics there,
+    second_<statistic> (pantograph_Q_second_<statistic>)."""
+    out = [f"{_prefix(q)}{k}" for q in range(1, len(design.train)) for k in TRAIN_STATISTICS]
+    if design.run.second_analysis is not None:
+        out += [f"{_prefix(q)}second_{k}" for q in range(len(design.train)) for k in STATISTICS]
+    return out
 
 
 def train_row(result, v: int) -> dict:
@@ -140,7 +149,15 @@ def train_row(result, v: int) -> dict:
         stats = statistics(en.run_statistics(r, v)) if result.ran(v) else dict.fromkeys(STATISTICS)
         stats["static_contact_force_N"] = float(r.static_contact_force[v])
         for k in TRAIN_STATISTICS:
-            out[f"pantograph_{q + 1}_{k}"] = float("nan") if stats[k] is None else stats[k]
+            out[f"{_prefix(q)}{k}"] = float("nan") if stats[k] is None else stats[k]
+    second = result.design.run.second_analysis
+    if second is not None:
+        for q in range(result.npanto):
+            r = result.pantograph(q)
+            ok = result.ran(v)
+            stats = statistics(en.section_statistics(r, v, *second)) if ok else dict.fromkeys(STATISTICS)
+            for k in STATISTICS:
+                out[f"{_prefix(q)}second_{k}"] = float("nan") if stats[k] is None else stats[k]
     return out
 
 
