@@ -9,7 +9,7 @@ import scipy.sparse as sp
 
 from warpcat.design.io import design_from_dict, design_to_toml
 from warpcat.design.presets import preset
-from warpcat.design.sections import Overlap
+from warpcat.design.sections import Overlap, Sections
 from warpcat.design.variants import make_variants, stage_first, variant_data
 from warpcat.errors import DesignError
 from warpcat.fem import assembly as asm
@@ -21,9 +21,11 @@ L = 60.0
 
 
 def overlapped(**fields) -> object:
-    """The reference line (10 spans) as two tension sections joined by a 3-span overlap."""
+    """The reference line's spans, 17 of them, as two tension sections of 10 spans joined by a
+    3-span overlap (spans 8-10)."""
     d = preset("en50318-2002")
-    d.catenary.overlap = Overlap(**fields)
+    d.catenary.n_spans = 17
+    d.catenary.sections = Sections(starts=[0, 7], ends=[10, 17], **fields)
     return d.validate()
 
 
@@ -32,7 +34,7 @@ def test_two_sections_make_one_line_with_a_shared_overlap():
     line = d.catenary.line()
     a, b = line.sections
     assert b.x0 == 7 * L and line.length == 17 * L == d.catenary.length
-    assert line.n_droppers == 2 * d.catenary.layout().n_droppers
+    assert line.n_droppers == d.catenary.layout().n_droppers + 3 * 9  # the overlap's spans twice
     np.testing.assert_array_equal(a.lift[-4:], [0.0, 0.0, 0.15, 0.5])
     np.testing.assert_array_equal(b.lift[:4], [0.5, 0.15, 0.0, 0.0])
     assert not a.lift[:-4].any() and not b.lift[4:].any()
@@ -42,25 +44,33 @@ def test_two_sections_make_one_line_with_a_shared_overlap():
     assert set(span[line.dropper_section == 1]) == set(range(7, 17))
     # the file form reads back as the same line
     again = design_from_dict(tomllib.loads(design_to_toml(d)))
-    assert again.catenary.overlap == d.catenary.overlap
+    assert again.catenary.sections == d.catenary.sections
 
 
 @pytest.mark.parametrize(
     "fields, path, words",
     [
-        ({"spans": 6}, "catenary.overlap.spans", "integer 2..5"),
-        ({"spans": 2}, "catenary.overlap.leaving_lift", "3 values"),
-        ({"leaving_lift": [0.0, 0.0, 0.1, 3.0]}, "catenary.overlap.leaving_lift[3]", "[0, 2.0] m"),
+        ({"starts": [0, 4], "ends": [10, 17]}, "catenary.sections.starts[1]", "share 2 to 5 spans"),
+        ({"starts": [0, 7], "ends": [10, 16]}, "catenary.sections.starts", "cover the line"),
+        ({"starts": [0, 7], "ends": [10, 18]}, "catenary.sections.ends[1]", "last <= 17"),
+        ({"starts": [0], "ends": [17]}, "catenary.sections.starts", "2 to 20 masts"),
+        ({"starts": [0, 3, 5], "ends": [6, 10, 17]}, "catenary.sections.starts[2]", "inside the overlap before it"),
         (
-            {"sections": 3, "spans": 5, "leaving_lift": [0.0] * 6, "entering_lift": [0.0] * 6},
-            "catenary.overlap.spans",
-            "middle section",
+            {"starts": [0, 7], "ends": [10, 17], "overlaps": [Overlap(leaving_lift=[0.0, 0.1, 0.5])]},
+            "catenary.sections.overlaps[0].leaving_lift",
+            "4 values",
+        ),
+        (
+            {"starts": [0, 7], "ends": [10, 17], "overlaps": [Overlap(entering_lift=[0.0, 0.0, 0.1, 3.0])]},
+            "catenary.sections.overlaps[0].entering_lift[3]",
+            "[0, 2.0] m",
         ),
     ],
 )
 def test_a_bad_overlap_is_refused_by_its_field(fields, path, words):
     d = preset("en50318-2002")
-    d.catenary.overlap = Overlap(**fields)
+    d.catenary.n_spans = 17
+    d.catenary.sections = Sections(**fields)
     with pytest.raises(DesignError) as e:
         d.validate()
     assert e.value.field == path and words in str(e.value)
@@ -108,7 +118,7 @@ def test_the_statics_bring_each_contact_wire_to_its_overlap_profile():
 def test_a_symmetric_overlap_offers_the_pantograph_both_wires_alike_at_its_centre():
     """Mirror lifts: at the overlap's centre both wires stand at the same height and are as stiff,
     so a static pantograph there shares its force half and half."""
-    d = overlapped(leaving_lift=[0.0, 0.0, 0.1, 0.5], entering_lift=[0.5, 0.1, 0.0, 0.0])
+    d = overlapped(overlaps=[Overlap(leaving_lift=[0.0, 0.0, 0.1, 0.5])])  # entering: the mirror
     m = build_mesh(d.catenary, 4)
     var = make_variants(d, d.catenary.line().n_droppers, {})
     vd = variant_data(d, var, 0, stage_first(d.train), np.zeros(1))

@@ -10,7 +10,7 @@ import pytest
 from warpcat.cli.main import main
 from warpcat.design.io import design_to_toml
 from warpcat.design.presets import preset
-from warpcat.design.sections import Overlap
+from warpcat.design.sections import Overlap, Sections
 from warpcat.dynamics.batch import run_batch
 from warpcat.reference.numpy_explicit import reference_explicit_run
 from warpcat.reference.scipy_newmark import reference_run
@@ -18,21 +18,25 @@ from warpcat.reference.scipy_newmark import reference_run
 SPEED = 250.0
 
 
-def short_line():
-    """The reference line cut to 8 spans: with a 3-span overlap its second section starts at
-    mast 5 (300 m), inside the default analysis section (240-360 m)."""
+def short_line(sections: bool = False, leaving=None, entering=None):
+    """The reference line cut to 8 spans; `sections`: 13 spans as two sections of 8 joined by a
+    3-span overlap, the second starting at mast 5 (300 m), inside the default analysis section
+    (240-360 m), with lifts `leaving`, `entering` (default: 0, 0, 0.15, 0.5 m and the mirror)."""
     d = preset("en50318-2002")
     d.catenary.n_spans = 8
+    if sections:
+        d.catenary.n_spans = 13
+        d.catenary.sections = Sections(
+            starts=[0, 5], ends=[8, 13], overlaps=[Overlap(leaving_lift=leaving, entering_lift=entering)]
+        )
     return d.validate()
 
 
 def test_a_second_wire_out_of_reach_leaves_the_single_section_result():
     one = short_line()
-    two = copy.deepcopy(one)
     # the leaving wire keeps its working height to its anchor; the entering one comes down from
     # 2 m to 0.5 m over the overlap, far above the head
-    two.catenary.overlap = Overlap(leaving_lift=[0.0] * 4, entering_lift=[2.0, 1.5, 1.0, 0.5])
-    two.validate()
+    two = short_line(True, leaving=[0.0] * 4, entering=[2.0, 1.5, 1.0, 0.5])
     a = reference_run(one, elements=4, dt=5e-4, speed_kmh=SPEED)
     b = reference_run(two, elements=4, dt=5e-4, speed_kmh=SPEED)
     assert a.nsteps[0] == b.nsteps[0] and b.wires is not None
@@ -43,8 +47,7 @@ def test_a_second_wire_out_of_reach_leaves_the_single_section_result():
 
 
 def test_the_pantograph_passes_from_the_leaving_wire_to_the_entering_one():
-    d = short_line()
-    d.catenary.overlap = Overlap()  # lifts 0, 0, 0.15, 0.5 m and their mirror
+    d = short_line(True)  # lifts 0, 0, 0.15, 0.5 m and their mirror
     d.run.analysis_start, d.run.analysis_end = 300.0, 420.0
     d.validate()
     dt = 1e-3
@@ -70,8 +73,7 @@ def test_the_newmark_kernel_matches_the_reference_through_an_overlap(offsets, me
     (`measured` when written, relative to each pantograph's largest force: one pantograph 1.9e-11,
     75 records touching both wires, and the same run without the overlap 2.1e-11; two, 20 m
     apart, 5.1e-11 and 1.0e-10, the trailing one losing contact in 17 records)."""
-    d = short_line()
-    d.catenary.overlap = Overlap()
+    d = short_line(True)
     if len(offsets) > 1:
         d.pantographs = [copy.deepcopy(d.pantograph) for _ in offsets]
         for p, o in zip(d.pantographs, offsets):
@@ -98,8 +100,7 @@ def test_the_newmark_kernel_matches_the_reference_through_an_overlap(offsets, me
 def test_the_explicit_kernel_matches_its_reference_through_an_overlap():
     """The same passage on the explicit kernel and the NumPy explicit reference, 6 elements at the
     stable step: each wire's force agreed to 2.5e-14 relative when written (67 records on both)."""
-    d = short_line()
-    d.catenary.overlap = Overlap()
+    d = short_line(True)
     d.run.start_position = 280.0
     d.run.analysis_start, d.run.analysis_end = 300.0, 420.0
     d.validate()
@@ -116,8 +117,7 @@ def test_the_explicit_kernel_matches_its_reference_through_an_overlap():
 def test_an_overlap_lift_is_a_campaign_axis(tmp_path):
     """The lift at an overlap mast is a design field: a campaign grid over it runs each value in a
     batch of its own, and the crossing moves the overlap's force."""
-    d = short_line()
-    d.catenary.overlap = Overlap()
+    d = short_line(True, leaving=[0.0, 0.0, 0.15, 0.5], entering=[0.5, 0.15, 0.0, 0.0])
     d.run.second_analysis = [360.0, 420.0]  # the overlap's middle span, the crossing's
     (tmp_path / "overlap.toml").write_text(design_to_toml(d.validate()))
     (tmp_path / "lifts.toml").write_text(
@@ -136,11 +136,11 @@ analysis_start = 300.0
 analysis_end = 420.0
 
 [[grid]]
-path = "catenary.overlap.leaving_lift[2]"
+path = "catenary.sections.overlaps[0].leaving_lift[2]"
 values = [0.1, 0.25]
 
 [[grid]]
-path = "catenary.overlap.entering_lift[1]"
+path = "catenary.sections.overlaps[0].entering_lift[1]"
 values = [0.1, 0.25]
 """
     )
@@ -148,7 +148,7 @@ values = [0.1, 0.25]
     assert main(["sweep", str(tmp_path / "lifts.toml"), "--out", str(out), "--quiet"]) == 0
     t = pq.read_table(out / "table.parquet").to_pydict()
     assert t["status"] == ["ok"] * 4
-    assert t["catenary.overlap.leaving_lift[2]"] == [0.1, 0.1, 0.25, 0.25]
+    assert t["catenary.sections.overlaps[0].leaving_lift[2]"] == [0.1, 0.1, 0.25, 0.25]
     # the crossing's peak over the second analysis section moves with the lifts, value by value
     assert len({round(x, 6) for x in t["second_max_N"]}) == 4 and np.all(np.isfinite(t["second_std_N"]))
     assert np.ptp(t["second_max_N"]) > 20.0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import copy
 
 from warpcat.design import pantographs
-from warpcat.design.sections import Overlap
+from warpcat.design.sections import Overlap, Sections
 from warpcat.design.spec import Catenary, Damping, Design, Droppers, Run, SteadyArm, Wire
 from warpcat.errors import DesignError
 
@@ -147,11 +147,14 @@ SECTION_55M_OVERLAP = (935.0, 1100.0)
 
 
 def section_55m() -> Design:
-    """Two line-55m tension sections (20 spans each) joined by a three-span overlap, 37 spans in
-    all: the analysis section of line-55m, and a second one over the overlap."""
+    """line-55m's spans as two tension sections of 20 spans each joined by a three-span overlap,
+    37 spans in all: the analysis section of line-55m, and a second one over the overlap."""
     d = line_55m()
-    d.catenary.overlap = Overlap(
-        sections=2, spans=3, leaving_lift=[0.0, 0.0, 0.15, 0.5], entering_lift=[0.5, 0.15, 0.0, 0.0]
+    d.catenary.n_spans = 37
+    d.catenary.sections = Sections(
+        starts=[0, 17],
+        ends=[20, 37],
+        overlaps=[Overlap(leaving_lift=[0.0, 0.0, 0.15, 0.5], entering_lift=[0.5, 0.15, 0.0, 0.0])],
     )
     d.run.second_analysis = list(SECTION_55M_OVERLAP)
     return d
@@ -174,11 +177,15 @@ ASSUMED_DOUBLE = (
     | {"pantographs[1].offset": "assumed: a double-traction spacing"}
 )
 ASSUMED_SECTION = ASSUMED_55M | {
-    "catenary.overlap.sections": "assumed: the fewest sections that make an overlap",
-    "catenary.overlap.spans": "assumed: a three-span overlap, the usual form on lines for 200-300 km/h",
-    "catenary.overlap.leaving_lift": "assumed: at working height to the overlap's middle mast, 150 mm up at "
-    "the next, 500 mm at the anchor; the two wires cross 75 mm up at mid-span of the middle span",
-    "catenary.overlap.entering_lift": "assumed: the mirror of leaving_lift",
+    "catenary.n_spans": "assumed: two sections of line-55m's 20 spans sharing three",
+    **{
+        f"catenary.sections.{k}": "assumed: two sections of 20 spans (1100 m, short of the 1.2-1.5 km of a real "
+        "section), a three-span overlap, the usual form on lines for 200-300 km/h"
+        for k in ("starts", "ends")
+    },
+    "catenary.sections.overlaps[0].leaving_lift": "assumed: at working height to the overlap's second mast, 150 mm "
+    "up at the third, 500 mm at the anchor; the two wires cross 75 mm up at mid-span of the middle span",
+    "catenary.sections.overlaps[0].entering_lift": "assumed: the mirror of leaving_lift",
     "run.second_analysis": "assumed: the three overlap spans, from mast 17 to mast 20 of the first section",
 }
 ASSUMED_BY = {

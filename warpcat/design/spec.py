@@ -16,7 +16,7 @@ from warpcat.checks import check_count, check_int_range
 from warpcat.checks import check_nonnegative as _nonnegative
 from warpcat.checks import check_positive as _positive
 from warpcat.design.irregularity import Irregularity
-from warpcat.design.sections import Line, Overlap
+from warpcat.design.sections import Line, Sections
 from warpcat.design.sections import line as sections_line
 from warpcat.design.spans import Layout, SpanType, check_positions, check_presag, check_spans
 from warpcat.design.spans import layout as spans_layout
@@ -217,8 +217,8 @@ class Catenary:
     shorthand (n_spans, span_length, presag, droppers.positions)."""
     span_types: list[SpanType] | None = None
     """The span types `spans` names: each with its length, dropper positions and pre-sag."""
-    overlap: Overlap | None = None
-    """Several tension sections, each these spans, joined by overlaps (warpcat.design.sections);
+    sections: Sections | None = None
+    """The line's spans cut into tension sections joined by overlaps (warpcat.design.sections);
     None: one section between two held ends."""
 
     SHORTHAND = ("n_spans", "span_length", "presag")
@@ -251,9 +251,8 @@ class Catenary:
             check_spans(path, self.span_types, self.spans, self.encumbrance)
         self.contact_wire.validate(f"{path}.contact_wire")
         self.messenger_wire.validate(f"{path}.messenger_wire")
-        if self.overlap is not None:
-            lay = self.layout()
-            self.overlap.validate(f"{path}.overlap", lay.n_spans, lay.lengths)
+        if self.sections is not None:
+            self.sections.validate(f"{path}.sections", self.layout().n_spans)
         self.droppers.validate(f"{path}.droppers", self.line().n_droppers)
         self.steady_arm.validate(f"{path}.steady_arm")
         self.damping.validate(f"{path}.damping")
@@ -267,8 +266,8 @@ class Catenary:
         )
 
     def line(self) -> Line:
-        """The line's tension sections: one, or the layout repeated as `overlap` says."""
-        return sections_line(self.layout(), self.overlap)
+        """The line's tension sections: one, or the spans cut as `sections` says."""
+        return sections_line(self.layout(), self.sections)
 
     def set_presag(self, presag: float) -> None:
         """The same pre-sag [m] in every span."""

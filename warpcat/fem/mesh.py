@@ -128,15 +128,16 @@ def build_mesh(catenary: Catenary, elements_between_droppers: int) -> Mesh:
     adjacent mast/dropper points of the line and max(1, round(n l / l_longest)) in the others;
     a chain of nodes per tension section."""
     line = catenary.line()
-    lay = line.sections[0].layout
-    points = [np.concatenate([[0.0], p, [L]]) for p, L in zip(lay.positions, lay.lengths)]
-    longest = max(float(np.diff(p).max()) for p in points)
+    lay = catenary.layout()
+    longest = max(float(np.diff(np.concatenate([[0.0], p, [L]])).max()) for p, L in zip(lay.positions, lay.lengths))
     x: list[np.ndarray] = []
     mast_nodes, dropper_nodes, chains, lift = [], [], [], []
     first = 0
     for sec in line.sections:
         chains.append(first)
-        for p, L, m0 in zip(points, sec.layout.lengths, sec.masts):
+        own = sec.layout
+        points = [np.concatenate([[0.0], p, [L]]) for p, L in zip(own.positions, own.lengths)]
+        for p, L, m0 in zip(points, own.lengths, sec.masts):
             lengths = np.diff(p)
             counts = np.maximum(1, np.rint(elements_between_droppers * lengths / longest)).astype(int)
             span_x = [p[0]]

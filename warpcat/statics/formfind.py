@@ -301,7 +301,7 @@ def formfind(
 ) -> FormFindResult:
     """Minimise eq. (1) with BFGS; returns the lengths, the state and the convergence summary.
     `bending` selects the analytic method's beam corrections (see analytic_lengths)."""
-    one_section_only(design.catenary.overlap, "form-finding")
+    one_section_only(design.catenary.sections, "form-finding")
     if design.catenary.messenger_support is not None:
         raise DesignError(
             "catenary.messenger_support",

@@ -63,7 +63,7 @@ def presag_targets(mesh: Mesh, catenary: Catenary) -> np.ndarray:
     """Target CW height at each dropper node [m]: -presag on a parabola through zero at
     the first and last dropper of every span (docs/model.md §5), plus the lift of an overlap
     (warpcat.design.sections), section by section."""
-    if catenary.overlap is None:
+    if catenary.sections is None:
         return catenary.layout().presag_targets()
     return catenary.line().cw_targets()
 
@@ -166,8 +166,8 @@ def design_lengths(
             "pre-sag targets need a dropper in compression; reduce the pre-sag"
             + (
                 ""
-                if catenary.overlap is None
-                else " or change the overlap's lifts (catenary.overlap: over a mast the lift's slope may grow, "
+                if catenary.sections is None
+                else " or change the overlap's lifts (catenary.sections: over a mast the lift's slope may grow, "
                 "not fall, or the wire bends down on its droppers)"
             ),
         )
