@@ -25,6 +25,7 @@ from ..common.elements import (
     dropper_tension_change,
     hermite,
     irregularity,
+    locate,
     locate_in,
 )
 from ..common.lanes import lane_add, lane_get, wire_row
@@ -130,19 +131,29 @@ def explicit_kernel(lanes: int, damped: bool = True, sections: int = 1):
             for l in range(lanes):
                 v = pk * lanes + l
                 speed = p.speed[v % p.speed.shape[0]]
-                for k in range(npanto * wp.static(sections)):  # contact k: pantograph q on section c
-                    q = k // wp.static(sections)
-                    c = k % wp.static(sections)
-                    xp = (p.x0 - m.panto_offset[q]) + speed * f64(step) * dt
-                    fk = f64(0.0)
-                    if chain_reaches(m.x, m.chain_first, c, xp) != 0:
-                        e = locate_in(m.x, s.elem[v, k], xp, m.chain_first[c + 1] - 2)
-                        s.elem[v, k] = e
+                if wp.static(sections == 1):  # a contact a pantograph, always on the line's wire
+                    for q in range(npanto):
+                        xp = (p.x0 - m.panto_offset[q]) + speed * f64(step) * dt
+                        e = locate(m.x, s.elem[v, q], xp)
+                        s.elem[v, q] = e
                         h = m.x[e + 1] - m.x[e]
                         n = hermite((xp - m.x[e]) / h, h)
                         cw = cw_height(m, p, ps, pk, l, v, e, n) + irregularity(p.irr, v % p.irr.shape[0], xp)
-                        fk = contact_force(p.k_c[v % p.k_c.shape[0], q], s.yp[v, m.panto_first[q]] - cw)
-                    ps.fc[v, k] = fk
+                        ps.fc[v, q] = contact_force(p.k_c[v % p.k_c.shape[0], q], s.yp[v, m.panto_first[q]] - cw)
+                else:
+                    for k in range(npanto * wp.static(sections)):  # contact k: pantograph q on section c
+                        q = k // wp.static(sections)
+                        c = k % wp.static(sections)
+                        xp = (p.x0 - m.panto_offset[q]) + speed * f64(step) * dt
+                        fk = f64(0.0)
+                        if chain_reaches(m.x, m.chain_first, c, xp) != 0:
+                            e = locate_in(m.x, s.elem[v, k], xp, m.chain_first[c + 1] - 2)
+                            s.elem[v, k] = e
+                            h = m.x[e + 1] - m.x[e]
+                            n = hermite((xp - m.x[e]) / h, h)
+                            cw = cw_height(m, p, ps, pk, l, v, e, n) + irregularity(p.irr, v % p.irr.shape[0], xp)
+                            fk = contact_force(p.k_c[v % p.k_c.shape[0], q], s.yp[v, m.panto_first[q]] - cw)
+                        ps.fc[v, k] = fk
             # the droppers' force changes from the old state (their rows are still unvisited): slot
             # d + 1 of fd, added to the CW row of their node and taken from its MW row
             for d in range(m.dropper_node.shape[0]):

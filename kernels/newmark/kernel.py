@@ -239,8 +239,9 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
     @wp.func
     def cw_at(m: Model, p: Params, ps: Pack, pk: int, l: int, v: int, e: int, n: wp.vec4d, step1: int, xq: f64) -> f64:
         """n^T u [+ N^T y1 when step1 = 1] at element e of lane l, xq in it: N the element's
-        shapes at xq whole (at a held end of a wire too, where n has zeros: its step-1 height
-        counts; its displacement is zero)."""
+        shapes at xq whole on a line of several sections (at a held end of a wire too, where n has
+        zeros: its step-1 height counts; its displacement is zero); on one section N = n (the
+        pantograph never runs in the line's end elements)."""
         i0 = 4 * e
         out = (
             n[0] * lane_get(ps.u, pk, i0, l)
@@ -250,8 +251,10 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
         )
         if step1 == 1:
             iy = p.s1[v]
-            h = m.x[e + 1] - m.x[e]
-            nf = hermite((xq - m.x[e]) / h, h)
+            nf = n
+            if wp.static(sections > 1):  # an anchor's element may lie under the head
+                h = m.x[e + 1] - m.x[e]
+                nf = hermite((xq - m.x[e]) / h, h)
             out = (
                 out
                 + nf[0] * p.y1[iy, i0]
@@ -467,7 +470,10 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
             k0 = m.panto_first[qp]
             ns = m.panto_first[qp + 1] - k0
             xq = xp - m.panto_offset[qp]
-            if chain_reaches(m.x, m.chain_first, c, xq) == 0:
+            on = int(1)  # the contact's section reaches the pantograph
+            if wp.static(sections > 1):
+                on = chain_reaches(m.x, m.chain_first, c, xq)
+            if on == 0:
                 # out of this section's reach: no force, no window (rb -1), no droppers near
                 for k in range(7):
                     ps.pc[v, 7 * q + k] = f64(0.0)
@@ -516,7 +522,9 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
         for q in range(ncon):
             for r in range(ncon):
                 g = f64(0.0)
-                if r != q and ps.pc[v, 7 * q + 5] >= f64(0.0) and ps.pc[v, 7 * r + 5] >= f64(0.0):
+                if r != q and (
+                    wp.static(sections == 1) or (ps.pc[v, 7 * q + 5] >= f64(0.0) and ps.pc[v, 7 * r + 5] >= f64(0.0))
+                ):
                     e = s.elem[v, q]
                     n = contact_shape(m, e, xp - m.panto_offset[q // nsec])
                     rb = int(ps.pc[v, 7 * r + 5])
@@ -564,7 +572,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
                             if i >= 0 and i < nd and i != d:
                                 ps.stale[v, i] = 1
             for q in range(ncon):
-                if ps.pc[v, 7 * q + 5] >= f64(0.0):
+                if wp.static(sections == 1) or ps.pc[v, 7 * q + 5] >= f64(0.0):
                     cw = ps.pc[v, 7 * q + 1]
                     for d in range(ps.near[v, 2 * q], ps.near[v, 2 * q + 1]):
                         cw = cw + ps.h[v, q * nd + d] * ps.c[v, new + d]
@@ -635,7 +643,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
             for c in range(nsec):
                 k = q * nsec + c
                 fc = f64(0.0)
-                if ps.pc[v, 7 * k + 5] >= f64(0.0):
+                if wp.static(sections == 1) or ps.pc[v, 7 * k + 5] >= f64(0.0):
                     e = s.elem[v, k]
                     n = contact_shape(m, e, xq)
                     cw = cw_at(m, p, ps, pk, l, v, e, n, 1, xq) + ps.pc[v, 7 * k + 6]  # resolve's r(xq)
