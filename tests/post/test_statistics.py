@@ -48,7 +48,9 @@ def test_every_statistic_of_a_row_has_an_entry_and_every_entry_is_in_the_row(res
     assert nullable == list(STAT)
     assert all(rw.FIELDS[k][1:] == (s.unit, s.meaning) for k, s in STAT.items())
     assert list(rw.ranges(stats, 250.0)) == list(st.EN50318)
-    assert rw.train_columns(type("D", (), {"train": [0, 1]})()) == [f"pantograph_2_{k}" for k in rw.TRAIN_STATISTICS]
+    assert rw.train_columns(preset("line-55m-double")) == [f"pantograph_2_{k}" for k in rw.TRAIN_STATISTICS]
+    # a second analysis section adds each pantograph's statistics there
+    assert rw.train_columns(preset("section-55m")) == [f"second_{k}" for k in rw.STATISTICS]
     assert rw.TRAIN_STATISTICS[1:] == tuple(STAT)
 
 
