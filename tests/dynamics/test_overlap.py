@@ -152,3 +152,22 @@ values = [0.1, 0.25]
     # the crossing's peak over the second analysis section moves with the lifts, value by value
     assert len({round(x, 6) for x in t["second_max_N"]}) == 4 and np.all(np.isfinite(t["second_std_N"]))
     assert np.ptp(t["second_max_N"]) > 20.0
+
+
+def test_a_variant_through_an_overlap_is_the_same_alone_and_in_a_pack():
+    """Batch invariance on a line of two sections: each speed of a 16-variant batch, in packs of
+    one matrix group and in mixed packs, gives bitwise the forces it gives alone."""
+    d = short_line(True)
+    d.run.start_position = 280.0
+    d.run.analysis_start, d.run.analysis_end = 300.0, 420.0
+    d.validate()
+    speeds = list(np.linspace(240.0, 300.0, 16))
+    batch = run_batch(d, {"speed_kmh": speeds}, elements=2, dt=1e-3, max_steps=2000)
+    mixed = run_batch(d, {"speed_kmh": speeds}, elements=2, dt=1e-3, max_steps=2000, mixed=True)
+    assert (batch.packing, mixed.packing) == ("group", "mixed")
+    for k in (0, 9):
+        alone = run_batch(d, {"speed_kmh": [speeds[k]]}, elements=2, dt=1e-3, max_steps=2000)
+        n = alone.nrec(0)
+        for r in (batch, mixed):
+            np.testing.assert_array_equal(r.fc[k, :n], alone.fc[0, :n])
+            np.testing.assert_array_equal(r.wires[k, :, :, :n], alone.wires[0, :, :, :n])
