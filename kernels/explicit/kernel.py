@@ -245,13 +245,13 @@ def explicit_kernel(lanes: int, damped: bool = True, sections: int = 1):
                     for k in range(s.yp.shape[1]):
                         s.vp[v, k] = s.vp[v, k] + dt * s.ap[v, k]
                         s.yp[v, k] = s.yp[v, k] + dt * s.vp[v, k]
-                    j = step // r.every
                     for q in range(npanto):
                         xq = (p.x0 - m.panto_offset[q]) + speed * f64(step) * dt
                         fq = ps.fc[v, q * wp.static(sections)]
                         for c in range(1, wp.static(sections)):
                             fq = fq + ps.fc[v, q * wp.static(sections) + c]
                         if wp.static(sections > 1):
+                            j = step // r.every
                             if j < r.wire.shape[2]:
                                 for c in range(wp.static(sections)):
                                     kq = q * wp.static(sections) + c

@@ -636,7 +636,6 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
         (summed over the interval; the host divides)."""
         ikc = v % p.k_c.shape[0]
         nsec = wp.static(sections)
-        j = step // r.every
         for q in range(wp.static(pantographs)):
             xq = xp - m.panto_offset[q]
             fq = f64(0.0)
@@ -653,6 +652,7 @@ def newmark_kernel(lanes: int, damped: bool = False, mixed: int = 0, pantographs
                 else:
                     fq = fq + fc
                 if wp.static(sections > 1):
+                    j = step // r.every
                     if j < r.wire.shape[2]:
                         r.wire[v, k, j] = r.wire[v, k, j] + fc
             record_contact(p, s, v, q, xq, fq)

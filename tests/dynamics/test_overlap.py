@@ -151,6 +151,7 @@ values = [0.1, 0.25]
     assert t["catenary.sections.overlaps[0].leaving_lift[2]"] == [0.1, 0.1, 0.25, 0.25]
     # the crossing's peak over the second analysis section moves with the lifts, value by value
     assert len({round(x, 6) for x in t["second_max_N"]}) == 4 and np.all(np.isfinite(t["second_std_N"]))
+    assert np.all(np.isfinite(t["second_uplift_mm"]))  # the second section's masts are recorded too
     assert np.ptp(t["second_max_N"]) > 20.0
 
 

@@ -74,45 +74,48 @@ def force_statistics(filtered: np.ndarray) -> dict[str, float]:
 
 
 def analysis_masts(mesh, design) -> np.ndarray:
-    """The masts (indices into mesh.mast_nodes) inside the analysis section, where the uplift
-    is taken."""
-    a0, a1 = design.run.analysis_range(design.catenary)
+    """The masts (indices into mesh.mast_nodes) inside the analysis section, and inside the second
+    one where the design has it, where the uplift is taken."""
+    run = design.run
+    sections = [run.analysis_range(design.catenary)] + ([run.second_analysis] if run.second_analysis else [])
     x = mesh.x[mesh.mast_nodes]
-    return np.flatnonzero((x >= a0 - 1e-9) & (x <= a1 + 1e-9))
+    return np.flatnonzero(np.any([(x >= a0 - 1e-9) & (x <= a1 + 1e-9) for a0, a1 in sections], axis=0))
 
 
-def run_statistics(result, v: int, zero_phase: bool = True) -> dict[str, float]:
-    """All eight Validation-1 quantities of variant v of a BatchResult (docs/model.md §4), over
-    the record up to where its answer is complete (warpcat.post.window); zero_phase=False
-    filters in one forward pass instead (for comparison only)."""
-    d, run = result.design, result.design.run
-    n = result.answer_nrec(v)  # the same window whether the run stopped there or not
-    a0, a1 = run.analysis_range(d.catenary)
-    filtered = lowpass(result.fc[v, :n], 1.0 / result.record_dt, run.filter_hz, zero_phase)
-    x = result.sample_x(v)[:n]
-    window = (x >= a0) & (x <= a1)
-    out = force_statistics(filtered[window])
-    inside = np.isin(result.masts, analysis_masts(result.mesh, d))
-    out["uplift_mm"] = 1000.0 * float(np.max(result.mast[v, :n][:, inside]))
-    out["contact_loss_pct"] = 100.0 * float(result.n_loss[v]) / max(1, int(result.n_analysis[v]))
-    return out
-
-
-def section_statistics(result, v: int, start: float, end: float) -> dict[str, float]:
-    """The statistics of run_statistics over another section [start, end] [m] of variant v's
-    record (a design's run.second_analysis, e.g. over an overlap): the force's from the filtered
-    record there, the uplift at the masts inside it, and the contact loss as the share of record
-    intervals inside it whose mean force is zero (the step count of run_statistics is kept for
-    the analysis section alone)."""
+def _over(result, v: int, start: float, end: float, zero_phase: bool = True) -> tuple[dict[str, float], np.ndarray]:
+    """The force statistics of variant v's filtered record over [start, end] [m] and the uplift at
+    the recorded masts inside it (NaN where none is), with the window of record samples, up to
+    where the answer is complete (warpcat.post.window)."""
     run = result.design.run
-    n = result.answer_nrec(v)
-    filtered = lowpass(result.fc[v, :n], 1.0 / result.record_dt, run.filter_hz)
+    n = result.answer_nrec(v)  # the same window whether the run stopped there or not
+    filtered = lowpass(result.fc[v, :n], 1.0 / result.record_dt, run.filter_hz, zero_phase)
     x = result.sample_x(v)[:n]
     window = (x >= start) & (x <= end)
     out = force_statistics(filtered[window])
     xm = result.mesh.x[result.mesh.mast_nodes[result.masts]]
     inside = (xm >= start - 1e-9) & (xm <= end + 1e-9)
     out["uplift_mm"] = 1000.0 * float(np.max(result.mast[v, :n][:, inside])) if inside.any() else float("nan")
+    return out, window
+
+
+def run_statistics(result, v: int, zero_phase: bool = True) -> dict[str, float]:
+    """All eight Validation-1 quantities of variant v of a BatchResult (docs/model.md §4), over
+    the analysis section of the record up to where its answer is complete
+    (warpcat.post.window); zero_phase=False filters in one forward pass instead (for comparison
+    only). The contact loss is the kernels' count of steps."""
+    d = result.design
+    out, _ = _over(result, v, *d.run.analysis_range(d.catenary), zero_phase)
+    out["contact_loss_pct"] = 100.0 * float(result.n_loss[v]) / max(1, int(result.n_analysis[v]))
+    return out
+
+
+def section_statistics(result, v: int, start: float, end: float) -> dict[str, float]:
+    """The statistics of run_statistics over another section [start, end] [m] of variant v's
+    record (a design's run.second_analysis, e.g. over an overlap), the contact loss as the share
+    of record intervals inside it whose mean force is zero (the kernels count steps in the
+    analysis section alone)."""
+    out, window = _over(result, v, start, end)
+    n = len(window)
     out["contact_loss_pct"] = 100.0 * float(np.mean(result.fc[v, :n][window] <= 0.0))
     return out
 
