@@ -8,8 +8,9 @@ import pytest
 import scipy.sparse as sp
 
 from warpcat.design.io import design_from_dict, design_to_toml
+from warpcat.design.paths import check_path, kernel_parameter, with_values
 from warpcat.design.presets import preset
-from warpcat.design.sections import Overlap, Sections
+from warpcat.design.sections import Overlap, Sections, SectionWires, WireValues
 from warpcat.design.variants import make_variants, stage_first, variant_data
 from warpcat.errors import DesignError
 from warpcat.fem import assembly as asm
@@ -146,3 +147,119 @@ def test_a_train_must_start_on_the_first_section_alone():
     with pytest.raises(DesignError) as e:
         late.validate()
     assert e.value.field == "run.start_position" and "first tension section" in str(e.value)
+
+
+LEVEL = Overlap(leaving_lift=[0.0] * 4, entering_lift=[0.0] * 4)
+"""An overlap whose wires both stay at working height: each section then stands as a line of its
+own spans would."""
+OWN = SectionWires(
+    contact_wire=WireValues(tension=24000.0), messenger_wire=WireValues(tension=12000.0, linear_density=1.2)
+)
+"""Section 1's own wires: the CW at 24 kN, the MW at 12 kN and 1.2 kg/m (the catenary's: 20 kN;
+16 kN and 1.07 kg/m)."""
+
+
+def statics(d, overrides=None):
+    m = build_mesh(d.catenary, 4)
+    var = make_variants(d, d.catenary.line().n_droppers, overrides)
+    vd = variant_data(d, var, 0, stage_first(d.train), np.zeros(1))
+    return m, vd, static_state(m, d.catenary, vd, x0=L / 2)
+
+
+def test_a_section_with_wires_of_its_own_stands_as_its_spans_alone_would():
+    d = overlapped(overlaps=[LEVEL], wires=[SectionWires(), OWN])
+    alone = preset("en50318-2002")
+    alone.catenary.n_spans = 10
+    alone.catenary.contact_wire.tension = 24000.0
+    alone.catenary.messenger_wire.tension, alone.catenary.messenger_wire.linear_density = 12000.0, 1.2
+    alone.validate()
+    m, vd, st = statics(d)
+    m1, vd1, st1 = statics(alone)
+    n = m.chains[1]
+    np.testing.assert_allclose(st.y1[4 * n :], st1.y1, rtol=0, atol=1e-12)
+    # the first section keeps the catenary's wires: it stands as the reference line's 10 spans
+    ref = preset("en50318-2002")
+    ref.catenary.n_spans = 10
+    m0, vd0, st0 = statics(ref.validate())
+    np.testing.assert_allclose(st.y1[: 4 * n], st0.y1, rtol=0, atol=1e-12)
+    # section 1's stiffness and masses are those of its spans alone, to round-off (its nodes
+    # stand 7 spans along, so the element lengths differ in the last bits)
+    for lumped in (False, True):
+        np.testing.assert_allclose(
+            asm.mass(m, d.catenary, vd, lumped).toarray()[4 * n :, 4 * n :],
+            asm.mass(m1, alone.catenary, vd1, lumped).toarray(),
+            rtol=0,
+            atol=1e-12,
+        )
+    k = asm.stiffness(m1, vd1).toarray()
+    np.testing.assert_allclose(asm.stiffness(m, vd).toarray()[4 * n :, 4 * n :], k, rtol=0, atol=1e-9 * abs(k).max())
+
+
+def test_a_section_with_wires_of_its_own_keeps_them_when_the_catenary_s_are_varied():
+    """A campaign's tension is the catenary's: sections that have their own keep theirs."""
+    d = overlapped(wires=[SectionWires(), OWN])
+    m, vd, _ = statics(d, {"cw_tension": [21000.0], "mw_density": [1.1]})
+    np.testing.assert_array_equal(vd.section_wires[:, 0, 0], [21000.0, 24000.0])
+    np.testing.assert_array_equal(vd.section_wires[:, 1, 1], [1.1, 1.2])
+    np.testing.assert_array_equal(vd.section_wires[:, 1, 0], [16000.0, 12000.0])
+    T, rho, EI = asm.element_wire(m, vd, MW)
+    first = m.elements < m.chains[1]
+    assert set(T[first]) == {16000.0} and set(T[~first]) == {12000.0} and set(rho[~first]) == {1.2}
+
+
+def test_sections_with_the_catenary_s_wires_given_as_their_own_assemble_bitwise_alike():
+    same = SectionWires(contact_wire=WireValues(tension=20000.0), messenger_wire=WireValues(linear_density=1.07))
+    d0 = overlapped()
+    d1 = overlapped(wires=[same, SectionWires()])
+    (m, vd0, st0), (_, vd1, st1) = statics(d0), statics(d1)
+    assert vd0.section_wires is None and vd1.section_wires is not None
+    for a, b in (
+        (asm.stiffness(m, vd0), asm.stiffness(m, vd1)),
+        (asm.mass(m, d0.catenary, vd0, False), asm.mass(m, d1.catenary, vd1, False)),
+    ):
+        assert (a != b).nnz == 0
+    np.testing.assert_array_equal(asm.gravity(m, d0.catenary, vd0), asm.gravity(m, d1.catenary, vd1))
+    np.testing.assert_array_equal(st0.y1, st1.y1)
+
+
+def test_a_section_s_own_wires_are_checked_by_their_field():
+    d = preset("en50318-2002")
+    d.catenary.n_spans = 17
+    d.catenary.sections = Sections(
+        starts=[0, 7], ends=[10, 17], wires=[SectionWires(), SectionWires(contact_wire=WireValues(tension=-1.0))]
+    )
+    with pytest.raises(DesignError) as e:
+        d.validate()
+    assert e.value.field == "catenary.sections.wires[1].contact_wire.tension"
+    d.catenary.sections.wires = [SectionWires()]
+    with pytest.raises(DesignError) as e:
+        d.validate()
+    assert e.value.field == "catenary.sections.wires" and "one table per section: 2" in str(e.value)
+    # the speed must stay below every section's contact-wire wave speed: 8 kN on 1.35 kg/m is 277 km/h
+    d.catenary.sections.wires = [SectionWires(), SectionWires(contact_wire=WireValues(tension=8000.0))]
+    d.run.speed_kmh = 290.0
+    with pytest.raises(DesignError) as e:
+        d.validate()
+    assert e.value.field == "run.speed_kmh" and "277.1 km/h" in str(e.value)
+    # a variant above it is flagged, the rest of the batch goes on
+    d.run.speed_kmh = 250.0
+    d.validate()
+    var = make_variants(d, d.catenary.line().n_droppers, {"speed_kmh": [250.0, 280.0]})
+    assert list(var.invalid) == [1] and "277.1 km/h" in var.invalid[1]
+    # the file form keeps them
+    again = design_from_dict(tomllib.loads(design_to_toml(d)))
+    assert again.catenary.sections == d.catenary.sections
+
+
+def test_a_section_s_own_tension_is_a_campaign_input():
+    """A design field that changes the matrices: a campaign runs each value in a batch of its own."""
+    d = overlapped(wires=[SectionWires(), OWN])
+    path = "catenary.sections.wires[1].contact_wire.tension"
+    assert check_path(d, path, "grid.path") is float and kernel_parameter(path) is None
+    changed = with_values(d, {path: 26000.0}).validate()
+    assert changed.catenary.section_wires()[1][0].tension == 26000.0
+    assert d.catenary.section_wires()[1][0].tension == 24000.0
+    # a section without its own wires has no such field: the error names the nearest
+    with pytest.raises(DesignError) as e:
+        check_path(overlapped(), path, "grid.path")
+    assert "did you mean" in str(e.value)

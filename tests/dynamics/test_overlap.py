@@ -10,7 +10,7 @@ import pytest
 from warpcat.cli.main import main
 from warpcat.design.io import design_to_toml
 from warpcat.design.presets import preset
-from warpcat.design.sections import Overlap, Sections
+from warpcat.design.sections import Overlap, Sections, SectionWires, WireValues
 from warpcat.dynamics.batch import run_batch
 from warpcat.reference.numpy_explicit import reference_explicit_run
 from warpcat.reference.scipy_newmark import reference_run
@@ -18,16 +18,27 @@ from warpcat.reference.scipy_newmark import reference_run
 SPEED = 250.0
 
 
-def short_line(sections: bool = False, leaving=None, entering=None):
+OWN = [
+    SectionWires(),
+    SectionWires(contact_wire=WireValues(tension=24000.0), messenger_wire=WireValues(tension=12000.0)),
+]
+"""The second section's own tensions (the catenary's: CW 20 kN, MW 16 kN)."""
+
+
+def short_line(sections: bool = False, leaving=None, entering=None, wires=None):
     """The reference line cut to 8 spans; `sections`: 13 spans as two sections of 8 joined by a
     3-span overlap, the second starting at mast 5 (300 m), inside the default analysis section
-    (240-360 m), with lifts `leaving`, `entering` (default: 0, 0, 0.15, 0.5 m and the mirror)."""
+    (240-360 m), with lifts `leaving`, `entering` (default: 0, 0, 0.15, 0.5 m and the mirror)
+    and the sections' own `wires`."""
     d = preset("en50318-2002")
     d.catenary.n_spans = 8
     if sections:
         d.catenary.n_spans = 13
         d.catenary.sections = Sections(
-            starts=[0, 5], ends=[8, 13], overlaps=[Overlap(leaving_lift=leaving, entering_lift=entering)]
+            starts=[0, 5],
+            ends=[8, 13],
+            overlaps=[Overlap(leaving_lift=leaving, entering_lift=entering)],
+            wires=wires,
         )
     return d.validate()
 
@@ -65,15 +76,19 @@ def test_the_pantograph_passes_from_the_leaving_wire_to_the_entering_one():
 
 
 @pytest.mark.parametrize(
-    "offsets, measured", [((0.0,), (1.9e-11,)), ((0.0, 20.0), (5.1e-11, 1.0e-10))], ids=["one", "two pantographs"]
+    "offsets, wires, measured",
+    [((0.0,), None, (1.9e-11,)), ((0.0, 20.0), None, (5.1e-11, 1.0e-10)), ((0.0,), OWN, (4.4e-11,))],
+    ids=["one", "two pantographs", "own tensions"],
 )
-def test_the_newmark_kernel_matches_the_reference_through_an_overlap(offsets, measured):
+def test_the_newmark_kernel_matches_the_reference_through_an_overlap(offsets, wires, measured):
     """From 280 m (the first section alone) through the crossing to 430 m, 8 elements, 0.5 ms:
     the kernel's force on each wire and its sum agree with the float64 reference to round-off
     (`measured` when written, relative to each pantograph's largest force: one pantograph 1.9e-11,
     75 records touching both wires, and the same run without the overlap 2.1e-11; two, 20 m
-    apart, 5.1e-11 and 1.0e-10, the trailing one losing contact in 17 records)."""
-    d = short_line(True)
+    apart, 5.1e-11 and 1.0e-10, the trailing one losing contact in 17 records; the entering section
+    at tensions of its own, CW 24 kN and MW 12 kN, 4.4e-11; on an Intel Xeon the first two gave
+    4.4e-11 and 5.9e-11, 1.9e-10)."""
+    d = short_line(True, wires=wires)
     if len(offsets) > 1:
         d.pantographs = [copy.deepcopy(d.pantograph) for _ in offsets]
         for p, o in zip(d.pantographs, offsets):
@@ -97,10 +112,12 @@ def test_the_newmark_kernel_matches_the_reference_through_an_overlap(offsets, me
         assert ((r.wires[0, q] > 0).all(axis=0)).sum() > 20  # both wires carry this pantograph a while
 
 
-def test_the_explicit_kernel_matches_its_reference_through_an_overlap():
+@pytest.mark.parametrize("wires", [None, OWN], ids=["shared wires", "own tensions"])
+def test_the_explicit_kernel_matches_its_reference_through_an_overlap(wires):
     """The same passage on the explicit kernel and the NumPy explicit reference, 6 elements at the
-    stable step: each wire's force agreed to 2.5e-14 relative when written (67 records on both)."""
-    d = short_line(True)
+    stable step: each wire's force agreed to 2.5e-14 relative when written (67 records on both);
+    with the entering section at tensions of its own, 2.1e-14."""
+    d = short_line(True, wires=wires)
     d.run.start_position = 280.0
     d.run.analysis_start, d.run.analysis_end = 300.0, 420.0
     d.validate()

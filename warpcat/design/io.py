@@ -132,9 +132,10 @@ def design_to_toml(design: Design, comments: dict[str, str] | None = None) -> st
     comments = comments or {}
     out: list[str] = []
 
-    def table(obj, path: str, header: str | None, name: str):
+    def table(obj, path: str, header: str | None, name: str, item: bool = False):
         """`path`: the dotted path of obj, list items indexed (for comments); `name`: its TOML
-        table name (list items not indexed)."""
+        table name (list items not indexed); `item`: obj is an item of an array of tables, whose
+        header starts it even when it holds sub-tables only."""
         scalars, subs = [], []
         for f in dataclasses.fields(obj):
             v = getattr(obj, f.name)
@@ -149,7 +150,7 @@ def design_to_toml(design: Design, comments: dict[str, str] | None = None) -> st
             else:
                 note = f"  # {comments[sub]}" if sub in comments else ""
                 scalars.append(f"{f.name} = {_fmt(v)}{note}")
-        if header is not None and (scalars or not subs):
+        if header is not None and (scalars or not subs or item):
             out.append(header)
         out.extend(scalars)
         if scalars:
@@ -158,8 +159,8 @@ def design_to_toml(design: Design, comments: dict[str, str] | None = None) -> st
             if kind == "table":
                 table(v, sub, f"[{sub_name}]", sub_name)
             else:
-                for i, item in enumerate(v):
-                    table(item, f"{sub}[{i}]", f"[[{sub_name}]]", sub_name)
+                for i, entry in enumerate(v):
+                    table(entry, f"{sub}[{i}]", f"[[{sub_name}]]", sub_name, item=True)
 
     table(design, "", None, "")
     return "\n".join(out).rstrip() + "\n"

@@ -55,6 +55,29 @@ class Overlap:
 
 
 @dataclass
+class WireValues:
+    """What one section's wire has of its own (warpcat.design.spec.Wire's fields); a field left
+    None is the catenary's."""
+
+    tension: float | None = None
+    """Axial tension [N]: the section's own tensioning (balance weights or a fixed anchor's)."""
+    linear_density: float | None = None
+    """Mass per unit length [kg/m]."""
+    bending_stiffness: float | None = None
+    """Bending stiffness EI [N m^2]."""
+    axial_stiffness: float | None = None
+    """Axial stiffness EA [N] (the nonlinear statics only)."""
+
+
+@dataclass
+class SectionWires:
+    """One section's own wires; None: the catenary's contact and messenger wires."""
+
+    contact_wire: WireValues | None = None
+    messenger_wire: WireValues | None = None
+
+
+@dataclass
 class Sections:
     """The tension sections of a line and the overlaps that join them."""
 
@@ -66,6 +89,9 @@ class Sections:
     overlaps: list[Overlap] | None = None
     """The wires' height profiles over each overlap, first first (one fewer than the sections);
     None: the defaults over every overlap."""
+    wires: list[SectionWires] | None = None
+    """Each section's own wires, one table a section, first first (an empty table: the
+    catenary's); None: every section has the catenary's contact and messenger wires."""
 
     def spans(self) -> list[int]:
         """Spans each overlap shares."""
@@ -109,6 +135,8 @@ class Sections:
                     starts[i],
                     f"starts inside the overlap before it (section {i - 2} ends at mast {ends[i - 2]})",
                 )
+        if self.wires is not None and not (isinstance(self.wires, list) and len(self.wires) == len(starts)):
+            raise DesignError(f"{path}.wires", f"<{len(self.wires)}>", f"needs one table per section: {len(starts)}")
         if self.overlaps is None:
             return
         spans = self.spans()

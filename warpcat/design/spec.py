@@ -7,6 +7,7 @@ design contact-wire height at the masts.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -16,7 +17,7 @@ from warpcat.checks import check_count, check_int_range
 from warpcat.checks import check_nonnegative as _nonnegative
 from warpcat.checks import check_positive as _positive
 from warpcat.design.irregularity import Irregularity
-from warpcat.design.sections import Line, Sections
+from warpcat.design.sections import Line, Sections, SectionWires
 from warpcat.design.sections import line as sections_line
 from warpcat.design.spans import Layout, SpanType, check_positions, check_presag, check_spans
 from warpcat.design.spans import layout as spans_layout
@@ -253,6 +254,9 @@ class Catenary:
         self.messenger_wire.validate(f"{path}.messenger_wire")
         if self.sections is not None:
             self.sections.validate(f"{path}.sections", self.layout().n_spans)
+            for i, wires in enumerate(self.section_wires()):
+                for name, wire in zip(("contact_wire", "messenger_wire"), wires):
+                    wire.validate(f"{path}.sections.wires[{i}].{name}")
         self.droppers.validate(f"{path}.droppers", self.line().n_droppers)
         self.steady_arm.validate(f"{path}.steady_arm")
         self.damping.validate(f"{path}.damping")
@@ -268,6 +272,20 @@ class Catenary:
     def line(self) -> Line:
         """The line's tension sections: one, or the spans cut as `sections` says."""
         return sections_line(self.layout(), self.sections)
+
+    def section_wires(self) -> list[tuple[Wire, Wire]]:
+        """(contact wire, messenger wire) of each tension section, first first: the catenary's,
+        with what a section has of its own (Sections.wires) in place of its values."""
+        n = 1 if self.sections is None else len(self.sections.starts)
+        own = (self.sections.wires if self.sections is not None else None) or [SectionWires()] * n
+        out = []
+        for s in own:
+            pair = []
+            for base, mine in ((self.contact_wire, s.contact_wire), (self.messenger_wire, s.messenger_wire)):
+                given = {} if mine is None else {k: v for k, v in dataclasses.asdict(mine).items() if v is not None}
+                pair.append(dataclasses.replace(base, **given))
+            out.append((pair[0], pair[1]))
+        return out
 
     def set_presag(self, presag: float) -> None:
         """The same pre-sag [m] in every span."""
@@ -384,7 +402,7 @@ class Run:
     def validate(self, catenary: Catenary, path: str = "run", behind: float = 0.0) -> None:
         """`behind`: the distance from the train's first pantograph to its last [m]."""
         _positive(f"{path}.speed_kmh", self.speed_kmh, "km/h")
-        c = catenary.contact_wire.wave_speed
+        c = min(cw.wave_speed for cw, _ in catenary.section_wires())
         if self.speed_kmh / 3.6 >= c:
             raise DesignError(
                 f"{path}.speed_kmh", self.speed_kmh, f"must be below the contact-wire wave speed {c * 3.6:.1f} km/h"

@@ -209,7 +209,11 @@ def _check(design: Design, var: Variants, v: int) -> str | None:
                 f"must be finite with |offset| < the encumbrance {design.catenary.encumbrance} m",
             )
         )
-    c = math.sqrt(var.get("cw_tension", v) / var.get("cw_density", v))
+    own = section_wire_values(design, var, v)
+    if own is None:
+        c = math.sqrt(var.get("cw_tension", v) / var.get("cw_density", v))
+    else:
+        c = float(np.sqrt(own[:, 0, 0] / own[:, 0, 1]).min())
     speed = var.get("speed_kmh", v)
     if speed / 3.6 >= c:
         return str(
@@ -258,6 +262,10 @@ class VariantData:
     """Pantograph speed [m/s]."""
     alpha: float
     beta: float
+    section_wires: np.ndarray | None = None
+    """Each tension section's (T, rho, EI) of (CW, MW), shape (nsection, 2, 3), where a section
+    has wires of its own (warpcat.design.sections.SectionWires); None: every section's are T,
+    rho, EI."""
 
     @property
     def npanto(self) -> int:
@@ -272,6 +280,23 @@ def stage_first(train: list) -> np.ndarray:
     """Index of each pantograph's first stage in the stage arrays of `train` (Design.train), and
     the stage count last, shape (npanto + 1,)."""
     return np.concatenate([[0], np.cumsum([len(p.stages) for p in train])]).astype(int)
+
+
+def section_wire_values(design: Design, var: Variants, v: int) -> np.ndarray | None:
+    """Each tension section's (T, rho, EI) of (CW, MW) for variant v, shape (nsection, 2, 3):
+    a section's own value where it has one, else the variant's (its tension and density may be
+    varied) or the catenary's; None where no section has wires of its own."""
+    sec = design.catenary.sections
+    if sec is None or sec.wires is None:
+        return None
+    varied = (("cw_tension", "cw_density"), ("mw_tension", "mw_density"))
+    out = np.zeros((len(sec.wires), 2, 3))
+    for s, (own, wires) in enumerate(zip(sec.wires, design.catenary.section_wires())):
+        for w, (mine, wire, keys) in enumerate(zip((own.contact_wire, own.messenger_wire), wires, varied)):
+            T = var.get(keys[0], v) if mine is None or mine.tension is None else mine.tension
+            rho = var.get(keys[1], v) if mine is None or mine.linear_density is None else mine.linear_density
+            out[s, w] = T, rho, wire.bending_stiffness
+    return out
 
 
 def variant_data(
@@ -301,4 +326,5 @@ def variant_data(
         speed=g("speed_kmh", v) / 3.6,
         alpha=c.damping.alpha,
         beta=c.damping.beta,
+        section_wires=section_wire_values(design, var, v),
     )

@@ -23,9 +23,11 @@ def hermite(xi: float, h: float) -> np.ndarray:
     )
 
 
-def beam_stiffness(h: np.ndarray, EI: float, T: float) -> np.ndarray:
-    """Bending + geometric (tension) stiffness of Hermite beam elements, shape (n, 4, 4)."""
+def beam_stiffness(h: np.ndarray, EI, T) -> np.ndarray:
+    """Bending + geometric (tension) stiffness of Hermite beam elements, shape (n, 4, 4); EI and T
+    one value for all, or one an element."""
     h = np.asarray(h, float)[:, None, None]
+    EI, T = _per_element(EI, 3), _per_element(T, 3)
     kb = np.array([[12, 6, -12, 6], [6, 4, -6, 2], [-12, -6, 12, -6], [6, 2, -6, 4]], float)
     # powers of h: bending EI/h^3 * [12, 6h, ...]; geometric T/(30h) * [36, 3h, ...]
     p = np.array([[0, 1, 0, 1], [1, 2, 1, 2], [0, 1, 0, 1], [1, 2, 1, 2]])
@@ -33,25 +35,45 @@ def beam_stiffness(h: np.ndarray, EI: float, T: float) -> np.ndarray:
     return EI / h**3 * kb * h**p + T / (30 * h) * kg * h**p
 
 
-def beam_mass(h: np.ndarray, rho: float) -> np.ndarray:
-    """Consistent mass of Hermite beam elements, shape (n, 4, 4)."""
+def _per_element(value, ndim: int):
+    """A scalar as it is, one value an element shaped (n, 1, ...) to broadcast over `ndim` axes."""
+    a = np.asarray(value, float)
+    return value if a.ndim == 0 else a.reshape((-1,) + (1,) * (ndim - 1))
+
+
+def beam_mass(h: np.ndarray, rho) -> np.ndarray:
+    """Consistent mass of Hermite beam elements, shape (n, 4, 4); rho one value for all or one an
+    element."""
     h = np.asarray(h, float)[:, None, None]
+    rho = _per_element(rho, 3)
     m = np.array([[156, 22, 54, -13], [22, 4, 13, -3], [54, 13, 156, -22], [-13, -3, -22, 4]], float)
     p = np.array([[0, 1, 0, 1], [1, 2, 1, 2], [0, 1, 0, 1], [1, 2, 1, 2]])
     return rho * h / 420 * m * h**p
 
 
-def beam_mass_hrz(h: np.ndarray, rho: float) -> np.ndarray:
+def beam_mass_hrz(h: np.ndarray, rho) -> np.ndarray:
     """HRZ-lumped mass of Hermite beam elements: rho h/2 per node, rho h^3/78 per rotation; (n, 4)."""
     h = np.asarray(h, float)[:, None]
+    rho = _per_element(rho, 2)
     return rho * h * np.concatenate([0.5 + 0 * h, h**2 / 78, 0.5 + 0 * h, h**2 / 78], axis=1)
 
 
-def beam_gravity(h: np.ndarray, rho: float) -> np.ndarray:
+def beam_gravity(h: np.ndarray, rho) -> np.ndarray:
     """Consistent nodal loads of the self-weight q = -rho g, shape (n, 4)."""
     h = np.asarray(h, float)[:, None]
+    rho = _per_element(rho, 2)
     q = -rho * GRAVITY
     return q * np.concatenate([h / 2, h**2 / 12, h / 2, -(h**2) / 12], axis=1)
+
+
+def element_wire(mesh: Mesh, vd: VariantData, wire: int) -> tuple:
+    """(T, rho, EI) of `wire` in each element: the variant's three numbers, or where the line's
+    sections have wires of their own (VariantData.section_wires) an array of each, shape (nelem,)."""
+    if vd.section_wires is None:
+        return vd.T[wire], vd.rho[wire], vd.EI[wire]
+    chain = np.searchsorted(mesh.chain_starts, mesh.elements, side="right") - 1
+    own = vd.section_wires[chain, wire]
+    return own[:, 0], own[:, 1], own[:, 2]
 
 
 def _element_dofs(mesh: Mesh, wire: int) -> np.ndarray:
@@ -108,7 +130,10 @@ def point_masses(mesh: Mesh, catenary: Catenary, vd: VariantData) -> np.ndarray:
 def stiffness(mesh: Mesh, vd: VariantData) -> sp.csr_matrix:
     """Beam stiffness of both wires plus the steady-arm restraint (the tangent of
     laws.steady_arm_force) and the messenger's elastic supports, no droppers, (ndof, ndof)."""
-    K = sum(_scatter(mesh, w, beam_stiffness(mesh.h, vd.EI[w], vd.T[w])) for w in (CW, MW))
+    K = 0
+    for w in (CW, MW):
+        T, _, EI = element_wire(mesh, vd, w)
+        K = K + _scatter(mesh, w, beam_stiffness(mesh.h, EI, T))
     sa = np.zeros(mesh.ndof)
     sa[dof(interior_masts(mesh), CW)] = -laws.steady_arm_force(vd.k_sa, 1.0)
     if len(mesh.mw_sprung):
@@ -121,9 +146,9 @@ def mass(mesh: Mesh, catenary: Catenary, vd: VariantData, lumped: bool) -> sp.cs
     if lumped:
         diag = np.zeros(mesh.ndof)
         for w in (CW, MW):
-            np.add.at(diag, _element_dofs(mesh, w), beam_mass_hrz(mesh.h, vd.rho[w]))
+            np.add.at(diag, _element_dofs(mesh, w), beam_mass_hrz(mesh.h, element_wire(mesh, vd, w)[1]))
         return sp.diags(diag + point_masses(mesh, catenary, vd)).tocsr()
-    M = sum(_scatter(mesh, w, beam_mass(mesh.h, vd.rho[w])) for w in (CW, MW))
+    M = sum(_scatter(mesh, w, beam_mass(mesh.h, element_wire(mesh, vd, w)[1])) for w in (CW, MW))
     return (M.tocsr() + sp.diags(point_masses(mesh, catenary, vd))).tocsr()
 
 
@@ -137,7 +162,7 @@ def gravity(mesh: Mesh, catenary: Catenary, vd: VariantData) -> np.ndarray:
     if len(mesh.mw_sprung):
         f[dof(mesh.mw_sprung, MW)] += vd.k_ms * (catenary.encumbrance + mast_heights(mesh, mesh.mw_sprung))
     for w in (CW, MW):
-        np.add.at(f, _element_dofs(mesh, w), beam_gravity(mesh.h, vd.rho[w]))
+        np.add.at(f, _element_dofs(mesh, w), beam_gravity(mesh.h, element_wire(mesh, vd, w)[1]))
     f[dof(interior_masts(mesh), CW)] -= laws.steady_arm_weight(vd.m_sa)
     if mesh.chains is not None:  # the steady arm registers the wire at its mast's lift
         f[dof(interior_masts(mesh), CW)] -= laws.steady_arm_force(vd.k_sa, interior_lift(mesh))

@@ -20,6 +20,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from warpcat.design.sections import one_section_only
 from warpcat.design.spec import GRAVITY, Design
 from warpcat.design.variants import VariantData
 from warpcat.errors import SolveError
@@ -330,6 +331,7 @@ def _newton(model, lengths, s, q0, fext, fixed, fval, free, where: str):
 
 def make_model(mesh: Mesh, design: Design, vd: VariantData) -> NonlinearModel:
     c = design.catenary
+    one_section_only(c.sections, "the nonlinear statics")
     return NonlinearModel(
         mesh=mesh, design=design, vd=vd, EA=(c.contact_wire.axial_stiffness, c.messenger_wire.axial_stiffness)
     )

@@ -225,9 +225,10 @@ def build_system(
     emass = np.zeros((mesh.nelem, 2, 6))
     estiff = np.zeros((mesh.nelem, 2, 4))
     for w in (0, 1):
-        c = vd.rho[w] * h / 420.0
+        T, rho, EI = asm.element_wire(mesh, vd, w)
+        c = rho * h / 420.0
         emass[:, w] = np.stack([156 * c, 22 * h * c, 54 * c, 13 * h * c, 4 * h**2 * c, 3 * h**2 * c], 1)
-        b, g = vd.EI[w] / h**3, vd.T[w] / (30 * h)
+        b, g = EI / h**3, T / (30 * h)
         estiff[:, w] = np.stack(
             [12 * b + 36 * g, 6 * b * h + 3 * g * h, 4 * b * h**2 + 4 * g * h**2, 2 * b * h**2 - g * h**2], 1
         )
