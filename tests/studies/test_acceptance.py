@@ -9,7 +9,9 @@ import pytest
 
 from warpcat.campaigns import compliance
 from warpcat.cli.main import main
+from warpcat.design.io import design_to_toml
 from warpcat.design.presets import preset
+from warpcat.design.sections import Sections
 from warpcat.design.variants import make_variants
 from warpcat.dynamics.batch import run_batch
 from warpcat.errors import DesignError
@@ -155,3 +157,63 @@ def test_run_repeats_itself_on_request(capsys):
     assert data["repeats"]["runs"] == 2 and data["repeats"]["spread"][0]["std_N"]["decided"] is True
     assert main(args + ["--repeats", "0"]) == 2
     assert "--repeats" in capsys.readouterr().err
+
+
+def overlap_line():
+    """The reference line's 13 spans as two sections of 8 joined by a 3-span overlap over
+    300-480 m, the pantograph from 280 m through the crossing (mid-span of 360-420 m) to 440 m;
+    the second analysis section over the crossing's span."""
+    d = preset("en50318-2002")
+    d.catenary.n_spans = 13
+    d.catenary.sections = Sections(starts=[0, 5], ends=[8, 13])
+    r = d.run
+    r.start_position, r.end_position, r.analysis_start, r.analysis_end = 280.0, 440.0, 300.0, 420.0
+    r.second_analysis = [360.0, 420.0]
+    return d.validate()
+
+
+def test_assess_judges_the_second_analysis_section_by_the_same_criteria():
+    d = overlap_line()
+    data = acceptance.assess(
+        d, SHIPPED_CRITERIA, "ac", 250.0, [], uplift="design", source="overlap", repeats=2, always_repeat=True
+    )
+    (case,) = data["cases"]
+    run = next(r for r in case["runs"] if r["speed_kmh"] == 250.0)
+    (p,) = run["pantographs"]
+    assert p["second"]["range_m"] == [360.0, 420.0]
+    # the second section's statistics are those of its window of the same run
+    again = en.section_statistics(run_batch(d, {"speed_kmh": [250.0]}), 0, 360.0, 420.0)
+    assert p["second"]["statistics"]["max_N"] == again["max_N"]
+    assert p["second"]["statistics"]["std_N"] != p["statistics"]["std_N"]
+    assert [r["id"] for r in p["second"]["criteria"]] == [r["id"] for r in p["criteria"]]
+    # the repeats spread both sections; no study states this line's uncertainty, so neither is decided
+    rep = case["repeats"]["pantographs"][0]
+    assert set(rep["second"]["spread"]) >= {"max_N", "std_N"} and rep["second"]["spread"]["max_N"]["decided"] is None
+    text = acceptance.render(data)
+    assert "over the second analysis section, 360 – 420 m:" in text
+    assert "P1, over the second analysis section:" in text
+    # a run passes only where both sections do
+    assert data["passed"] == all(
+        r["pass"] is not False or not r["binding"] for part in (p, p["second"]) for r in part["criteria"]
+    )
+
+
+def test_a_criterion_failed_over_the_second_analysis_section_fails_the_run():
+    row = {"pass": True, "binding": True}
+    run = {"ran": True, "pantographs": [{"criteria": [row], "second": {"criteria": [dict(row, **{"pass": False})]}}]}
+    assert not acceptance._passed(run)
+    run["pantographs"][0]["second"]["criteria"][0]["binding"] = False  # informative: does not fail
+    assert acceptance._passed(run)
+
+
+def test_run_repeats_itself_over_the_second_analysis_section_too(capsys, tmp_path):
+    path = tmp_path / "overlap.toml"
+    path.write_text(design_to_toml(overlap_line()))
+    args = ["run", "--design", str(path), "--elements", "2", "--dt", "5e-4", "--repeats", "2"]
+    assert main(args + ["--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    rep = data["second_analysis"]["repeats"]
+    assert rep["uncertainty_from"] is None  # no study states this design's
+    assert rep["spread"][0]["max_N"]["value"] == data["second_analysis"]["pantographs"][0]["max_N"]
+    assert main(args) == 0
+    assert "second analysis section 360-420 m:" in capsys.readouterr().out

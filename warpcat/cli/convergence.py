@@ -60,7 +60,12 @@ def run(args) -> int:
         data = convergence_study(
             design, speeds=args.speeds, integrators=args.integrators, meshes=args.meshes, newmark_dts=args.dts
         )
-    name = "convergence" if getattr(args, "preset", None) in (None, "en50318-2002") else f"convergence-{args.preset}"
+    if args.rederive:
+        name = Path(args.rederive).stem  # the file it read: a preset's study keeps its name
+    elif getattr(args, "preset", None) in (None, "en50318-2002"):
+        name = "convergence"
+    else:
+        name = f"convergence-{args.preset}"
     blocks.save(args, name, data)  # the figures first: a long study is never lost to a table
     renders = (render_mesh, render_dt, render_uncertainty, render_gap)
     if any("second" in r for rows in data["mesh"].values() for r in rows):

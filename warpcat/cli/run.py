@@ -62,23 +62,31 @@ def run(args) -> int:
     flagged = common.warn_flagged(result, [f"{speed:g} km/h"])
     stats = en.run_statistics(result, 0)
     checks = en.check_ranges(stats, speed)
-    tables, tol = None, None
+    tables, tol, tables2, tol2 = None, None, None, None
+    second = design.run.second_analysis
     if args.repeats is not None and args.repeats > 1:
         repeat = run_batch(design, {"speed_kmh": spread.speeds(speed, args.repeats)}, device=args.device)
         tol = spread.uncertainty(source, repeat.integrator, speed)
         tables = [spread.spread(spread.repeat_statistics(repeat, q), tol and tol[0]) for q in range(repeat.npanto)]
+        if second is not None:  # and over the second analysis section, against its own uncertainty
+            tol2 = spread.uncertainty(source, repeat.integrator, speed, second=True)
+            tables2 = [
+                spread.spread(spread.repeat_statistics(repeat, q, second), tol2 and tol2[0])
+                for q in range(repeat.npanto)
+            ]
     if args.json:
         bad = None if result.bad_step is None or result.bad_step[0] < 0 else int(result.bad_step[0])
         out = row(result, 0, stats) | {"ranges": ranges(stats, speed), "first_unconverged_step": bad, "design": source}
         out["spectrum"] = run_spectrum(result, 0)
         out["pantographs"] = [pantograph_entry(result, q) for q in range(result.npanto)]
-        second = design.run.second_analysis
         if second is not None:  # each pantograph's statistics over the second analysis section
             out["second_analysis"] = {
                 "start_m": second[0],
                 "end_m": second[1],
                 "pantographs": [en.section_statistics(result.pantograph(q), 0, *second) for q in range(result.npanto)],
             }
+            if tables2 is not None:
+                out["second_analysis"]["repeats"] = {"spread": tables2, "uncertainty_from": tol2 and tol2[1]}
         if tables is not None:
             out["repeats"] = {"runs": args.repeats, "perturbation": spread.PERTURBATION, "spread": tables}
         print(json.dumps(out, indent=2))
@@ -87,7 +95,6 @@ def run(args) -> int:
             if result.npanto > 1:
                 print(f"pantograph {q + 1} of {result.npanto}, {design.train[q].offset:g} m behind the first:")
             print(en.format_table(speed, stats if q == 0 else en.run_statistics(result.pantograph(q), 0)))
-        second = design.run.second_analysis
         if second is not None:
             for q in range(result.npanto):
                 r = result.pantograph(q)
@@ -115,7 +122,11 @@ def run(args) -> int:
         for q, t in enumerate(tables):
             print(f"pantograph {q + 1}:" if len(tables) > 1 else "")
             print(spread.render(t, tol and tol[1]))
-    elif tables is None and not args.json and any(result.pantograph(q).n_loss[0] > 0 for q in range(result.npanto)):
+        for q, t in enumerate(tables2 or []):
+            who = f", pantograph {q + 1}" if len(tables2) > 1 else ""
+            print(f"second analysis section {second[0]:g}-{second[1]:g} m{who}:")
+            print(spread.render(t, tol2 and tol2[1]))
+    elif tables is None and not args.json and lost_contact(result, second):
         print(
             "a pantograph lost contact: one run's extremes may be one draw of a distribution; "
             "--repeats 8 gives each statistic's spread (docs/acceptance.md)",
@@ -127,6 +138,15 @@ def run(args) -> int:
     options.close_recording(rec, result, shown)
     outside = checks is not None and not all(c.passed for c in checks)
     return 1 if (args.strict and (flagged or outside)) else 0
+
+
+def lost_contact(result, second: list[float] | None) -> bool:
+    """Whether a pantograph of variant 0 lost contact in the analysis section or the second one."""
+    for q in range(result.npanto):
+        r = result.pantograph(q)
+        if r.n_loss[0] > 0 or (second is not None and en.section_statistics(r, 0, *second)["contact_loss_pct"] > 0):
+            return True
+    return False
 
 
 def spread_text(repeats: int, tables: list[dict], where: str | None) -> str:

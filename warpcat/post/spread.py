@@ -25,7 +25,11 @@ PERTURBATION = 1.0e-9
 """Relative speed offset between two repeats."""
 REPEATS = 8
 """Runs of a repeated case, the unperturbed one included."""
-LINES = {"line-55m": "convergence-line-55m", "line-55m-double": "convergence-line-55m"}
+LINES = {
+    "line-55m": "convergence-line-55m",
+    "line-55m-double": "convergence-line-55m",
+    "section-55m": "convergence-section-55m",
+}
 """The convergence results file of each preset whose uncertainty is stated; any other design
 takes the reference line's (convergence.json)."""
 
@@ -35,19 +39,23 @@ def speeds(speed_kmh: float, repeats: int = REPEATS) -> list[float]:
     return [speed_kmh * (1.0 + k * PERTURBATION) for k in range(repeats)]
 
 
-def uncertainty(source: str, integrator: str, speed_kmh: float) -> tuple[dict[str, float], str] | None:
+def uncertainty(
+    source: str, integrator: str, speed_kmh: float, second: bool = False
+) -> tuple[dict[str, float], str] | None:
     """(statistic -> total discretisation uncertainty, where it comes from) for a design source
-    (preset name or file) at the convergence study's speed nearest `speed_kmh`; None where no
+    (preset name or file) at the convergence study's speed nearest `speed_kmh`; `second`: over
+    its second analysis section (run.second_analysis), where the study states it. None where no
     results file states one (an installed package has no results/)."""
     name = LINES.get(source, "convergence")
     data = _convergence(name)
     if data is None:
         return None
-    per_speed = data.get("uncertainty", {}).get(integrator)
+    per_speed = data.get("second_uncertainty" if second else "uncertainty", {}).get(integrator)
     if not per_speed:
         return None
     k = int(np.argmin([abs(s - speed_kmh) for s in data["speeds"]]))
-    where = f"results/{name}.json at {data['speeds'][k]:g} km/h ({integrator})"
+    over = ", over its second analysis section" if second else ""
+    where = f"results/{name}.json at {data['speeds'][k]:g} km/h ({integrator}{over})"
     return {key: float(u["total"]) for key, u in per_speed[k].items()}, where
 
 
@@ -81,15 +89,16 @@ def spread(stats: list[dict[str, float]], tolerance: dict[str, float] | None) ->
     return out
 
 
-def repeat_statistics(result, q: int) -> list[dict[str, float]]:
-    """Pantograph q's statistics in every variant of a batch of repeats."""
+def repeat_statistics(result, q: int, section: list[float] | None = None) -> list[dict[str, float]]:
+    """Pantograph q's statistics in every variant of a batch of repeats; over `section` [start,
+    end] [m] where given (en50318.section_statistics), else over the analysis section."""
     r = result if result.npanto == 1 else result.pantograph(q)
     out = []
     for v in range(result.nvariant):
         if not result.ran(v):
             out.append({})
             continue
-        s = en.run_statistics(r, v)
+        s = en.run_statistics(r, v) if section is None else en.section_statistics(r, v, *section)
         s["sigma_over_fm"] = sigma_over_fm(s)
         out.append(s)
     return out

@@ -3,7 +3,9 @@
 The line runs at its line speed (and at the other speeds the criteria table names, as fractions
 of it) with one pantograph, and with two at each spacing, all speeds of a case in one batch.
 Each pantograph's statistics are checked against the criteria table resolved for the supply
-system, the line speed and the case: criterion, limit, value, margin, pass or fail.
+system, the line speed and the case: criterion, limit, value, margin, pass or fail; over the
+analysis section, and over the design's second analysis section (run.second_analysis, e.g. an
+overlap) by the same criteria where it has one: the line passes only where both do.
 
 By default every raised pantograph's mean force follows the system's mean-force curve of the
 table (its uplift F0 + c v^2 set so that its static contact force on the line is on the curve,
@@ -124,10 +126,11 @@ def assess(
         if fits:
             entry["static_fit"] = [{"a": a, "b_N": b} for a, b in fits]
         lost = any(
-            p["statistics"]["contact_loss_pct"] > 0
+            part["statistics"]["contact_loss_pct"] > 0
             for r in runs
             if r["speed_kmh"] == line_speed
             for p in r["pantographs"]
+            for part in _parts(p)
         )
         if repeats > 1 and (lost or always_repeat):
             entry["repeats"] = _repeats(d, line_speed, repeats, source, device, progress)
@@ -156,19 +159,35 @@ def assess(
     }
 
 
+def _parts(p: dict) -> list[dict]:
+    """A pantograph's entry of a run, then its second analysis section's where it has one: each
+    with its statistics and criteria rows."""
+    return [p] + ([p["second"]] if "second" in p else [])
+
+
 def _repeats(design, line_speed, repeats, source, device, progress) -> dict:
-    """The case repeated under perturbations of its speed: each pantograph's spread table."""
+    """The case repeated under perturbations of its speed: each pantograph's spread table, and
+    its second analysis section's where the design has one."""
     result = run_batch(design, {"speed_kmh": spread.speeds(line_speed, repeats)}, device=device, progress=progress)
     tol = spread.uncertainty(source, result.integrator, line_speed)
-    tables = [spread.spread(spread.repeat_statistics(result, q), tol and tol[0]) for q in range(result.npanto)]
-    return {
+    second = design.run.second_analysis
+    tol2 = spread.uncertainty(source, result.integrator, line_speed, second=True) if second else None
+    out = {
         "repeats": repeats,
         "perturbation": spread.PERTURBATION,
         "uncertainty_from": tol and tol[1],
-        "pantographs": [
-            {"pantograph": q + 1, "spread": t, "undecided": spread.undecided(t)} for q, t in enumerate(tables)
-        ],
+        "pantographs": [],
     }
+    if second:
+        out["second_uncertainty_from"] = tol2 and tol2[1]
+    for q in range(result.npanto):
+        t = spread.spread(spread.repeat_statistics(result, q), tol and tol[0])
+        entry = {"pantograph": q + 1, "spread": t, "undecided": spread.undecided(t)}
+        if second:
+            t2 = spread.spread(spread.repeat_statistics(result, q, second), tol2 and tol2[0])
+            entry["second"] = {"spread": t2, "undecided": spread.undecided(t2)}
+        out["pantographs"].append(entry)
+    return out
 
 
 def _mark_undecided(runs: list[dict], line_speed: float, rep: dict) -> None:
@@ -177,8 +196,9 @@ def _mark_undecided(runs: list[dict], line_speed: float, rep: dict) -> None:
         if r["speed_kmh"] != line_speed:
             continue
         for p, s in zip(r["pantographs"], rep["pantographs"]):
-            for row in p["criteria"]:
-                row["decided"] = row["statistic"] not in s["undecided"]
+            for part, sp in zip(_parts(p), _parts(s)):
+                for row in part["criteria"]:
+                    row["decided"] = row["statistic"] not in sp["undecided"]
 
 
 def _limit_words(rule, table: CriteriaTable) -> str:
@@ -269,7 +289,10 @@ def render_table(data: dict) -> str:
 def _passed(run: dict) -> bool:
     """A run passes when it ran and no binding criterion failed for any pantograph."""
     return run["ran"] and not any(
-        row["pass"] is False and row["binding"] for p in run["pantographs"] for row in p["criteria"]
+        row["pass"] is False and row["binding"]
+        for p in run["pantographs"]
+        for part in _parts(p)
+        for row in part["criteria"]
     )
 
 
@@ -280,15 +303,35 @@ def _run_entry(result, v, speed, table, system, line_speed, kind, design) -> dic
         return entry
     # the criteria are taken at the line speed; a run at another speed is checked against them too
     resolved = table.resolve(system, line_speed, kind, design)
+    second = design.run.second_analysis
     for q in range(result.npanto):
         r = result if result.npanto == 1 else result.pantograph(q)
         stats = en.run_statistics(r, v)
         stats["sigma_over_fm"] = sigma_over_fm(stats)
-        rows = []
-        for res in resolved:
-            value = stats.get(res.rule.statistic)
-            c = res.criterion
-            row = {
+        p = {
+            "pantograph": q + 1,
+            "offset_m": float(design.train[q].offset),
+            "uplift_N": float(design.train[q].uplift_at(speed)),
+            "static_contact_force_N": float(r.static_contact_force[v]),
+            "statistics": stats,
+            "criteria": _criteria_rows(resolved, stats),
+        }
+        if second:  # e.g. an overlap: judged by the same criteria
+            s2 = en.section_statistics(r, v, *second)
+            s2["sigma_over_fm"] = sigma_over_fm(s2)
+            p["second"] = {"range_m": list(second), "statistics": s2, "criteria": _criteria_rows(resolved, s2)}
+        entry["pantographs"].append(p)
+    return entry
+
+
+def _criteria_rows(resolved, stats: dict) -> list[dict]:
+    """Each resolved criterion checked on `stats`: value, limit, margin, pass."""
+    rows = []
+    for res in resolved:
+        value = stats.get(res.rule.statistic)
+        c = res.criterion
+        rows.append(
+            {
                 "id": res.rule.id,
                 "criterion": res.rule.label,
                 "statistic": res.rule.statistic,
@@ -302,18 +345,8 @@ def _run_entry(result, v, speed, table, system, line_speed, kind, design) -> dic
                 "clause": res.rule.clause,
                 "note": res.note,
             }
-            rows.append(row)
-        entry["pantographs"].append(
-            {
-                "pantograph": q + 1,
-                "offset_m": float(design.train[q].offset),
-                "uplift_N": float(design.train[q].uplift_at(speed)),
-                "static_contact_force_N": float(r.static_contact_force[v]),
-                "statistics": stats,
-                "criteria": rows,
-            }
         )
-    return entry
+    return rows
 
 
 def _value(key: str, x) -> str:
@@ -326,8 +359,35 @@ def _value(key: str, x) -> str:
 VERDICT = {True: "pass", False: "**fail**", None: "not assessed"}
 
 
+def _criteria_table(parts: list[dict]) -> tuple[str, list[str]]:
+    """The criteria table of one run over one section, a column group per pantograph (`parts`:
+    each pantograph's entry for that section), and its notes."""
+    cols = ["criterion", "limit"]
+    for q, _ in enumerate(parts):
+        tag = f"P{q + 1}" if len(parts) > 1 else ""
+        cols += [f"{tag} value".strip(), f"{tag} margin".strip(), f"{tag} verdict".strip()]
+    rows, notes = [], []
+    for i, first in enumerate(parts[0]["criteria"]):
+        key = first["statistic"]
+        unit = STATISTICS[key].unit
+        lim = "–" if first["limit"] is None else f"{first['op']} {_value(key, first['limit'])} {unit}".rstrip()
+        mark = " (assumed)" if first["assumed"] else ""
+        mark += "" if first["binding"] else " (informative)"
+        row = [first["criterion"] + mark, lim]
+        for p in parts:
+            c = p["criteria"][i]
+            margin = "–" if c["margin"] is None else _value(key, abs(c["margin"]) if c["margin"] == 0 else c["margin"])
+            verdict = VERDICT[c["pass"]] + (" (not decided by one run)" if c.get("decided") is False else "")
+            row += [_value(key, c["value"]), margin, verdict]
+        rows.append(row)
+        if first["note"] and first["note"] not in notes:
+            notes.append(f"{first['criterion']}: not assessed, {first['note']}")
+    return markdown_table(cols, rows), notes
+
+
 def render_case(case: dict) -> str:
-    """One table per case: criterion, limit, value, margin and verdict, a column group per pantograph."""
+    """One table per case: criterion, limit, value, margin and verdict, a column group per
+    pantograph; a second table over the design's second analysis section where it has one."""
     lines = []
     for run in case["runs"]:
         head = f"**{case['case']}, {run['speed_kmh']:g} km/h**"
@@ -335,32 +395,19 @@ def render_case(case: dict) -> str:
             lines += [head, "", f"did not run: {run['message']}", ""]
             continue
         pans = run["pantographs"]
-        cols = ["criterion", "limit"]
-        for p in pans:
-            tag = f"P{p['pantograph']}" if len(pans) > 1 else ""
-            cols += [f"{tag} value".strip(), f"{tag} margin".strip(), f"{tag} verdict".strip()]
-        rows, notes = [], []
-        for i, first in enumerate(pans[0]["criteria"]):
-            key = first["statistic"]
-            unit = STATISTICS[key].unit
-            lim = "–" if first["limit"] is None else f"{first['op']} {_value(key, first['limit'])} {unit}".rstrip()
-            mark = " (assumed)" if first["assumed"] else ""
-            mark += "" if first["binding"] else " (informative)"
-            row = [first["criterion"] + mark, lim]
-            for p in pans:
-                c = p["criteria"][i]
-                margin = (
-                    "–" if c["margin"] is None else _value(key, abs(c["margin"]) if c["margin"] == 0 else c["margin"])
-                )
-                verdict = VERDICT[c["pass"]] + (" (not decided by one run)" if c.get("decided") is False else "")
-                row += [_value(key, c["value"]), margin, verdict]
-            rows.append(row)
-            if first["note"] and first["note"] not in notes:
-                notes.append(f"{first['criterion']}: not assessed, {first['note']}")
         static = ", ".join(f"{p['static_contact_force_N']:.1f} N" for p in pans)
         verdict = "passes" if _passed(run) else "**fails**"
-        lines += [head + f" (static contact force {static}): {verdict}", "", markdown_table(cols, rows), ""]
-        lines += [f"- {n}" for n in notes] + ([""] if notes else [])
+        lines += [head + f" (static contact force {static}): {verdict}", ""]
+        second = [p["second"] for p in pans if "second" in p]
+        if second:
+            lines += ["over the analysis section:", ""]
+        text, notes = _criteria_table(pans)
+        lines += [text, ""] + [f"- {n}" for n in notes] + ([""] if notes else [])
+        if second:
+            a, b = second[0]["range_m"]
+            text, notes = _criteria_table(second)
+            lines += [f"over the second analysis section, {a:g} – {b:g} m:", "", text, ""]
+            lines += [f"- {n}" for n in notes] + ([""] if notes else [])
     rep = case.get("repeats")
     if rep:
         lines.append(
@@ -372,6 +419,12 @@ def render_case(case: dict) -> str:
         lines.append("")
         for p in rep["pantographs"]:
             lines += [f"P{p['pantograph']}:", "", spread.render(p["spread"], rep["uncertainty_from"])]
+            if "second" in p:
+                lines += [
+                    f"P{p['pantograph']}, over the second analysis section:",
+                    "",
+                    spread.render(p["second"]["spread"], rep["second_uncertainty_from"]),
+                ]
     return "\n".join(lines)
 
 

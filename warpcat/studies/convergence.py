@@ -167,16 +167,21 @@ def derive(data: dict) -> dict:
         d = data["defaults"][integ]
         i_def = next(i for i, r in enumerate(steps) if r["dt_s"] == d["dt_s"]) if d.get("dt_s") else 0
         data["uncertainty"][integ] = uncertainty(data["mesh"][integ], steps, d["elements"], i_def, len(data["speeds"]))
+        if all("second" in r for r in data["mesh"][integ] + steps):
+            data.setdefault("second_uncertainty", {})[integ] = uncertainty(
+                data["mesh"][integ], steps, d["elements"], i_def, len(data["speeds"]), "second"
+            )
     data["gap"] = integrator_gap(data)
     return data
 
 
 def uncertainty(
-    mesh_rows: list[dict], step_rows: list[dict], n_default: int, i_default: int, nspeed: int
+    mesh_rows: list[dict], step_rows: list[dict], n_default: int, i_default: int, nspeed: int, field: str = "stats"
 ) -> list[dict]:
     """Per speed and statistic: value at the default and its mesh, step and total uncertainty.
     step_rows run from the coarsest step to the finest, the default at index i_default; the
-    step part uses the default and the (up to) two finer steps after it."""
+    step part uses the default and the (up to) two finer steps after it. `field`: "stats", the
+    analysis section's statistics, or "second", the second analysis section's."""
     by_n = {r["elements"]: r for r in mesh_rows}
     ns = sorted(by_n)
     finest, second, default = by_n[ns[-1]], by_n[ns[-2]], by_n[n_default]
@@ -187,9 +192,9 @@ def uncertainty(
     for k in range(nspeed):
         row = {}
         for q in KEYS:
-            val = default["stats"][k][q]
-            u_mesh = abs(val - finest["stats"][k][q]) + abs(second["stats"][k][q] - finest["stats"][k][q])
-            seq = [r["stats"][k][q] for r in finer]
+            val = default[field][k][q]
+            u_mesh = abs(val - finest[field][k][q]) + abs(second[field][k][q] - finest[field][k][q])
+            seq = [r[field][k][q] for r in finer]
             u_dt = max((abs(a - b) for a, b in zip(seq[:-1], seq[1:])), default=0.0)
             row[q] = {"value": val, "mesh": u_mesh, "dt": u_dt, "total": u_mesh + u_dt}
         out.append(row)
