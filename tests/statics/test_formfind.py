@@ -212,7 +212,7 @@ def test_linear_model_converges_to_the_nonlinear_state(design, found_meshes):
     length there. Measured (h = 0.83 / 0.42 / 0.22 m at 8 / 16 / 30 elements): CW height
     4.97 / 2.28 / 0.90 mm (orders 1.12, 1.42), dropper force 1.30 / 0.57 / 0.20 % (1.18, 1.58)."""
     h = {n: _support_h(design, n) for n in found_meshes}
-    checks = {n: ff.linear_check(design, r, elements=n) for n, r in found_meshes.items()}
+    checks = {n: ff.linear_check(r) for n, r in found_meshes.items()}
     for key in ("cw_height_mm", "dropper_force_pct"):
         gap = {n: c[key] for n, c in checks.items()}
         assert _order(gap, h, 8, 16) > 0.8 and _order(gap, h, 16, 30) > 0.8, (key, gap)

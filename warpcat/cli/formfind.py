@@ -16,7 +16,7 @@ from warpcat.design.presets import ASSUMED, PRESETS
 from warpcat.errors import DesignError
 from warpcat.fem.mesh import CW, MW
 from warpcat.statics import nonlinear as nl
-from warpcat.statics.formfind import analytic_lengths, formfind, linear_check
+from warpcat.statics.formfind import analytic_lengths, formfind_sections, linear_check
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -58,8 +58,22 @@ def run(args) -> int:
         f"{n} elements between droppers, targets: {args.targets}",
         file=sys.stderr,
     )
-    r = formfind(design, gradient=args.gradient, elements=n, targets=args.targets)
-    c = design.catenary
+    results = formfind_sections(design, gradient=args.gradient, elements=n, targets=args.targets)
+    for s, r in enumerate(results):
+        if len(results) > 1:
+            sec = design.catenary.line().sections[s]
+            print(f"tension section {s + 1} of {len(results)}, from {sec.x0:g} m to {sec.masts[-1]:g} m:")
+        report(r)
+    if args.out:
+        _write_design(args.out, design, results, n, source)
+    return 0
+
+
+def report(r) -> None:
+    """One line's (or one section's) form-finding: the lengths of one span beside the analytic
+    method's, the optimiser's summary, the target errors and the linear model's check."""
+    part = r.model.design  # the line, or the section as a line of its own
+    c = part.catenary
     lay = c.layout()
     k = min(4, lay.n_spans - 1)  # span 5 of the reference line: far from the ends
     pos = lay.positions[k]
@@ -92,31 +106,31 @@ def run(args) -> int:
     print(f"largest target error: {r.max_error_mm:.2e} mm")
     for name, v in r.errors_mm.items():
         print(f"  {name:30s} {v:10.2e} mm")
-    lc = linear_check(design, r, elements=n)
+    lc = linear_check(r)
     print(
         f"linear vertical model vs nonlinear statics with these lengths: CW heights within "
         f"{lc['cw_height_mm']:.2f} mm, dropper forces within {lc['dropper_force_pct']:.2f} %"
     )
-    plain = analytic_lengths(design, mesh_model.vd, bending=False)
+    plain = analytic_lengths(part, mesh_model.vd, bending=False, lift=mesh_model.mesh.mast_lift)
     print(
         f"FE minus analytic dropper lengths: largest {1000 * np.max(np.abs(geo - a.geometric)):.2f} mm "
         f"(strings with the messenger's bending corrections; the plain string method: "
         f"{1000 * np.max(np.abs(geo - plain.geometric)):.2f} mm)"
     )
-    if args.out:
-        _write_design(args.out, design, r, n, source)
-    return 0
 
 
-def _write_design(path: str, design, r, n: int, source: str) -> None:
-    """The design file with the form-found unstressed lengths, its first line naming how."""
+def _write_design(path: str, design, results: list, n: int, source: str) -> None:
+    """The design file with the form-found unstressed lengths (each section's in turn), its first
+    line naming how."""
     out = copy.deepcopy(design)
-    out.catenary.droppers.unstressed_lengths = [float(x) for x in r.lengths]
+    out.catenary.droppers.unstressed_lengths = [float(x) for r in results for x in r.lengths]
+    r = results[0]
+    worst = max(x.max_error_mm for x in results)
     text = design_to_toml(out, ASSUMED if source == "en50318-2002" else None)
     with open(path, "w") as fh:
         fh.write(
             f"# form-found by warpcat formfind ({r.gradient}, {n} elements between droppers), "
-            f"largest target error {r.max_error_mm:.2e} mm\n"
+            f"largest target error {worst:.2e} mm\n"
         )
         fh.write(text)
     print(f"wrote {path}")

@@ -65,15 +65,7 @@ def run(args) -> int:
     tables, tol, tables2, tol2 = None, None, None, None
     second = design.run.second_analysis
     if args.repeats is not None and args.repeats > 1:
-        repeat = run_batch(design, {"speed_kmh": spread.speeds(speed, args.repeats)}, device=args.device)
-        tol = spread.uncertainty(source, repeat.integrator, speed)
-        tables = [spread.spread(spread.repeat_statistics(repeat, q), tol and tol[0]) for q in range(repeat.npanto)]
-        if second is not None:  # and over the second analysis section, against its own uncertainty
-            tol2 = spread.uncertainty(source, repeat.integrator, speed, second=True)
-            tables2 = [
-                spread.spread(spread.repeat_statistics(repeat, q, second), tol2 and tol2[0])
-                for q in range(repeat.npanto)
-            ]
+        tables, tol, tables2, tol2 = repeat_tables(design, speed, source, args.repeats, args.device)
     if args.json:
         bad = None if result.bad_step is None or result.bad_step[0] < 0 else int(result.bad_step[0])
         out = row(result, 0, stats) | {"ranges": ranges(stats, speed), "first_unconverged_step": bad, "design": source}
@@ -138,6 +130,23 @@ def run(args) -> int:
     options.close_recording(rec, result, shown)
     outside = checks is not None and not all(c.passed for c in checks)
     return 1 if (args.strict and (flagged or outside)) else 0
+
+
+def repeat_tables(design, speed: float, source: str, repeats: int, device: str) -> tuple:
+    """The run repeated under perturbations of its speed: (each pantograph's spread table, the
+    uncertainty it is set against), and the same over the second analysis section against its
+    own (None, None where the design has none)."""
+    repeat = run_batch(design, {"speed_kmh": spread.speeds(speed, repeats)}, device=device)
+    tol = spread.uncertainty(source, repeat.integrator, speed)
+    tables = [spread.spread(spread.repeat_statistics(repeat, q), tol and tol[0]) for q in range(repeat.npanto)]
+    second = design.run.second_analysis
+    if second is None:
+        return tables, tol, None, None
+    tol2 = spread.uncertainty(source, repeat.integrator, speed, second=True)
+    tables2 = [
+        spread.spread(spread.repeat_statistics(repeat, q, second), tol2 and tol2[0]) for q in range(repeat.npanto)
+    ]
+    return tables, tol, tables2, tol2
 
 
 def lost_contact(result, second: list[float] | None) -> bool:

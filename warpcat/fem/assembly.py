@@ -96,9 +96,9 @@ def interior_masts(mesh: Mesh) -> np.ndarray:
 
 
 def interior_lift(mesh: Mesh) -> np.ndarray:
-    """Contact-wire lift at each of interior_masts [m] (zeros on a line of one section)."""
-    if mesh.chains is None:
-        return np.zeros(len(mesh.mast_nodes) - 2)
+    """Contact-wire lift at each of interior_masts [m] (zeros where the mesh has no lifts)."""
+    if mesh.mast_lift is None:
+        return np.zeros(len(interior_masts(mesh)))
     keep = ~np.isin(mesh.mast_nodes, mesh.ends)
     return mesh.lift[keep]
 
@@ -164,7 +164,7 @@ def gravity(mesh: Mesh, catenary: Catenary, vd: VariantData) -> np.ndarray:
     for w in (CW, MW):
         np.add.at(f, _element_dofs(mesh, w), beam_gravity(mesh.h, element_wire(mesh, vd, w)[1]))
     f[dof(interior_masts(mesh), CW)] -= laws.steady_arm_weight(vd.m_sa)
-    if mesh.chains is not None:  # the steady arm registers the wire at its mast's lift
+    if mesh.mast_lift is not None:  # the steady arm registers the wire at its mast's lift
         f[dof(interior_masts(mesh), CW)] -= laws.steady_arm_force(vd.k_sa, interior_lift(mesh))
     return f - GRAVITY * dropper_masses(mesh, catenary)
 

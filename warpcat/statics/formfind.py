@@ -40,6 +40,7 @@ from warpcat.fem import laws
 from warpcat.fem.mesh import CW, MW, Mesh, build_mesh, dof
 from warpcat.statics import linear as lin
 from warpcat.statics import nonlinear as nl
+from warpcat.statics import section_parts
 from warpcat.statics.own_droppers import with_own_droppers
 
 FD_STEP_MM = 1e-4
@@ -72,10 +73,12 @@ class Analytic:
         return self.geometric - self.force / k_d
 
 
-def analytic_lengths(design: Design, vd: VariantData, bending: bool = True) -> Analytic:
+def analytic_lengths(design: Design, vd: VariantData, bending: bool = True, lift: np.ndarray | None = None) -> Analytic:
     """CW as a string on the dropper points (heights on the pre-sag targets), pinned at the
     line ends and free at the registrations (steady arm: half its weight); the MW as a
-    string pinned at the masts under its weight and the dropper forces.
+    string pinned at the masts under its weight and the dropper forces. `lift`: each mast's
+    lift [m] on a section of a line (its CW targets, its ends and its MW supports that much
+    higher, linear between masts; warpcat.design.sections); None: 0.
 
     With `bending`, two closed-form corrections for the messenger's bending stiffness (a
     tensioned beam, EI w_xxxx - T w_xx = q, has boundary layers of length lam = sqrt(EI/T)):
@@ -88,7 +91,8 @@ def analytic_lengths(design: Design, vd: VariantData, bending: bool = True) -> A
     lay = c.layout()
     ns = lay.n_spans
     xs = lay.dropper_x
-    yc = lay.presag_targets()
+    lift = np.zeros(ns + 1) if lift is None else np.asarray(lift, float)
+    yc = lay.presag_targets() + np.interp(xs, lay.masts, lift)
     first = np.concatenate([[0], np.cumsum([len(p) for p in lay.positions])])
     Tc, Tm = vd.T
     wc, wm = vd.rho[0] * GRAVITY, vd.rho[1] * GRAVITY
@@ -97,7 +101,7 @@ def analytic_lengths(design: Design, vd: VariantData, bending: bool = True) -> A
     P = laws.steady_arm_weight(vd.m_sa)  # steady arm weight on the CW
     # CW points: line end, droppers, line end; segments between them
     px = np.concatenate([[0.0], xs, [c.length]])
-    py = np.concatenate([[0.0], yc, [0.0]])
+    py = np.concatenate([[lift[0]], yc, [lift[-1]]])
     F = np.zeros(len(xs))
     cw_mast = np.zeros(ns - 1)
     for j in range(len(px) - 1):
@@ -126,13 +130,14 @@ def analytic_lengths(design: Design, vd: VariantData, bending: bool = True) -> A
     for k in range(ns):
         L, pos, j0 = lay.lengths[k], lay.positions[k], first[k]
         f_k = F[j0 : first[k + 1]] + GRAVITY * (d.clamp_mass_messenger + half[j0 : first[k + 1]])
-        reaction[k] += wm * L / 2 + np.sum(f_k * (L - pos) / L)
-        reaction[k + 1] += wm * L / 2 + np.sum(f_k * pos / L)
+        chord = (lift[k + 1] - lift[k]) / L  # the supports' own slope: the tension pulls along it
+        reaction[k] += wm * L / 2 + np.sum(f_k * (L - pos) / L) - Tm * chord
+        reaction[k + 1] += wm * L / 2 + np.sum(f_k * pos / L) + Tm * chord
         for i, xi in enumerate(pos):
             # bending moment of a simply supported span at xi
             m_w = wm * xi * (L - xi) / 2
             m_p = sum(fj * (xj * (L - xi) / L if xj <= xi else xi * (L - xj) / L) for fj, xj in zip(f_k, pos))
-            ym[j0 + i] = c.encumbrance - (m_w + m_p) / Tm
+            ym[j0 + i] = c.encumbrance + lift[k] + chord * xi - (m_w + m_p) / Tm
     if bending:
         lam = np.sqrt(vd.EI[1] / Tm)
         lift = lam * reaction / (2 * Tm)
@@ -169,15 +174,19 @@ class FormFindResult:
 class FormfindProblem:
     """Objective, adjoint and finite-difference gradients for one design."""
 
-    def __init__(self, design: Design, elements: int = 8, targets: str = "design", bending: bool = True):
-        design = with_own_droppers(design)
+    def __init__(
+        self, design: Design, elements: int = 8, targets: str = "design", bending: bool = True, mesh: Mesh | None = None
+    ):
+        """`mesh`: a section's chain with its masts' lifts (warpcat.statics.section_parts), whose
+        droppers `design` already has their own; None: the design's mesh of `elements`."""
+        design = with_own_droppers(design) if mesh is None else design
         self.design = design
-        self.mesh: Mesh = build_mesh(design.catenary, elements)
+        self.mesh: Mesh = build_mesh(design.catenary, elements) if mesh is None else mesh
         var = make_variants(design, len(self.mesh.dropper_nodes))
         self.vd = variant_data(design, var, 0)
         self.model = nl.make_model(self.mesh, design, self.vd)
         self.model.bilateral = True
-        self.analytic = analytic_lengths(design, self.vd, bending)
+        self.analytic = analytic_lengths(design, self.vd, bending, self.mesh.mast_lift)
         self.base_L0 = nl.straight_lengths(self.model)
         m = self.mesh
         points = np.sort(np.concatenate([m.x[m.mast_nodes], m.x[m.dropper_nodes]]))
@@ -300,15 +309,47 @@ def formfind(
     bending: bool = True,
 ) -> FormFindResult:
     """Minimise eq. (1) with BFGS; returns the lengths, the state and the convergence summary.
-    `bending` selects the analytic method's beam corrections (see analytic_lengths)."""
-    one_section_only(design.catenary.sections, "form-finding")
+    `bending` selects the analytic method's beam corrections (see analytic_lengths). A line of
+    one section (formfind_sections takes one of several)."""
+    one_section_only(design.catenary.sections, "formfind (formfind_sections takes each section)")
+    _rigid_messenger(design)
+    return _minimise(FormfindProblem(design, elements, targets, bending), gradient, gtol, maxiter)
+
+
+def formfind_sections(
+    design: Design,
+    gradient: str = "adjoint",
+    elements: int = 8,
+    targets: str = "design",
+    gtol: float = 1e-7,
+    maxiter: int = 2000,
+    bending: bool = True,
+) -> list[FormFindResult]:
+    """formfind on each tension section of the line, first first (one for a line of one): each
+    section stands alone in the statics, with its own wires and its masts' lifts
+    (warpcat.statics.section_parts); the line's unstressed dropper lengths are their lengths
+    one after the other."""
+    if design.catenary.sections is None:
+        return [formfind(design, gradient, elements, targets, gtol, maxiter, bending)]
+    _rigid_messenger(design)
+    own = with_own_droppers(design)
+    mesh = build_mesh(own.catenary, elements)
+    return [
+        _minimise(FormfindProblem(p.design, elements, targets, bending, mesh=p.mesh), gradient, gtol, maxiter)
+        for p in section_parts.parts(own, mesh)
+    ]
+
+
+def _rigid_messenger(design: Design) -> None:
     if design.catenary.messenger_support is not None:
         raise DesignError(
             "catenary.messenger_support",
             design.catenary.messenger_support,
             "form-finding holds the messenger at the masts; leave the supports rigid (remove the key) to form-find",
         )
-    prob = FormfindProblem(design, elements, targets, bending)
+
+
+def _minimise(prob: FormfindProblem, gradient: str, gtol: float, maxiter: int) -> FormFindResult:
     t0 = time.perf_counter()
     fun = prob.adjoint if gradient == "adjoint" else prob.fd
     res = so.minimize(fun, prob.x0(), jac=True, method="BFGS", options={"gtol": gtol, "maxiter": maxiter})
@@ -343,14 +384,13 @@ def formfind(
     )
 
 
-def linear_check(design: Design, result: FormFindResult, elements: int = 8) -> dict:
-    """The linearised vertical model with the form-found lengths against the nonlinear state:
-    largest CW height difference over all nodes [mm] and largest dropper-force difference [%]."""
-    design = with_own_droppers(design)
-    mesh = build_mesh(design.catenary, elements)
-    vd = variant_data(design, make_variants(design, len(mesh.dropper_nodes)), 0)
+def linear_check(result: FormFindResult) -> dict:
+    """The linearised vertical model with the form-found lengths against the nonlinear state, on
+    the mesh and variant the form-finding used (a section's with its lifts): largest CW height
+    difference over all nodes [mm] and largest dropper-force difference [%]."""
+    model = result.model
+    mesh, design, vd = model.mesh, model.design, model.vd
     y1, e0 = lin.step1(mesh, design.catenary, vd, result.lengths)
-    model = nl.make_model(mesh, design, vd)
     q = result.state.q
     ycw_nl = q[nl.ndof(np.arange(mesh.nnode), CW, 1)]
     dh = 1000.0 * float(np.max(np.abs(ycw_nl - y1[dof(np.arange(mesh.nnode), CW)])))

@@ -118,11 +118,11 @@ class Factors:
 
 def _fixed_values(mesh: Mesh, catenary: Catenary) -> np.ndarray:
     """Step-1 heights of the fixed dofs: CW ends at 0, MW masts at the encumbrance; each raised
-    by its mast's lift in a line of several sections."""
+    by its mast's lift where the mesh has lifts (a line of several sections, or one of them)."""
     fixed = mesh.fixed_dofs
     mw = np.isin(fixed, dof(mesh.mast_nodes, MW))
     values = np.where(mw, catenary.encumbrance, 0.0)
-    if mesh.chains is not None:
+    if mesh.mast_lift is not None:
         values = values + asm.mast_heights(mesh, fixed // 4)
     return values
 

@@ -4,7 +4,8 @@ Both wires are co-rotational 2D Euler-Bernoulli beams with axial stiffness (noda
 theta), stress-free straight with element lengths L0 = s_w h (h: the design spacing,
 s_w: the wire's pre-shortening factor); droppers are tension-only bars with an unstressed
 length joining the CW and MW nodes of the same index. Supports follow docs/model.md §2: CW and MW
-held vertically at both line ends, MW held vertically at every mast, x held at x = 0,
+held vertically at both line ends, MW held vertically at every mast (each at its mast's lift on a
+section of a line of several), x held at x = 0,
 the tensions applied as horizontal forces at the far end. Interior CW mast nodes carry
 half the steady-arm weight and no vertical restraint.
 
@@ -60,17 +61,19 @@ class NonlinearModel:
         return NDOF_NODE * self.mesh.nnode
 
     def fixed(self) -> tuple[np.ndarray, np.ndarray]:
-        """Held dofs and their values (x at the design position at x = 0)."""
+        """Held dofs and their values (x at the design position at x = 0); the CW's ends and
+        the MW's supports raised by their masts' lift where the mesh has lifts (a section of a
+        line, warpcat.statics.section_parts)."""
         m, enc = self.mesh, self.design.catenary.encumbrance
-        ends = m.mast_nodes[[0, -1]]
+        lift = m.lift
         idx = [ndof(0, CW, 0), ndof(0, MW, 0)]
         val = [0.0, 0.0]
-        for e in ends:
-            idx.append(ndof(e, CW, 1))
-            val.append(0.0)
-        for k in m.mast_nodes:
-            idx.append(ndof(k, MW, 1))
-            val.append(enc)
+        for k in (0, -1):
+            idx.append(ndof(m.mast_nodes[k], CW, 1))
+            val.append(0.0 + lift[k])
+        for k, node in enumerate(m.mast_nodes):
+            idx.append(ndof(node, MW, 1))
+            val.append(enc + lift[k])
         return np.array(idx), np.array(val)
 
     def external(self, L0) -> tuple[np.ndarray, np.ndarray]:

@@ -74,7 +74,7 @@ def formfind_study(
             log(f"pre-sag {1000 * presag:g} mm, {n} elements")
             r = formfind(at(presag), "adjoint", elements=n)
             found[presag, n] = r
-            lc = linear_check(at(presag), r, elements=n)
+            lc = linear_check(r)
             if n in gap_meshes or n == elements:
                 data["gap"].append({"presag_m": presag, "elements": n, **lc})
             if n in (elements, fine):
