@@ -9,10 +9,14 @@ import pyarrow as pa
 import pytest
 
 from warpcat.cli.main import main
+from warpcat.design.io import design_to_toml
+from warpcat.design.presets import preset
+from warpcat.design.sections import Overlap, Sections
 
 rr = pytest.importorskip("rerun")
 from rerun.chunk import RrdReader  # noqa: E402
 
+from warpcat.viz.geometry import CW_AWAY_COLOR, CW_COLOR  # noqa: E402
 from warpcat.viz.recording import LEGEND_ROOM, PLAY_MM_PER_S  # noqa: E402
 
 FAST = ["--elements", "4", "--dt", "1e-3"]
@@ -411,3 +415,38 @@ def test_an_optimisation_compares_nominal_and_optimised_with_their_statistics(tm
     text = rows(ents["/compare/statistics"], ":text")[0][1][0]
     assert "| quantity | EN range | nominal | optimised |" in text and text.count("\n| ") == 9
     assert named(views, "statistics (analysis section), a column a run")["origin"] == "/compare/statistics"
+
+
+def test_an_overlap_draws_both_wires_marks_the_one_in_contact_and_judges_both_sections(tmp_path):
+    """13 spans of the reference line as two sections joined by a 3-span overlap (masts 5-8,
+    300-480 m), the wires crossing at 390 m: each frame draws both sections' contact wires, the
+    one the head touches in full colour; the force plot has the force on each wire; the
+    statistics panel and the force plot have the second analysis section (the overlap)."""
+    d = preset("en50318-2002")
+    d.catenary.n_spans = 13
+    d.catenary.sections = Sections(starts=[0, 5], ends=[8, 13], overlaps=[Overlap()])
+    d.run.second_analysis = [300.0, 480.0]
+    d.validate()
+    design = tmp_path / "overlap.toml"
+    design.write_text(design_to_toml(d))
+    path = tmp_path / "overlap.rrd"
+    args = ["run", "--design", str(design), "--speed", "250", "--elements", "4", "--dt", "5e-4", "--rrd", str(path)]
+    assert main(args) == 0
+    ents = entities(path)
+    cw = ents["/250_kmh/wires/contact_wire"]
+    strips = [s for x, s in rows(cw, ":strips") if x is not None]
+    colors = [[tuple((int(u) >> s) & 255 for s in (24, 16, 8)) for u in c] for x, c in rows(cw, ":colors") if x is not None]
+    xs = [x / 1000.0 for x, _ in rows(cw, ":colors") if x is not None]
+    assert strips and all(len(s) == 2 for s in strips)  # both sections' contact wires in every frame
+    touched = {
+        "leaving": [c for x, c in zip(xs, colors) if 250.0 < x < 360.0],
+        "entering": [c for x, c in zip(xs, colors) if 420.0 < x < 470.0],
+    }
+    assert touched["leaving"] and all(c == [CW_COLOR, CW_AWAY_COLOR] for c in touched["leaving"])
+    assert touched["entering"] and all(c == [CW_AWAY_COLOR, CW_COLOR] for c in touched["entering"])
+    # the force on each wire, the second analysis section's bar, its statistics
+    assert {"/250_kmh/force/wires/section_1", "/250_kmh/force/wires/section_2"} <= set(ents)
+    bar = rows(ents["/250_kmh/force/second_analysis_section"], ":names")
+    assert bar[0][1] == ["second analysis section 300–480 m"]
+    text = rows(ents["/250_kmh/statistics"], ":text")[0][1][0]
+    assert "**second analysis section 300–480 m**" in text and text.count("| σ") == 2

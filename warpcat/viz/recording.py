@@ -69,9 +69,10 @@ LEGEND_ROOM = 0.45
 DROPPER_HALF_WINDOW_M = 8.0
 """Half the width of the dropper-force plot around the pantograph [m]."""
 RAW, FILTERED = (150, 150, 150), PANTOGRAPH_COLORS[0]
-EN_MAX, EN_MIN, SECTION = (0, 0, 0), (86, 180, 233), (0, 158, 115)
+EN_MAX, EN_MIN, SECTION, SECOND = (0, 0, 0), (86, 180, 233), (0, 158, 115), (240, 228, 66)
 """The EN 50318 ranges of the actual maximum (black) and minimum (sky blue) and the analysis
-section's bar (bluish green): apart from every pantograph's colour."""
+section's bar (bluish green) and the second analysis section's (yellow): apart from every
+pantograph's colour."""
 PANTO_STAGES = ("head", "frame", "third stage")
 TRAIN = PANTOGRAPH_COLORS[1:]
 """The trailing pantographs' colours (the first's is FILTERED), as in the wire view."""
@@ -272,12 +273,25 @@ def statistics_text(result, v: int, source: str | None = None) -> str:
             f"section ({a0:g}..{a1:g} m)"
         )
     stats = [en.run_statistics(result if q == 0 else result.pantograph(q), v) for q in range(result.npanto)]
-    if result.npanto == 1 and source in (REFERENCE, None):
+    if result.npanto == 1 and source in (REFERENCE, None) and design.run.second_analysis is None:
         return en.statistics_table(speed, stats[0])
     names = [pantograph_name(q, p.offset) for q, p in enumerate(design.train)] if result.npanto > 1 else ["value"]
+
+    def table(stats):
+        rows = [[en.SHORT_LABELS[k]] + [en.STATISTICS[k].format(s[k]) for s in stats] for k in en.EN50318]
+        return markdown_table(["quantity", *names], rows, align="l" + "r" * len(names))
+
     head = f"**{source or 'this design'}, {speed:g} km/h**, analysis section {a0:g}–{a1:g} m"
-    rows = [[en.SHORT_LABELS[k]] + [en.STATISTICS[k].format(s[k]) for s in stats] for k in en.EN50318]
-    md = [head, "", markdown_table(["quantity", *names], rows, align="l" + "r" * len(names))]
+    md = [head, "", table(stats)]
+    second = design.run.second_analysis
+    if second is not None and x_end >= second[1]:
+        pantographs = [result if q == 0 else result.pantograph(q) for q in range(result.npanto)]
+        md += [
+            "",
+            f"**second analysis section {second[0]:g}–{second[1]:g} m**",
+            "",
+            table([en.section_statistics(r, v, *second) for r in pantographs]),
+        ]
     if source == REFERENCE:
         md.append("\nEN 50318:2002's ranges judge one pantograph on this line; a train is not Validation 1.")
     else:
@@ -362,6 +376,13 @@ def log_traces(
         path, rr.SeriesLines(names=f"analysis section {a0:g}–{a1:g} m", colors=[SECTION], widths=[5.0]), static=True
     )
     rr.send_columns(path, indexes=at_section, columns=rr.Scalars.columns(scalars=[0.0, 0.0]), recording=rec)
+    if run.second_analysis is not None:  # a second analysis section (an overlap): a bar of its own
+        b0, b1 = run.second_analysis
+        path = f"{name}/force/second_analysis_section"
+        label = f"second analysis section {b0:g}–{b1:g} m"
+        rec.log(path, rr.SeriesLines(names=label, colors=[SECOND], widths=[5.0]), static=True)
+        at_second = time_columns(np.array([(b0 - x0) / sp, (b1 - x0) / sp]), np.array([b0, b1]))
+        rr.send_columns(path, indexes=at_second, columns=rr.Scalars.columns(scalars=[0.0, 0.0]), recording=rec)
     panto_mm = 1000.0 * result.panto[v, :n].astype(np.float64)
     first = np.concatenate([[0], np.cumsum([len(p.stages) for p in design.train])])
     for q in range(result.npanto):
