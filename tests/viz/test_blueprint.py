@@ -435,8 +435,9 @@ def test_an_overlap_draws_both_wires_marks_the_one_in_contact_and_judges_both_se
     ents = entities(path)
     cw = ents["/250_kmh/wires/contact_wire"]
     strips = [s for x, s in rows(cw, ":strips") if x is not None]
-    colors = [[tuple((int(u) >> s) & 255 for s in (24, 16, 8)) for u in c] for x, c in rows(cw, ":colors") if x is not None]
-    xs = [x / 1000.0 for x, _ in rows(cw, ":colors") if x is not None]
+    framed = [(x, c) for x, c in rows(cw, ":colors") if x is not None]
+    colors = [[tuple((int(u) >> s) & 255 for s in (24, 16, 8)) for u in c] for _, c in framed]
+    xs = [x / 1000.0 for x, _ in framed]
     assert strips and all(len(s) == 2 for s in strips)  # both sections' contact wires in every frame
     touched = {
         "leaving": [c for x, c in zip(xs, colors) if 250.0 < x < 360.0],
