@@ -109,6 +109,13 @@ def undecided(table: dict[str, dict]) -> list[str]:
     return [k for k, e in table.items() if e["decided"] is False]
 
 
+def _small(s, x: float) -> str:
+    """A spread or an uncertainty in the statistic's format, or in two significant digits where
+    that format would round it to zero (so the two can be compared in the table)."""
+    text = s.format(x)
+    return f"{x:.1e}" if x != 0 and float(text) == 0 else text
+
+
 def render(table: dict[str, dict], where: str | None) -> str:
     """The spread table of one pantograph: value of the first run, ensemble mean and range,
     spread, tolerance, decided or not."""
@@ -116,10 +123,10 @@ def render(table: dict[str, dict], where: str | None) -> str:
     for key, e in table.items():
         s = STATISTICS[key]
         d = {True: "yes", False: "**no**", None: "–"}[e["decided"]]
-        tol = "–" if e["tolerance"] is None else s.format(e["tolerance"])
+        tol = "–" if e["tolerance"] is None else _small(s, e["tolerance"])
         rows.append(
             [s.short_label, s.format(e["value"]), s.format(e["mean"]), f"{s.format(e['min'])} – {s.format(e['max'])}"]
-            + [s.format(e["spread"]), tol, d]
+            + [_small(s, e["spread"]), tol, d]
         )
     head = ["statistic", "this run", "ensemble mean", "range", "spread", "uncertainty", "decided by one run"]
     note = (

@@ -32,10 +32,10 @@ from warpcat.post.statistics import STATISTICS, sigma_over_fm
 from warpcat.publish.tables import markdown_table
 from warpcat.statics.own_droppers import with_own_droppers
 
-SHIPPED = ("line-55m-ac-320", "en50318-2002-ac-250")
+SHIPPED = ("line-55m-ac-320", "en50318-2002-ac-250", "section-55m-ac-300")
 """The assessments docs/acceptance.md shows (results/assess-NAME.json, block assess-NAME):
-`warpcat assess --preset line-55m --line-speed 320 --results results` and the reference line's
-at 250 km/h."""
+`warpcat assess --preset line-55m --line-speed 320 --results results`, the reference line's
+at 250 km/h and section-55m's (two sections and an overlap) at 300 km/h."""
 
 UPLIFTS = ("curve", "design")
 """How the pantographs push: the system's mean-force curve, or the design's own uplift."""
