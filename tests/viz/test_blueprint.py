@@ -451,3 +451,11 @@ def test_an_overlap_draws_both_wires_marks_the_one_in_contact_and_judges_both_se
     assert bar[0][1] == ["second analysis section 300–480 m"]
     text = rows(ents["/250_kmh/statistics"], ":text")[0][1][0]
     assert "**second analysis section 300–480 m**" in text and text.count("| σ") == 2
+    # the bar in the whole-run plot (named in its title), not in the plot around the pantograph
+    views, _ = blueprint(path)
+    overview = [v for v in views.values() if v["name"].startswith("run ") and v["origin"].strip("/") == "250_kmh/force"]
+    near = [v for v in views.values() if v["name"].startswith("contact force [N]")]
+    assert overview and near and "yellow: second 300–480 m" in overview[0]["name"]
+    assert shown(overview[0], "/250_kmh/force/second_analysis_section")
+    assert not shown(near[0], "/250_kmh/force/second_analysis_section")
+    assert named(views, "statistics (analysis sections)")

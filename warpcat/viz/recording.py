@@ -10,6 +10,7 @@ Entity paths, per logged variant LABEL:
                                              minimum over the analysis section, where the
                                              speed is tabulated (two lines each: the range)
   LABEL/force/analysis_section               a bar at 0 N over the analysis section
+  LABEL/force/second_analysis_section        and over the second one (run.second_analysis)
   LABEL/pantograph/{head,frame,...}          pantograph stage positions [mm]
   LABEL/uplift_mm/mast_K                     CW displacement from step 1 at every mast [mm]
   LABEL/droppers/span_SS/dropper_D           forces of the droppers near the pantograph [N]
@@ -110,6 +111,8 @@ class VariantView:
     panto_y: tuple[float, float]
     analysis_masts: tuple[str, ...] = ()
     """Entity names of the masts whose uplift the statistics take."""
+    second_mm: tuple[int, int] = (0, 0)
+    """The second analysis section (start, end); (0, 0) where the design has none."""
     statistics: str = ""
     """JSON: the speed [km/h] and the first pantograph's statistics (empty: none), for the
     comparison's table."""
@@ -430,6 +433,7 @@ def log_traces(
         uplift_y=headroom(float(np.min(uplift_mm[:, in_masts])), float(np.max(uplift_mm[:, in_masts]))),
         panto_y=headroom(float(np.min(panto_mm)), float(np.max(panto_mm))),
         analysis_masts=tuple(analysis_masts),
+        second_mm=(0, 0) if run.second_analysis is None else tuple(int(round(1000 * b)) for b in run.second_analysis),
         statistics=json.dumps({"speed_kmh": float(result.speed_kmh[v]), "stats": en.run_statistics(result, v)})
         if x_mid[-1] >= a1
         else "",
@@ -488,7 +492,9 @@ def force_near(view: VariantView, contents=None, name: str | None = None):
         name or f"contact force [N] ± one span of the pantograph; {POSITION_AXIS}",
         cursor_window(view.span_mm),
         view.force_y,
-        contents if contents is not None else ["+ $origin/**", "- $origin/analysis_section"],
+        contents
+        if contents is not None
+        else ["+ $origin/**", "- $origin/analysis_section", "- $origin/second_analysis_section"],
     )
 
 
@@ -499,6 +505,10 @@ def force_overview(view: VariantView):
 
     v = view.name
     a0, a1 = view.analysis_mm
+    second = ""
+    b0, b1 = view.second_mm
+    if b1 > b0:
+        second = f", yellow: second {b0 / 1000:g}–{b1 / 1000:g} m"
     axis = rrb.TimeAxis(
         view_range=rrb.TimeRange(
             start=rrb.TimeRangeBoundary.absolute(seq=view.run_mm[0]),
@@ -507,10 +517,11 @@ def force_overview(view: VariantView):
     )
     return _plot(
         f"{v}/force",
-        f"{run_range([view])} [N]; green: analysis {a0 / 1000:g}–{a1 / 1000:g} m; black/sky blue: EN max/min",
+        f"{run_range([view])} [N]; green: analysis {a0 / 1000:g}–{a1 / 1000:g} m{second}; black/sky blue: EN max/min",
         axis,
         (view.force_y[0], view.force_y[0] + (view.force_y[1] - view.force_y[0]) * (1 - LEGEND_ROOM)),
-        ["$origin/filtered", "$origin/train/**", "$origin/analysis_section", "$origin/en50318/**"],
+        ["$origin/filtered", "$origin/train/**", "$origin/analysis_section", "$origin/second_analysis_section"]
+        + ["$origin/en50318/**"],
         legend=False,
     )
 
@@ -521,7 +532,8 @@ def variant_views(view: VariantView):
     import rerun.blueprint as rrb  # lazy: rerun only for a recording (warpcat report imports this module)
 
     v = view.name
-    stats = rrb.TextDocumentView(origin=f"{v}/statistics", name="statistics (analysis section)")
+    sections = "analysis sections" if view.second_mm[1] > view.second_mm[0] else "analysis section"
+    stats = rrb.TextDocumentView(origin=f"{v}/statistics", name=f"statistics ({sections})")
     drops = _plot(
         f"{v}/droppers",
         "forces of the droppers nearest the pantograph [N]",

@@ -72,6 +72,7 @@ def compare_blueprint(views: list[VariantView]):
         origin="/",
         contents=[f"/{v.name}/force/filtered" for v in views]
         + [f"/{v.name}/force/analysis_section" for v in views]
+        + [f"/{v.name}/force/second_analysis_section" for v in views if v.second_mm[1] > v.second_mm[0]]
         + [f"/{v.name}/force/en50318/**" for v in views],
         name=f"{run_range(views)} [N]; bars: sections, lines: EN ranges",
         axis_x=rrb.TimeAxis(
