@@ -751,6 +751,13 @@ def render_acceptance(data: dict) -> str:
     return head + "\n".join(compliance.render(data["acceptance"], lambda name: _dropper_label_of(name, data)))
 
 
-SHIPPED = ("speed_tension", "dropper_tolerance_mc", "line_55m_train", "sobol_tolerances", "sobol_pce")
+SHIPPED = (
+    "speed_tension",
+    "dropper_tolerance_mc",
+    "line_55m_train",
+    "sobol_tolerances",
+    "sobol_pce",
+    "sobol_pce_250",
+)
 """The campaigns of sweeps/ whose figures docs/campaigns.md shows (results/campaign-NAME.json, block
 campaign-NAME)."""
