@@ -83,7 +83,9 @@ def test_step2_contact_force_is_the_series_spring_closed_form(presag, x0, uplift
     changes state (u_s = 0; the dropper under x0 = 30 m loses 0.50 of its 0.86 mm elongation);
     at 300 N one or two droppers next to x0 go slack (u_s = -10 to -54 mm) except at
     (presag 0, x0 = 33.2) and (presag 0.055, x0 = 62). Over all 12 cases the closed form matches
-    to 6e-15 relative, the CW displacement at x0 to 7e-15, the pantograph positions to 8e-16 m."""
+    to 6e-15 relative, the CW displacement at x0 to 7e-15, the pantograph positions to 8e-16 m,
+    both sides then solved by SuperLU; the reference is now refined in extended precision (a float64
+    solve alone is off by up to 3.3e-14 relative in c by SuperLU, 1.9e-14 by the band LU)."""
     d, m, vd = _setup(presag, overrides={"uplift_force": [uplift]})
     st = statics.static_state(m, d.catenary, vd, x0)
     k1, k2 = vd.stage_k  # head first: head-frame, frame-roof
@@ -94,13 +96,20 @@ def test_step2_contact_force_is_the_series_spring_closed_form(presag, x0, uplift
         assert not taut2[4] and st.e0[4] > 0  # the u_s path is exercised
     Ka = (asm.stiffness(m, vd) + B.T @ sp.diags(vd.k_d * taut2) @ B).tocsr()
     free = np.setdiff1d(np.arange(m.ndof), m.fixed_dofs)
-    lu = spla.splu(Ka[free][:, free].tocsc())
+    A = Ka[free][:, free]
+    lu = spla.splu(A.tocsc())
+    A_ext = A.toarray().astype(np.longdouble)
     n = asm.contact_vector(m, x0)  # CW displacement at x0, and the nodal loads of a point load
 
     def cw_at_x0(load):
-        u = np.zeros(m.ndof)
-        u[free] = lu.solve(load[free])
-        return n @ u
+        """n . u for Ka u = load, refined with residuals in extended precision: a float64 solve
+        alone is off by up to 3e-14 relative here (condition number 1e4), as much as the
+        closed form's tolerance."""
+        b = load[free].astype(np.longdouble)
+        u = lu.solve(load[free]).astype(np.longdouble)
+        for _ in range(3):
+            u = u + lu.solve(np.asarray(b - A_ext @ u, dtype=np.float64))
+        return float(n[free].astype(np.longdouble) @ u)
 
     c = cw_at_x0(n)
     u_s = cw_at_x0(B.T @ (vd.k_d * np.where(taut2, 0.0, np.maximum(st.e0, 0.0))))

@@ -29,6 +29,7 @@ from warpcat.design.variants import VariantData
 from warpcat.errors import DesignError, SolveError
 from warpcat.fem import assembly as asm
 from warpcat.fem import laws
+from warpcat.fem.band_lu import BandLU
 from warpcat.fem.mesh import CW, MW, Mesh, dof
 
 MAX_ACTIVE_SET_ITERATIONS = 50
@@ -75,10 +76,17 @@ def _solve_fixed(K: sp.csr_matrix, b: np.ndarray, fixed: np.ndarray, values: np.
     return x
 
 
+def _free(n: int, fixed: np.ndarray) -> np.ndarray:
+    """The dofs 0..n-1 not in `fixed`, in order."""
+    keep = np.ones(n, bool)
+    keep[fixed] = False
+    return np.flatnonzero(keep)
+
+
 def _fixed_factor(A: sp.csr_matrix, fixed: np.ndarray):
     """Factor A with the dofs `fixed` held at zero; returns solve(b) -> x (x[fixed] = 0)."""
     n = A.shape[0]
-    free = np.setdiff1d(np.arange(n), fixed)
+    free = _free(n, fixed)
     try:
         lu = spla.splu(A[free][:, free].tocsc())
     except RuntimeError:  # SciPy: "Factor is exactly singular"
@@ -89,6 +97,25 @@ def _fixed_factor(A: sp.csr_matrix, fixed: np.ndarray):
         x[free] = lu.solve(b[free])
         if not np.all(np.isfinite(x)):
             raise SolveError("static solve: the solution is not finite")
+        return x
+
+    return solve
+
+
+def _ordered_factor(A: sp.csr_matrix, order: np.ndarray):
+    """Factor A taken in the dof order `order` (one that makes it banded), the dofs left out
+    held at zero; returns solve(b) -> x."""
+    Ao = A[order][:, order].tocoo()
+    lu = BandLU(Ao, p=int(np.max(np.abs(Ao.row - Ao.col))))
+
+    Ar = Ao.tocsr()
+
+    def solve(b: np.ndarray) -> np.ndarray:
+        bo = b[order]
+        y = lu.solve(bo)
+        y += lu.solve(bo - Ar @ y)  # one refinement: the residual of the band factor's solution
+        x = np.zeros(A.shape[0])
+        x[order] = y
         return x
 
     return solve
@@ -138,19 +165,14 @@ def design_lengths(
     cw_drop = dof(mesh.dropper_nodes, CW)
     # y = y_g + G F with G = K^-1 [unit upward loads at the CW dropper nodes], fixed dofs held;
     # one factor of K serves both solves with all loads, G comes from the CW's own system
-    free = np.setdiff1d(np.arange(mesh.ndof), fixed)
-    try:
-        lu = spla.splu(K[free][:, free].tocsc())
-    except RuntimeError as e:  # SciPy: "Factor is exactly singular"
-        raise SolveError(f"dropper-length statics: {e}") from None
+    free = _free(mesh.ndof, fixed)
+    lu = BandLU(K[free][:, free], what="dropper-length statics")
     held = K[:, fixed] @ fvals
 
     def solve_held(b: np.ndarray) -> np.ndarray:
         """K y = b with the fixed dofs at their step-1 heights (as _solve_fixed)."""
         y = np.zeros(mesh.ndof)
         y[free] = lu.solve((b - held)[free])
-        if not np.all(np.isfinite(y)):
-            raise SolveError("static solve: the solution is not finite")
         y[fixed] = fvals
         return y
 
@@ -181,19 +203,16 @@ def design_lengths(
 def _cw_influence(K: sp.csr_matrix, free: np.ndarray, cw_drop: np.ndarray) -> np.ndarray:
     """G[i, j]: the CW deflection at dropper i under a unit upward load at dropper j, the fixed
     dofs held at zero [m/N]. K holds no droppers, so the CW's free dofs form a system of their
-    own: solved alone, half the dofs of the whole. (A banded Cholesky factor of it was tried
-    and loses digits: the CW then missed its targets by 7e-10 m instead of 3e-13 m.)"""
+    own: solved alone, half the dofs of the whole, by a band LU with partial pivoting (a banded
+    Cholesky factor was tried and loses digits: the CW then missed its targets by 7e-10 m
+    instead of 3e-13 m)."""
     cw = free[(free % 4) < 2]  # a node's CW deflection and rotation (dof order)
-    if K[cw][:, np.setdiff1d(free, cw)].count_nonzero():
+    if K[cw][:, free[(free % 4) >= 2]].count_nonzero():
         raise SolveError("dropper-length statics: the CW is coupled to the MW without droppers")
     pos = np.searchsorted(cw, cw_drop)
     unit = np.zeros((len(cw), len(cw_drop)))
     unit[pos, np.arange(len(cw_drop))] = 1.0
-    try:
-        lu = spla.splu(K[cw][:, cw].tocsc())
-    except RuntimeError as e:  # SciPy: "Factor is exactly singular"
-        raise SolveError(f"dropper-length statics: {e}") from None
-    return lu.solve(unit)[pos, :]
+    return BandLU(K[cw][:, cw], what="dropper-length statics").solve(unit)[pos, :]
 
 
 def _active_set(solve, active0: np.ndarray, what: str) -> tuple[np.ndarray, np.ndarray]:
@@ -270,13 +289,20 @@ def step2(
     for q in range(npanto):
         c[q, :ndof], c[q, ndof + heads[q]] = -n[q], 1.0
 
+    # the stages of each pantograph numbered right after the last catenary dof its contact
+    # vector touches: the whole system is then banded, and factored as one
+    free = _free(ndof, fixed)
+    last = [int(np.flatnonzero(nq).max()) for nq in n]
+    at = np.repeat(np.searchsorted(free, last, side="right"), np.diff(vd.first))
+    order = np.insert(free, at, ndof + np.arange(ns))
+
     def factor(drop, contact):
         Ka = K + B.T @ sp.diags(vd.k_d * drop) @ B
         Kfull = sp.bmat([[Ka, None], [None, sp.csr_matrix(Kp)]]).tocsr()
         for q in np.flatnonzero(contact):
             cs = sp.csr_matrix(c[q])
             Kfull = Kfull + vd.k_c[q] * (cs.T @ cs)
-        return _fixed_factor(Kfull.tocsr(), fixed)
+        return _ordered_factor(Kfull.tocsr(), order)
 
     def solve(active):
         drop, contact = active[:nd], active[nd:]
