@@ -178,3 +178,15 @@ def test_the_expansion_agrees_with_saltelli_at_a_large_base_sample(tmp_path):
     for t_s, (a, b), t_p, (c, d) in zip(sal["total"], sal["total_ci"], pc["total"], pc["total_ci"]):
         assert max(a, c) - 0.02 <= min(b, d) + 0.02, (t_s, (a, b), t_p, (c, d))
     assert pc["loo_error"] < 0.1 and pc["cv_error"] < 0.1
+
+
+def test_a_ranking_resolves_on_its_three_largest_totals_and_the_fit():
+    total = [0.1, 0.5, 0.3, 0.2, 0.05]
+    ci = [[0.0, 0.4], [0.46, 0.54], [0.27, 0.33], [0.16, 0.24], [0.0, 0.1]]
+    # the top three are inputs 1, 2 and 3; input 0's wide interval does not count
+    assert pce.top_half_width(total, ci) == pytest.approx(0.04)
+    assert pce.resolved(0.05, total, ci)
+    assert not pce.resolved(pce.RESOLVED_ERROR * 1.01, total, ci)  # the expansion misses too much
+    ci[3] = [0.14, 0.26]
+    assert pce.top_half_width(total, ci) == pytest.approx(0.06)
+    assert not pce.resolved(0.05, total, ci)

@@ -128,6 +128,8 @@ def test_a_saltelli_campaign_reports_the_indices_of_its_groups(tmp_path, capsys)
     assert "**Sobol indices** (16 base samples, 112 runs a grid point" in md
     for name in ("catenary.contact_wire.tension", "run.speed_kmh", "length_error, span 1", "length_error, span 3"):
         assert name in md
+    # 16 base samples cannot rank: each statistic says so, with its widest top-3 half-width
+    assert md.count("**the ranking does not resolve** (a top-3 interval is ±") >= 5
     assert (out / "plots" / "sobol_sigma_over_fm.png").stat().st_size > 1000
     bad = tmp_path / "bad.toml"
     bad.write_text(SALTELLI.replace('group = "span"', 'group = "mast"'))

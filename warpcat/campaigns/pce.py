@@ -257,12 +257,16 @@ def indices(
     }
 
 
+def top_half_width(total, total_ci, top: int = TOP) -> float:
+    """The widest half-width of the intervals of the `top` largest total indices."""
+    k = np.argsort(-np.asarray(total))[:top]
+    return float(np.max((np.asarray(total_ci)[k, 1] - np.asarray(total_ci)[k, 0]) / 2.0))
+
+
 def resolved(cv_error: float, total: np.ndarray, total_ci: np.ndarray, top: int = TOP) -> bool:
     """Whether the expansion ranks the inputs: its cross-validated error at most RESOLVED_ERROR and
     the intervals of its `top` largest total indices at most HALF_WIDTH either side."""
-    k = np.argsort(-np.asarray(total))[:top]
-    half = (np.asarray(total_ci)[k, 1] - np.asarray(total_ci)[k, 0]) / 2.0
-    return bool(cv_error <= RESOLVED_ERROR and np.all(half <= HALF_WIDTH))
+    return bool(cv_error <= RESOLVED_ERROR and top_half_width(total, total_ci, top) <= HALF_WIDTH)
 
 
 def ishigami(x: np.ndarray, a: float = 7.0, b: float = 0.1) -> np.ndarray:

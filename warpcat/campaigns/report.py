@@ -439,7 +439,18 @@ def render(data: dict, top: int = 12) -> str:
                 if ix is None:
                     md.append(f"{LABELS[key]}{' at ' + where if where else ''}: a variant has no statistics\n")
                     continue
-                md += [f"{LABELS[key]}{' at ' + where if where else ''}:\n", _indices_table(sob["groups"], ix), ""]
+                half = pce.top_half_width(ix["total"], ix["total_ci"])
+                verdict = (
+                    f"the ranking resolves (the intervals of its {pce.TOP} largest totals within ±{half:.3f})"
+                    if half <= pce.HALF_WIDTH
+                    else f"**the ranking does not resolve** (a top-{pce.TOP} interval is ±{half:.3f}, wider than "
+                    f"±{pce.HALF_WIDTH:g})"
+                )
+                md += [
+                    f"{LABELS[key]}{' at ' + where if where else ''}: {verdict}\n",
+                    _indices_table(sob["groups"], ix),
+                    "",
+                ]
     pc = data.get("pce")
     if pc:
         md.append(
