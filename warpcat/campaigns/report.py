@@ -769,6 +769,7 @@ SHIPPED = (
     "sobol_tolerances",
     "sobol_pce",
     "sobol_pce_250",
+    "sobol_saltelli_250",
 )
 """The campaigns of sweeps/ whose figures docs/campaigns.md shows (results/campaign-NAME.json, block
 campaign-NAME)."""
