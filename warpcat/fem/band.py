@@ -14,6 +14,14 @@ import scipy.sparse as sp
 from warpcat.fem.mesh import HALF_BANDWIDTH, Mesh
 
 
+def summed(shape: tuple[int, int], rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Zeros of `shape` with `values` added at (rows, cols), duplicates summed in their order:
+    what np.add.at gives, bit for bit, by one bincount (np.add.at on two indices is an order of
+    magnitude slower)."""
+    flat = np.ravel_multi_index((rows, cols), shape)
+    return np.bincount(flat, weights=values, minlength=shape[0] * shape[1]).reshape(shape)
+
+
 def hold_fixed(mesh: Mesh, A: sp.spmatrix) -> sp.csr_matrix:
     """A with the fixed dofs' rows and columns replaced by the identity."""
     keep = np.ones(mesh.ndof)
@@ -25,14 +33,12 @@ def hold_fixed(mesh: Mesh, A: sp.spmatrix) -> sp.csr_matrix:
 def to_band(A: sp.csr_matrix, p: int = HALF_BANDWIDTH) -> np.ndarray:
     """Lower band of a symmetric matrix: band[i, j] = A[i, i - j], shape (n, p + 1)."""
     n = A.shape[0]
-    band = np.zeros((n, p + 1))
     C = A.tocoo()
     low = C.row >= C.col
     off = C.row[low] - C.col[low]
     if off.size and off.max() > p:
         raise ValueError(f"matrix bandwidth {off.max()} exceeds {p}")
-    np.add.at(band, (C.row[low], off), C.data[low])
-    return band
+    return summed((n, p + 1), C.row[low], off, C.data[low])
 
 
 def band_rows(mesh: Mesh, A: sp.spmatrix, p: int = HALF_BANDWIDTH, keep_fixed: bool = False) -> np.ndarray:
@@ -42,8 +48,7 @@ def band_rows(mesh: Mesh, A: sp.spmatrix, p: int = HALF_BANDWIDTH, keep_fixed: b
     off = C.col - C.row + p
     if np.any(np.abs(C.col - C.row) > p):
         raise ValueError(f"matrix bandwidth exceeds {p}")
-    out = np.zeros((A.shape[0], 2 * p + 1))
-    np.add.at(out, (C.row, off), C.data)
+    out = summed((A.shape[0], 2 * p + 1), C.row, off, C.data)
     if not keep_fixed:
         out[mesh.fixed_dofs] = 0.0
     return out

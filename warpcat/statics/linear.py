@@ -106,7 +106,7 @@ def _ordered_factor(A: sp.csr_matrix, order: np.ndarray):
     """Factor A taken in the dof order `order` (one that makes it banded), the dofs left out
     held at zero; returns solve(b) -> x."""
     Ao = A[order][:, order].tocoo()
-    lu = BandLU(Ao, p=int(np.max(np.abs(Ao.row - Ao.col))))
+    lu = BandLU(Ao, p=None)
 
     Ar = Ao.tocsr()
 
@@ -203,16 +203,16 @@ def design_lengths(
 def _cw_influence(K: sp.csr_matrix, free: np.ndarray, cw_drop: np.ndarray) -> np.ndarray:
     """G[i, j]: the CW deflection at dropper i under a unit upward load at dropper j, the fixed
     dofs held at zero [m/N]. K holds no droppers, so the CW's free dofs form a system of their
-    own: solved alone, half the dofs of the whole, by a band LU with partial pivoting (a banded
-    Cholesky factor was tried and loses digits: the CW then missed its targets by 7e-10 m
-    instead of 3e-13 m)."""
+    own: solved alone, half the dofs of the whole and half-bandwidth 3 (a node's deflection and
+    rotation), by a band LU with partial pivoting (a banded Cholesky factor was tried and loses
+    digits: the CW then missed its targets by 7e-10 m instead of 3e-13 m)."""
     cw = free[(free % 4) < 2]  # a node's CW deflection and rotation (dof order)
     if K[cw][:, free[(free % 4) >= 2]].count_nonzero():
         raise SolveError("dropper-length statics: the CW is coupled to the MW without droppers")
     pos = np.searchsorted(cw, cw_drop)
     unit = np.zeros((len(cw), len(cw_drop)))
     unit[pos, np.arange(len(cw_drop))] = 1.0
-    return BandLU(K[cw][:, cw], what="dropper-length statics").solve(unit)[pos, :]
+    return BandLU(K[cw][:, cw], p=None, what="dropper-length statics").solve(unit)[pos, :]
 
 
 def _active_set(solve, active0: np.ndarray, what: str) -> tuple[np.ndarray, np.ndarray]:

@@ -19,7 +19,7 @@ import warp as wp
 
 from warpcat.fem.band import row_table, to_band, wire_rows
 from warpcat.fem.mesh import HALF_BANDWIDTH, Mesh
-from warpcat.kernels.common.banded import ldlt_factor
+from warpcat.kernels.common.banded import ldlt_factor, windowed_responses
 from warpcat.kernels.newmark.kernel import Influence
 from warpcat.statics.groups import MatrixGroup
 
@@ -94,7 +94,7 @@ WINDOW_SLACK = 16
 times 0.2 ** WINDOW_SLACK (the decay per node at the default mesh and step) of the peak."""
 
 
-def windowed_influence(mesh: Mesh, groups: list[MatrixGroup], factor: np.ndarray) -> list[GroupInfluence]:
+def windowed_influence(mesh: Mesh, groups: list[MatrixGroup], factor: np.ndarray, device="cpu") -> list[GroupInfluence]:
     """The responses t_j = A^-1 q_j of every dropper of every group, solved on a window of
     nodes around the dropper with the groups' LDL^T band factors (`factor`: 1/D in column 0,
     L below, as the kernel reads it), all columns at once: the forward pass starts at the
@@ -105,7 +105,7 @@ def windowed_influence(mesh: Mesh, groups: list[MatrixGroup], factor: np.ndarray
     nd, ng = len(nodes), len(groups)
     R = WINDOW_START
     while True:
-        x = _local_solves(mesh, factor, nodes, R)  # (ng, nd, 4 (2 R + 1))
+        x = _local_solves(mesh, factor, nodes, R, device)  # (ng, nd, 4 (2 R + 1))
         per_node = np.abs(x).reshape(ng, nd, 2 * R + 1, 4).max(axis=3)
         peak = per_node.max(axis=2, keepdims=True)
         offset = np.abs(np.arange(-R, R + 1))
@@ -128,9 +128,10 @@ def windowed_influence(mesh: Mesh, groups: list[MatrixGroup], factor: np.ndarray
     return out
 
 
-def _local_solves(mesh: Mesh, factor: np.ndarray, nodes: np.ndarray, R: int) -> np.ndarray:
+def _local_solves(mesh: Mesh, factor: np.ndarray, nodes: np.ndarray, R: int, device="cpu") -> np.ndarray:
     """A^-1 q_j on nodes node_j - R .. node_j + R of every group and dropper (zero outside the
-    mesh), shape (ngroup, ndropper, 4 (2 R + 1)); `factor` (ngroup, ndof (+ rows), 6)."""
+    mesh), shape (ngroup, ndropper, 4 (2 R + 1)); `factor` (ngroup, ndof (+ rows), 6). One
+    thread a group and dropper (kernels/common/banded.py)."""
     ng, nd, p, ndof = factor.shape[0], len(nodes), HALF_BANDWIDTH, mesh.ndof
     n = 4 * (2 * R + 1)
     pad = 4 * R
@@ -140,24 +141,20 @@ def _local_solves(mesh: Mesh, factor: np.ndarray, nodes: np.ndarray, R: int) -> 
     fp[:, pad : pad + ndof] = factor[:, :ndof]
     base = 4 * (nodes - R) + pad  # padded row of each window's first dof, shape (nd,)
     rows = base[:, None] + np.arange(n)[None, :]  # (nd, n)
-    L = fp[:, rows]  # (ng, nd, n, p + 1)
-    y = np.zeros((ng, nd, n))
-    load = 4 * R  # the window's dof of the dropper's CW deflection
-    y[:, :, load] = 1.0  # q_j = e_cw - e_mw
-    y[:, :, load + 2] = -1.0
-    for k in range(load + 1, n):
-        m = min(p, k)
-        acc = y[:, :, k].copy()
-        for j in range(1, m + 1):
-            acc -= L[:, :, k, j] * y[:, :, k - j]
-        y[:, :, k] = acc
-    y *= L[:, :, :, 0]  # D^-1
-    for k in range(n - 2, -1, -1):
-        m = min(p, n - 1 - k)
-        acc = y[:, :, k].copy()
-        for j in range(1, m + 1):
-            acc -= L[:, :, k + j, j] * y[:, :, k + j]
-        y[:, :, k] = acc
+    dev = wp.get_device(device)
+    y = wp.zeros((ng, nd, n), dtype=wp.float64, device=dev)
+    wp.launch(
+        windowed_responses,
+        dim=(ng, nd),
+        device=dev,
+        inputs=[
+            wp.array(fp, dtype=wp.float64, device=dev),
+            wp.array(base.astype(np.int32), dtype=int, device=dev),
+            4 * R,  # the window's dof of the dropper's CW deflection
+            y,
+        ],
+    )
+    y = y.numpy()
     # rows outside the mesh are identity rows of a zero load: zero; in the mesh the window's
     # edge rows lack only what lies beyond it (below TRUNCATION, see windowed_influence)
     outside = (rows < pad) | (rows >= pad + ndof)
@@ -175,7 +172,7 @@ def device_influence(mesh: Mesh, groups: list[MatrixGroup], dt: float, damped: b
     wp.launch(ldlt_factor, dim=band.shape[0], inputs=[band], device=device)
     b = band.numpy()
     b[:, :, 0] = 1.0 / b[:, :, 0]
-    infl = windowed_influence(mesh, groups, b)  # every group's responses from its factor at once
+    infl = windowed_influence(mesh, groups, b, device)  # every group's responses from its factor at once
     b = np.concatenate([b, np.zeros((b.shape[0], HALF_BANDWIDTH, b.shape[2]))], axis=1)  # rows past the end
     nwin = max(i.t.shape[1] for i in infl)
     ng = max(i.g.shape[1] for i in infl)
