@@ -163,8 +163,8 @@ def design_lengths(
     f = asm.gravity(mesh, catenary, vd) if f is None else f
     fixed, fvals = mesh.fixed_dofs, _fixed_values(mesh, catenary)
     cw_drop = dof(mesh.dropper_nodes, CW)
-    # y = y_g + G F with G = K^-1 [unit upward loads at the CW dropper nodes], fixed dofs held;
-    # one factor of K serves both solves with all loads, G comes from the CW's own system
+    # the dropper forces F from the CW's own system with its dropper nodes on their targets,
+    # then the whole line under its weight and F, the fixed dofs held
     free = _free(mesh.ndof, fixed)
     lu = BandLU(K[free][:, free], what="dropper-length statics")
     held = K[:, fixed] @ fvals
@@ -176,10 +176,8 @@ def design_lengths(
         y[fixed] = fvals
         return y
 
-    y_g = solve_held(f)
-    G = _cw_influence(K, free, cw_drop)
     target = presag_targets(mesh, catenary)
-    F = np.linalg.solve(G, target - y_g[cw_drop])
+    F = _cw_forces(K, free, cw_drop, f - held, target)
     if np.any(F <= 0):
         i = int(np.argmin(F))
         raise DesignError(
@@ -200,19 +198,28 @@ def design_lengths(
     return y[dof(mesh.dropper_nodes, MW)] - y[cw_drop] - F / vd.k_d
 
 
-def _cw_influence(K: sp.csr_matrix, free: np.ndarray, cw_drop: np.ndarray) -> np.ndarray:
-    """G[i, j]: the CW deflection at dropper i under a unit upward load at dropper j, the fixed
-    dofs held at zero [m/N]. K holds no droppers, so the CW's free dofs form a system of their
-    own: solved alone, half the dofs of the whole and half-bandwidth 3 (a node's deflection and
-    rotation), by a band LU with partial pivoting (a banded Cholesky factor was tried and loses
-    digits: the CW then missed its targets by 7e-10 m instead of 3e-13 m)."""
+def _cw_forces(
+    K: sp.csr_matrix, free: np.ndarray, cw_drop: np.ndarray, b: np.ndarray, target: np.ndarray
+) -> np.ndarray:
+    """The upward dropper forces F [N] that hold the CW's dropper nodes at `target` [m] under
+    the loads b (the fixed dofs' share taken out). K holds no droppers, so the CW's free dofs
+    form a system of their own; solved with the dropper nodes' deflections prescribed, the
+    other CW dofs r follow from K_rr y_r = b_r - K_rp target, and F is what the prescribed
+    dofs' rows leave, K_pr y_r + K_pp target - b_p. One band solve of half-bandwidth 3 (a
+    node's deflection and rotation). (Before, the CW's deflection at the droppers under a unit
+    load at each, one solve a dropper, and F from that matrix and the lift from the CW's sag
+    without droppers, some 20 m: the forces then cancelled that lift to five digits.)"""
     cw = free[(free % 4) < 2]  # a node's CW deflection and rotation (dof order)
     if K[cw][:, free[(free % 4) >= 2]].count_nonzero():
         raise SolveError("dropper-length statics: the CW is coupled to the MW without droppers")
+    Kc, bc = K[cw][:, cw].tocsr(), b[cw]
     pos = np.searchsorted(cw, cw_drop)
-    unit = np.zeros((len(cw), len(cw_drop)))
-    unit[pos, np.arange(len(cw_drop))] = 1.0
-    return BandLU(K[cw][:, cw], p=None, what="dropper-length statics").solve(unit)[pos, :]
+    rest = np.ones(len(cw), dtype=bool)
+    rest[pos] = False
+    Kr = Kc[rest]
+    y_r = BandLU(Kr[:, rest], p=None, what="dropper-length statics").solve(bc[rest] - Kr[:, pos] @ target)
+    Kp = Kc[pos]
+    return Kp[:, rest] @ y_r + Kp[:, pos] @ target - bc[pos]
 
 
 def _active_set(solve, active0: np.ndarray, what: str) -> tuple[np.ndarray, np.ndarray]:
