@@ -23,11 +23,20 @@ def summed(shape: tuple[int, int], rows: np.ndarray, cols: np.ndarray, values: n
 
 
 def hold_fixed(mesh: Mesh, A: sp.spmatrix) -> sp.csr_matrix:
-    """A with the fixed dofs' rows and columns replaced by the identity."""
-    keep = np.ones(mesh.ndof)
-    keep[mesh.fixed_dofs] = 0.0
-    D = sp.diags(keep)
-    return (D @ A @ D + sp.diags(1.0 - keep)).tocsr()
+    """A with the fixed dofs' rows and columns replaced by the identity (their entries zeroed in
+    place of a product with a diagonal of ones and zeros: the same values)."""
+    held = np.zeros(mesh.ndof, dtype=bool)
+    held[mesh.fixed_dofs] = True
+    C = sp.csr_matrix(A, copy=True)
+    C.sum_duplicates()
+    rows = np.repeat(np.arange(C.shape[0]), np.diff(C.indptr))
+    C.data[held[rows] | held[C.indices]] = 0.0
+    diagonal = held[rows] & (C.indices == rows)
+    C.data[diagonal] = 1.0
+    if np.count_nonzero(diagonal) == np.count_nonzero(held):
+        return C
+    missing = held & ~np.isin(np.arange(C.shape[0]), rows[diagonal])
+    return (C + sp.diags(missing.astype(np.float64))).tocsr()
 
 
 def to_band(A: sp.csr_matrix, p: int = HALF_BANDWIDTH) -> np.ndarray:
