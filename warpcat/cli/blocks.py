@@ -55,7 +55,7 @@ BLOCKS: dict[str, tuple[str, res.Render]] = {
     "formfind-linear": ("formfind", formfind.render_linear),
     **{
         name: (name, bench.render)
-        for name in ("bench", "bench-10000", "bench-xeon", "bench-epyc-avx2")
+        for name in ("bench", "bench-10000", "bench-xeon", "bench-epyc-avx2", "bench-zen5")
         + ("bench-full", "bench-full-explicit", "bench-full-newmark")
     },
     "rerun-cost": ("rerun-cost", rerun_cost.render),
