@@ -146,11 +146,11 @@ def test_a_train_campaign_marks_the_trailing_pantograph_not_decided(tmp_path):
     p = tmp_path / "train.toml"
     p.write_text(
         '[campaign]\nname = "train"\ndesign = "line-55m-double"\n\n'
-        "[run]\nspeed_kmh = 300.0\nelements_between_droppers = 4\ndt = 5e-4\n\n[repeats]\nruns = 4\n"
+        "[run]\nspeed_kmh = 300.0\nelements_between_droppers = 4\ndt = 5e-4\n\n[repeats]\nruns = 8\n"
     )
     sw.sweep(p, tmp_path / "out", progress=False)
     t = sw.read_table(tmp_path / "out").to_pydict()
-    assert t["pantograph_2_contact_loss_pct"][0] > 0 and t["repeat_runs"] == [4]
+    assert t["pantograph_2_contact_loss_pct"][0] > 0 and t["repeat_runs"] == [8]
     ranges = json.loads(t["repeat_ranges"][0])
     lo, hi, tol = ranges["2"]["max_N"]
     assert hi - lo > 1.0 and hi - lo > tol
@@ -162,7 +162,9 @@ def test_a_train_campaign_marks_the_trailing_pantograph_not_decided(tmp_path):
         for name, (lo, hi, tol) in stats.items():
             if tol is not None:
                 assert ((name if q == "1" else f"pantograph_{q}_{name}") in undecided) == (hi - lo > tol), (q, name)
-    # four runs' spreads are themselves draws: the trailing pantograph's sigma spread was more than
-    # 4 times the leading one's, and 2.95 times once the statics' factor changed round-off
+    # a spread over a few runs is itself a draw: over 32 runs (the speed off by k 1e-9, k = 0..31)
+    # sigma scatters by 0.099 N (standard deviation) for the leading pantograph and 1.18 N for the
+    # trailing one, 12 times; the ranges of the four disjoint sets of 8 runs differ 9.3-17.9 times
+    # (of sets of 4, 7.7-20; one set of 4 gave 2.95 when other round-off drew other runs)
     width = {q: ranges[q]["std_N"][1] - ranges[q]["std_N"][0] for q in ("1", "2")}
-    assert width["1"] < width["2"] / 2
+    assert width["1"] < width["2"] / 4
