@@ -140,7 +140,8 @@ def prepare(design: Design, variants: Variants, integrator: str, elements: int, 
     step2_rows, s2reps = _table(variants, STEP2_KEYS, valid, step1)
     # a group's first variant starts a step-2 row: its data serves both tables
     data = {v: variant_data(design, variants, v, first, offsets) for v in s2reps}
-    group = [make_group(mesh, design.catenary, data[v], x0) for v in greps]
+    masses: dict = {}  # groups that differ in their tensions only share their mass matrices
+    group = [make_group(mesh, design.catenary, data[v], x0, masses) for v in greps]
     s1g = np.array([groups[v] for v in s1reps], dtype=int)
     nd = len(mesh.dropper_nodes)
     lengths = np.zeros((len(s1reps), nd))

@@ -18,7 +18,7 @@ from warpcat.design.variants import VariantData
 from warpcat.errors import DesignError, SolveError
 from warpcat.fem import assembly as asm
 from warpcat.fem.band import hold_fixed
-from warpcat.fem.mesh import Mesh
+from warpcat.fem.mesh import CW, MW, Mesh
 from warpcat.statics.linear import design_lengths
 
 
@@ -66,17 +66,28 @@ def step_matrix(
     return hold_fixed(mesh, A)
 
 
-def make_group(mesh: Mesh, catenary: Catenary, vd: VariantData, x0: float) -> MatrixGroup:
+def make_group(mesh: Mesh, catenary: Catenary, vd: VariantData, x0: float, masses: dict | None = None) -> MatrixGroup:
     """Assemble a matrix group's matrices and loads, and its dropper lengths (a failed
     dropper-length solve is kept in MatrixGroup.error: the batch goes on); `x0`: the first
-    pantograph's start [m], where the contact vectors are taken."""
+    pantograph's start [m], where the contact vectors are taken. `masses`: the mass matrices
+    of groups made before, by what they depend on (the wires' densities and the steady arm's
+    mass), shared where those agree: groups that differ in their tensions only (the same
+    matrices as assembled anew)."""
     K = asm.stiffness(mesh, vd)
     grav = asm.gravity(mesh, catenary, vd)
+    key = (*(np.asarray(asm.element_wire(mesh, vd, w)[1]).tobytes() for w in (CW, MW)), float(vd.m_sa))
+    masses = {} if masses is None else masses
+    if key not in masses:
+        masses[key] = (
+            asm.mass(mesh, catenary, vd, lumped=False),
+            asm.mass(mesh, catenary, vd, lumped=True).diagonal(),
+        )
+    M, lumped = masses[key]
     g = MatrixGroup(
         data=vd,
         K=K,
-        M=asm.mass(mesh, catenary, vd, lumped=False),
-        lumped=asm.mass(mesh, catenary, vd, lumped=True).diagonal(),
+        M=M,
+        lumped=lumped,
         gravity=grav,
         B=asm.dropper_incidence(mesh),
         contact0=[asm.contact_vector(mesh, x0 - o) for o in vd.offsets],
