@@ -83,6 +83,15 @@ def _free(n: int, fixed: np.ndarray) -> np.ndarray:
     return np.flatnonzero(keep)
 
 
+def _kept(A: sp.spmatrix, keep: np.ndarray) -> sp.coo_matrix:
+    """A[keep][:, keep] for sorted dofs `keep`, as COO: its entries kept by a mask, not sliced."""
+    C = A.tocoo()
+    loc = np.full(A.shape[0], -1)
+    loc[keep] = np.arange(len(keep))
+    m = (loc[C.row] >= 0) & (loc[C.col] >= 0)
+    return sp.coo_matrix((C.data[m], (loc[C.row[m]], loc[C.col[m]])), shape=(len(keep), len(keep)))
+
+
 def _fixed_factor(A: sp.csr_matrix, fixed: np.ndarray):
     """Factor A with the dofs `fixed` held at zero; returns solve(b) -> x (x[fixed] = 0)."""
     n = A.shape[0]
@@ -166,7 +175,7 @@ def design_lengths(
     # the dropper forces F from the CW's own system with its dropper nodes on their targets,
     # then the whole line under its weight and F, the fixed dofs held
     free = _free(mesh.ndof, fixed)
-    lu = BandLU(K[free][:, free], what="dropper-length statics")
+    lu = BandLU(_kept(K, free), what="dropper-length statics")
     held = K[:, fixed] @ fvals
 
     def solve_held(b: np.ndarray) -> np.ndarray:
@@ -209,17 +218,30 @@ def _cw_forces(
     node's deflection and rotation). (Before, the CW's deflection at the droppers under a unit
     load at each, one solve a dropper, and F from that matrix and the lift from the CW's sag
     without droppers, some 20 m: the forces then cancelled that lift to five digits.)"""
+    n = K.shape[0]
     cw = free[(free % 4) < 2]  # a node's CW deflection and rotation (dof order)
-    if K[cw][:, free[(free % 4) >= 2]].count_nonzero():
+    part = np.full(n, -1)  # 0: the CW's other free dofs r, 1: its dropper nodes p
+    part[cw] = 0
+    part[cw_drop] = 1
+    rest = cw[part[cw] == 0]
+    loc = np.zeros(n, dtype=np.int64)  # each dof's place in its part
+    loc[rest], loc[cw_drop] = np.arange(len(rest)), np.arange(len(cw_drop))
+    mw = np.zeros(n, dtype=bool)
+    mw[free[(free % 4) >= 2]] = True
+    C = K.tocoo()  # K's entries row by row: the products below sum them in a CSR product's order
+    if np.any((part[C.row] >= 0) & mw[C.col] & (C.data != 0)):
         raise SolveError("dropper-length statics: the CW is coupled to the MW without droppers")
-    Kc, bc = K[cw][:, cw].tocsr(), b[cw]
-    pos = np.searchsorted(cw, cw_drop)
-    rest = np.ones(len(cw), dtype=bool)
-    rest[pos] = False
-    Kr = Kc[rest]
-    y_r = BandLU(Kr[:, rest], p=None, what="dropper-length statics").solve(bc[rest] - Kr[:, pos] @ target)
-    Kp = Kc[pos]
-    return Kp[:, rest] @ y_r + Kp[:, pos] @ target - bc[pos]
+    pr, pc = part[C.row], part[C.col]
+
+    def times(a: int, b: int, x: np.ndarray) -> np.ndarray:
+        """K_ab x for parts a, b."""
+        m = (pr == a) & (pc == b)
+        return np.bincount(loc[C.row[m]], weights=C.data[m] * x[loc[C.col[m]]], minlength=int(np.sum(part == a)))
+
+    m = (pr == 0) & (pc == 0)
+    K_rr = sp.coo_matrix((C.data[m], (loc[C.row[m]], loc[C.col[m]])), shape=(len(rest), len(rest)))
+    y_r = BandLU(K_rr, p=None, what="dropper-length statics").solve(b[rest] - times(0, 1, target))
+    return times(1, 0, y_r) + times(1, 1, target) - b[cw_drop]
 
 
 def _active_set(solve, active0: np.ndarray, what: str) -> tuple[np.ndarray, np.ndarray]:

@@ -188,7 +188,11 @@ def device_influence(mesh: Mesh, groups: list[MatrixGroup], dt: float, damped: b
     f.t = wp.array(t, dtype=wp.float64, device=device)
     f.reach = wp.array(np.array([i.reach for i in infl], dtype=np.int32), dtype=int, device=device)
     f.g = wp.array(g, dtype=wp.float64, device=device)
-    mass, f_mass_row = row_table([wire_rows(mesh, g.M, keep_fixed=False) for g in groups])
+    rows = {}  # groups that differ in their tensions only share one M (make_group)
+    for g in groups:
+        if id(g.M) not in rows:
+            rows[id(g.M)] = wire_rows(mesh, g.M, keep_fixed=False)
+    mass, f_mass_row = row_table([rows[id(g.M)] for g in groups])
     f.mass = wp.array(mass, dtype=wp.float64, device=device)
     f.mass_row = wp.array(f_mass_row, dtype=int, device=device)
     if damped:
