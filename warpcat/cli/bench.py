@@ -105,8 +105,9 @@ def run(args) -> int:
     )
     name = args.name or (full_run_name(data["integrators"]) if args.full_run else "bench")
     blocks.save(args, name, data)  # the figures first
+    stamped = {"provenance": provenance(command_line()), **data}  # the processor, as the results file has it
     if args.json:
-        print(json.dumps({"provenance": provenance(command_line()), **data}, indent=1, allow_nan=False))
+        print(json.dumps(stamped, indent=1, allow_nan=False))
     else:
-        print(render(data))
+        print(render(stamped))
     return 0
