@@ -59,13 +59,23 @@ def ldlt_solve_kernel(band: wp.array3d(dtype=f64), x: wp.array2d(dtype=f64)):
     ldlt_solve(band, v % band.shape[0], x, v)
 
 
+@wp.func
+def band_entry(factor: wp.array3d(dtype=f64), g: int, r: int, j: int) -> f64:
+    """factor[g, r, j], with identity rows (1/D = 1, L = 0) before and after the matrix."""
+    if r < 0 or r >= factor.shape[1]:
+        if j == 0:
+            return f64(1.0)
+        return f64(0.0)
+    return factor[g, r, j]
+
+
 @wp.kernel
 def windowed_responses(factor: wp.array3d(dtype=f64), base: wp.array(dtype=int), load: int, y: wp.array3d(dtype=f64)):
     """The response A^-1 q of a load q = e_load - e_(load + 2) (a dropper: its CW deflection
     minus its MW deflection) on a window of rows, one (factor g, window w) a thread:
-    y[g, w, k] for rows base[w] + k of factor[g] (1/D in column 0, L below; the caller pads it
-    with identity rows so that no window leaves it). The forward pass starts at the load, the
-    rows before it being zero; the operations are those of a row-by-row NumPy solve, in order."""
+    y[g, w, k] for rows base[w] + k of factor[g] (1/D in column 0, L below), rows outside the
+    matrix taken as identity rows. The forward pass starts at the load, the rows before it
+    being zero; the operations are those of a row-by-row NumPy solve, in order."""
     g, w = wp.tid()
     n = y.shape[2]
     p = factor.shape[2] - 1
@@ -77,13 +87,13 @@ def windowed_responses(factor: wp.array3d(dtype=f64), base: wp.array(dtype=int),
     for k in range(load + 1, n):
         acc = y[g, w, k]
         for j in range(1, wp.min(p, k) + 1):
-            acc = acc - factor[g, r0 + k, j] * y[g, w, k - j]
+            acc = acc - band_entry(factor, g, r0 + k, j) * y[g, w, k - j]
         y[g, w, k] = acc
     for k in range(n):
-        y[g, w, k] = y[g, w, k] * factor[g, r0 + k, 0]
+        y[g, w, k] = y[g, w, k] * band_entry(factor, g, r0 + k, 0)
     for kk in range(n - 1):
         k = n - 2 - kk
         acc = y[g, w, k]
         for j in range(1, wp.min(p, n - 1 - k) + 1):
-            acc = acc - factor[g, r0 + k + j, j] * y[g, w, k + j]
+            acc = acc - band_entry(factor, g, r0 + k + j, j) * y[g, w, k + j]
         y[g, w, k] = acc

@@ -132,14 +132,9 @@ def _local_solves(mesh: Mesh, factor: np.ndarray, nodes: np.ndarray, R: int, dev
     """A^-1 q_j on nodes node_j - R .. node_j + R of every group and dropper (zero outside the
     mesh), shape (ngroup, ndropper, 4 (2 R + 1)); `factor` (ngroup, ndof (+ rows), 6). One
     thread a group and dropper (kernels/common/banded.py)."""
-    ng, nd, p, ndof = factor.shape[0], len(nodes), HALF_BANDWIDTH, mesh.ndof
+    ng, nd, ndof = factor.shape[0], len(nodes), mesh.ndof
     n = 4 * (2 * R + 1)
-    pad = 4 * R
-    # the factor with R nodes of identity rows before and after: a window never leaves it
-    fp = np.zeros((ng, ndof + 2 * pad, p + 1))
-    fp[:, :, 0] = 1.0
-    fp[:, pad : pad + ndof] = factor[:, :ndof]
-    base = 4 * (nodes - R) + pad  # padded row of each window's first dof, shape (nd,)
+    base = 4 * (nodes - R)  # each window's first dof (< 0 or past the mesh: identity rows), (nd,)
     rows = base[:, None] + np.arange(n)[None, :]  # (nd, n)
     dev = wp.get_device(device)
     y = wp.zeros((ng, nd, n), dtype=wp.float64, device=dev)
@@ -148,7 +143,7 @@ def _local_solves(mesh: Mesh, factor: np.ndarray, nodes: np.ndarray, R: int, dev
         dim=(ng, nd),
         device=dev,
         inputs=[
-            wp.array(fp, dtype=wp.float64, device=dev),
+            wp.array(np.ascontiguousarray(factor[:, :ndof]), dtype=wp.float64, device=dev, copy=not dev.is_cpu),
             wp.array(base.astype(np.int32), dtype=int, device=dev),
             4 * R,  # the window's dof of the dropper's CW deflection
             y,
@@ -157,7 +152,7 @@ def _local_solves(mesh: Mesh, factor: np.ndarray, nodes: np.ndarray, R: int, dev
     y = y.numpy()
     # rows outside the mesh are identity rows of a zero load: zero; in the mesh the window's
     # edge rows lack only what lies beyond it (below TRUNCATION, see windowed_influence)
-    outside = (rows < pad) | (rows >= pad + ndof)
+    outside = (rows < 0) | (rows >= ndof)
     y[:, outside] = 0.0
     return y
 
