@@ -120,12 +120,8 @@ def test_step2_contact_force_is_the_series_spring_closed_form(presag, x0, uplift
     # the CW is pushed up by c F_c (+ u_s), the head sits F_c / k_c above it, the frame F_c / k1
     # above the head
     assert n @ st.u2 == pytest.approx(c * fc + u_s, rel=5e-14, abs=0)
-    # the positions carry the CW displacement's error, so its bound, as a length (they were
-    # within 2e-15 m, then 2.2e-15 m once the dropper forces came from one CW solve: 1.6e-14 of
-    # the displacement, the step-2 solve's round-off for a step-1 state 1e-14 different)
     y_head = y_cw0 + c * fc + u_s + fc / vd.k_c[0]
-    bound = 5e-14 * (abs(c * fc) + abs(u_s))
-    assert st.y_panto == pytest.approx([y_head, y_head + fc / k1], rel=0, abs=bound)
+    assert st.y_panto == pytest.approx([y_head, y_head + fc / k1], rel=0, abs=2e-15)
 
 
 def test_step2_variants_with_the_same_matrices_share_their_factors():

@@ -122,7 +122,8 @@ def _ordered_factor(A: sp.csr_matrix, order: np.ndarray):
     def solve(b: np.ndarray) -> np.ndarray:
         bo = b[order]
         y = lu.solve(bo)
-        y += lu.solve(bo - Ar @ y)  # one refinement: the residual of the band factor's solution
+        for _ in range(2):  # refined twice by the residual: once left step 2's positions 2.2e-15 m off
+            y += lu.solve(bo - Ar @ y)
         x = np.zeros(A.shape[0])
         x[order] = y
         return x
@@ -238,9 +239,7 @@ def _cw_forces(
         m = (pr == a) & (pc == b)
         return np.bincount(loc[C.row[m]], weights=C.data[m] * x[loc[C.col[m]]], minlength=int(np.sum(part == a)))
 
-    m = (pr == 0) & (pc == 0)
-    K_rr = sp.coo_matrix((C.data[m], (loc[C.row[m]], loc[C.col[m]])), shape=(len(rest), len(rest)))
-    y_r = BandLU(K_rr, p=None, what="dropper-length statics").solve(b[rest] - times(0, 1, target))
+    y_r = BandLU(_kept(K, rest), p=None, what="dropper-length statics").solve(b[rest] - times(0, 1, target))
     return times(1, 0, y_r) + times(1, 1, target) - b[cw_drop]
 
 
